@@ -1,0 +1,114 @@
+"""Re-linearisation kernels: new values of the reference-speed dependent entries.
+
+Each kernel is a flat loop over preallocated arrays (numba), with a NumPy twin that the
+tests compare against. Inputs: ``v_ref`` node speeds (m/s, >= 0); index arrays are int64.
+Outputs are written in place into ``a_data`` (``A.data``), ``b`` and ``p_data`` (``P.data``).
+
+- tangent rows  ``+-F + P/(2 v^3) z_j <= 3 P / (2 v)`` with ``v = max(v_ref[j], v_floor)``
+- loss cone     entry ``-2 sqrt(c v)`` on ``F_B``, ``v`` the faster node of the segment
+- fuel          ``P`` diagonal ``2 a2 ds vbar``, ``vbar`` the distance-mean segment speed
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_jit = njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _update_kernel(v_ref, v_floor, t_node, t_power, t_pos_a, t_pos_b, l_seg, l_coef, l_pos, f_seg, f_coef, f_pos, a_data, b, p_data):
+    for i in range(t_node.size):
+        v = max(v_ref[t_node[i]], v_floor)
+        a_data[t_pos_a[i]] = t_power[i] / (2.0 * v * v * v)
+        b[t_pos_b[i]] = 1.5 * t_power[i] / v
+    for i in range(l_seg.size):
+        k = l_seg[i]
+        v = max(v_ref[k], v_ref[k + 1])
+        a_data[l_pos[i]] = -2.0 * math.sqrt(l_coef[i] * v)
+    for i in range(f_seg.size):
+        k = f_seg[i]
+        v0 = v_ref[k]
+        v1 = v_ref[k + 1]
+        tot = v0 + v1
+        vbar = 0.0
+        if tot > 0.0:
+            vbar = (2.0 / 3.0) * (v0 * v0 + v0 * v1 + v1 * v1) / tot
+        p_data[f_pos[i]] = f_coef[i] * vbar
+
+
+def update_numba(spec, v_ref, a_data, b, p_data) -> None:
+    _update_kernel(
+        np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor,
+        spec.t_node, spec.t_power, spec.t_pos_a, spec.t_pos_b,
+        spec.l_seg, spec.l_coef, spec.l_pos,
+        spec.f_seg, spec.f_coef, spec.f_pos,
+        a_data, b, p_data,
+    )
+
+
+def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
+    """NumPy twin of the numba kernel (same results, used by the tests)."""
+    v = np.maximum(v_ref[spec.t_node], spec.v_floor)
+    a_data[spec.t_pos_a] = spec.t_power / (2.0 * v**3)
+    b[spec.t_pos_b] = 1.5 * spec.t_power / v
+    vm = np.maximum(v_ref[spec.l_seg], v_ref[spec.l_seg + 1])
+    a_data[spec.l_pos] = -2.0 * np.sqrt(spec.l_coef * vm)
+    v0, v1 = v_ref[spec.f_seg], v_ref[spec.f_seg + 1]
+    tot = v0 + v1
+    with np.errstate(invalid="ignore", divide="ignore"):
+        vbar = np.where(tot > 0, (2.0 / 3.0) * (v0 * v0 + v0 * v1 + v1 * v1) / tot, 0.0)
+    p_data[spec.f_pos] = spec.f_coef * vbar
+
+
+@_jit
+def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_max):
+    """Fastest kinetic-energy profile under the traction limit, capped by ``z_cap``.
+
+    Units are SI (N, W, m). Per segment, the largest z_k+1 with
+    ``mass_half (z_k+1 - z_k)/ds + drag (z_k + z_k+1)/2 + f_road <= min(f_max, p_max / v)``
+    where v is the faster node of the segment; brakes are unlimited, so z may drop to the
+    cap at once. Stops restart from rest. Returns -1 at a node the vehicle cannot reach
+    (it cannot move off, e.g. a grade too steep), and everything after it in the interval.
+    """
+    n = z_cap.size
+    z = np.zeros(n)
+    stalled = False
+    for k in range(n - 1):
+        if is_stop[k + 1]:
+            z[k + 1] = 0.0
+            stalled = False
+            continue
+        if stalled or (z[k] <= 0.0 and not is_stop[k]):
+            z[k + 1] = -1.0
+            stalled = True
+            continue
+        z0 = z[k]
+        a = mass_half / ds[k] + 0.5 * drag
+        c = (mass_half / ds[k] - 0.5 * drag) * z0 - f_road[k]
+        # accelerating branch: force cap evaluated at the new (faster) node
+        v0 = math.sqrt(z0)
+        cap0 = f_max if v0 <= 0.0 else min(f_max, p_max / v0)
+        z1 = (c + cap0) / a
+        if z1 > z0:
+            lo, hi = z0, z1  # force cap at v1 <= cap at v0: true root lies in [z0, z1]
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                vm = math.sqrt(mid)
+                cap = f_max if vm <= 0.0 else min(f_max, p_max / vm)
+                if a * mid - c <= cap:
+                    lo = mid
+                else:
+                    hi = mid
+            z1 = lo
+        if z1 > z_cap[k + 1]:
+            z1 = z_cap[k + 1]
+        if z1 <= 0.0:
+            z[k + 1] = -1.0
+            stalled = True
+        else:
+            z[k + 1] = z1
+    return z

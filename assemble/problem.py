@@ -1,0 +1,70 @@
+"""The conic problem handed to the solver, in scaled units, and its update map.
+
+Scaled units (DESIGN.md Sec. 4): forces in kN, energies in kJ (kN m), speeds in m/s,
+kinetic-energy state ``z = v^2`` in m^2/s^2, times in s, fuel in kJ.
+Clarabel form: ``min 1/2 x'Px + q'x  s.t.  Ax + s = b``, ``s`` in zero, nonnegative,
+then ``n_soc`` three-dimensional second-order cones, in that row order.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+KN = 1e3  # N per kN
+KJ = 1e3  # J per kJ
+V_FLOOR_MPS = 1.0  # reference speeds are floored here before a tangent is taken
+
+
+@dataclass
+class UpdateSpec:
+    """Where the reference-speed dependent values live, and how to recompute them."""
+
+    v_floor: float
+    t_node: np.ndarray  # tangent rows: node of the speed state
+    t_power: np.ndarray  # |P_limit| in kW
+    t_pos_a: np.ndarray  # position in A.data of the z coefficient
+    t_pos_b: np.ndarray  # row in b
+    l_seg: np.ndarray  # loss cones: segment
+    l_coef: np.ndarray  # c such that entry = -2 sqrt(c v): 1e3 R / V^2 (1/(kN m/s))
+    l_pos: np.ndarray  # position in A.data
+    f_seg: np.ndarray  # fuel quadratic: segment
+    f_coef: np.ndarray  # 2 a2' ds (P holds 2 a2' ds vbar)
+    f_pos: np.ndarray  # position in P.data
+
+
+@dataclass
+class ConicProblem:
+    P: sp.csc_matrix  # upper triangular
+    q: np.ndarray
+    A: sp.csc_matrix
+    b: np.ndarray
+    n_zero: int
+    n_nonneg: int
+    n_soc: int  # number of 3-dimensional second-order cones
+    columns: dict  # name -> int64 index array into x
+    rows: dict  # name -> (first, count), for diagnosis
+    constant_kj: float  # objective terms that do not depend on x (kJ)
+    update: UpdateSpec | None = None
+
+    @property
+    def n(self) -> int:
+        return self.A.shape[1]
+
+    @property
+    def m(self) -> int:
+        return self.A.shape[0]
+
+
+def diagonal_p(n: int, cols: np.ndarray, vals: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
+    """Diagonal P (trivially upper triangular) on ``cols``; returns it and the data position of each."""
+    order = np.argsort(cols)
+    indptr = np.zeros(n + 1, dtype=np.int64)
+    np.add.at(indptr, cols + 1, 1)
+    indptr = np.cumsum(indptr)
+    P = sp.csc_matrix((np.asarray(vals, float)[order], cols[order].astype(np.int64), indptr), shape=(n, n))
+    pos = np.empty(cols.size, dtype=np.int64)
+    pos[order] = np.arange(cols.size)
+    return P, pos

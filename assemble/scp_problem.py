@@ -1,0 +1,162 @@
+"""The convexified problem of one SCP iteration (DESIGN.md Sec. 3-4), assembled directly.
+
+Variables (scaled units of ``problem.py``), in this column order:
+``z`` kinetic-energy state v^2 at every node that is not a stop (z = 0 at stops is
+eliminated), ``w <= sqrt(z)`` at the same nodes, ``E`` battery energy at nodes 0..N-1,
+then per segment ``F_M, y, F_G, F_B, dt``.
+
+Rows: zero cone (battery dynamics), nonnegative cone (force balance with brakes
+F_M >= F_t, electric demand, EM torque limits, tangent power limits at both end nodes of
+every segment, F_G >= 0, battery window, speed limits, schedule), then second-order cones
+(battery loss; ``w^2 <= z``; ``dt (w_k + w_k+1) >= 2 ds``).
+
+Tangent power limits (valid for any reference, conservative): for a limit P on a force,
+F <= P / v ~ P/(2 v_r) (3 - z / v_r^2), i.e. ``F + P/(2 v_r^3) z <= 3P / (2 v_r)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model import Grid, Vehicle
+from model.physics import drag_coefficient_n_per_m2s2, road_force_n
+
+from . import kernels
+from .csc import Triplets
+from .power_split import battery_rows, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows
+from .problem import KN, V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
+
+
+def _columns(grid: Grid) -> dict:
+    n = grid.n_segments
+    free = np.flatnonzero(~grid.is_stop)
+    nf = free.size
+    node_col = np.full(grid.n_nodes, -1, dtype=np.int64)
+    node_col[free] = np.arange(nf)
+    col = {"free_nodes": free, "z_of_node": node_col, "w_of_node": np.where(node_col >= 0, node_col + nf, -1)}
+    col["z"] = np.arange(nf)
+    col["w"] = nf + np.arange(nf)
+    start = 2 * nf
+    for name in ("E", "FM", "Y", "FG", "FB", "dt"):
+        col[name] = start + np.arange(n)
+        start += n
+    col["n"] = start
+    return col
+
+
+def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True) -> ConicProblem:
+    """Assemble the convex problem linearised at node speeds ``v_ref`` (m/s, shape (N+1,))."""
+    col = _columns(grid)
+    n_seg = grid.n_segments
+    k = np.arange(n_seg)
+    zc, wc = col["z_of_node"], col["w_of_node"]
+    t = Triplets(col["n"])
+    rows = {}
+
+    # -- zero cone
+    rows["battery"] = (t.n_rows, n_seg)
+    battery_rows(t, grid, col)
+    n_zero = t.n_rows
+
+    # -- nonnegative cone
+    rows["force_balance"] = (t.n_rows, n_seg)
+    m_half = 0.5 * vehicle.effective_mass_kg / KN
+    drag = drag_coefficient_n_per_m2s2(vehicle) / KN
+    r = t.rows(-road_force_n(vehicle, grid) / KN) + k
+    t.add(r, zc[k], -m_half / grid.ds_m + 0.5 * drag)
+    t.add(r, zc[k + 1], m_half / grid.ds_m + 0.5 * drag)
+    t.add(r, col["FM"], -1.0)
+
+    rows["demand"] = (t.n_rows, 5 * n_seg)
+    demand_rows(t, vehicle, grid, col)
+    rows["em_torque"] = (t.n_rows, 2 * n_seg)
+    r = t.rows(np.full(n_seg, vehicle.em_force_max_n / KN))
+    t.add(r + k, col["FM"], 1.0)
+    r = t.rows(np.full(n_seg, -vehicle.em_force_min_n / KN))
+    t.add(r + k, col["FM"], -1.0)
+
+    # tangent power limits at each moving end node of each segment
+    seg = np.concatenate([k, k])
+    node = np.concatenate([k, k + 1])
+    moving = zc[node] >= 0
+    seg, node = seg[moving], node[moving]
+    limits = [  # (force column, sign, |P| in kW)
+        ("FM", 1.0, vehicle.em_power_max_w),
+        ("FM", -1.0, -vehicle.em_power_min_w),
+        ("FG", 1.0, vehicle.egu_power_max_w),
+        ("FB", 1.0, vehicle.battery_power_max_w),
+        ("FB", -1.0, -vehicle.battery_power_min_w),
+    ]
+    t_node, t_power, t_entry, t_row = [], [], [], []
+    rows["power_limits"] = (t.n_rows, len(limits) * seg.size)
+    for name, sign, power_w in limits:
+        r = t.rows(np.zeros(seg.size)) + np.arange(seg.size)
+        t.add(r, col[name][seg], sign)
+        t_entry.append(t.add(r, zc[node], 0.0))
+        t_node.append(node)
+        t_power.append(np.full(seg.size, power_w / 1e3))
+        t_row.append(r)
+
+    free = col["free_nodes"]
+    rows["speed_max"] = (t.n_rows, free.size)
+    r = t.rows(grid.v_max_mps[free] ** 2) + np.arange(free.size)
+    t.add(r, col["z"], 1.0)
+    vmin_nodes = free[grid.v_min_mps[free] > 0]
+    rows["speed_min"] = (t.n_rows, vmin_nodes.size)
+    r = t.rows(-grid.v_min_mps[vmin_nodes] ** 2) + np.arange(vmin_nodes.size)
+    t.add(r, zc[vmin_nodes], -1.0)
+    rows["schedule"] = (t.n_rows, grid.n_intervals)
+    r = t.rows(grid.budget_s)
+    t.add(r + grid.interval, col["dt"], 1.0)
+    n_nonneg = t.n_rows - n_zero
+
+    # -- second-order cones
+    rows["loss_cone"] = (t.n_rows, 3 * n_seg)
+    l_entry = loss_cone_rows(t, grid, col, np.zeros(n_seg))
+    rows["speed_cone"] = (t.n_rows, 3 * free.size)
+    r = t.rows(np.tile([1.0, -1.0, 0.0], free.size)) + 3 * np.arange(free.size)
+    t.add(r, col["z"], -1.0)
+    t.add(r + 1, col["z"], -1.0)
+    t.add(r + 2, col["w"], -2.0)
+    rows["time_cone"] = (t.n_rows, 3 * n_seg)
+    b_time = np.zeros((n_seg, 3))
+    b_time[:, 2] = 2.0 * np.sqrt(2.0 * grid.ds_m)
+    r = t.rows(b_time.ravel()) + 3 * k
+    t.add(r, col["dt"], -1.0)
+    t.add(r + 1, col["dt"], -1.0)
+    for nodes in (k, k + 1):
+        t.add(r, wc[nodes], -1.0)
+        t.add(r + 1, wc[nodes], 1.0)
+    n_soc = (t.n_rows - n_zero - n_nonneg) // 3
+
+    A, b, position = t.build()
+    a0, lin, quad = fuel_coefficients(vehicle, grid)
+    q = np.zeros(col["n"])
+    q[col["dt"]] = a0
+    q[col["FG"]] = lin
+    P, f_pos = diagonal_p(col["n"], col["FG"], np.zeros(n_seg))
+
+    spec = UpdateSpec(
+        v_floor=V_FLOOR_MPS,
+        t_node=np.concatenate(t_node).astype(np.int64),
+        t_power=np.concatenate(t_power),
+        t_pos_a=position[np.concatenate(t_entry)],
+        t_pos_b=np.concatenate(t_row).astype(np.int64),
+        l_seg=k.astype(np.int64),
+        l_coef=np.full(n_seg, loss_coefficient(vehicle)),
+        l_pos=position[l_entry],
+        f_seg=k.astype(np.int64),
+        f_coef=quad,
+        f_pos=f_pos,
+    )
+    problem = ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n_soc,
+                           columns=col, rows=rows, constant_kj=0.0, update=spec)
+    relinearise(problem, v_ref, use_numba=use_numba)
+    return problem
+
+
+def relinearise(problem: ConicProblem, v_ref: np.ndarray, use_numba: bool = True) -> None:
+    """Rewrite, in place, every value of ``problem`` that depends on the reference speed."""
+    v_ref = np.asarray(v_ref, dtype=float)
+    update = kernels.update_numba if use_numba else kernels.update_numpy
+    update(problem.update, v_ref, problem.A.data, problem.b, problem.P.data)

@@ -1,0 +1,11 @@
+"""What a vehicle, a route and the grid are: frozen dataclasses, validation, file I/O."""
+
+from .errors import InputError
+from .grid import Grid, make_grid
+from .route import Route, builtin_route, load_route, route_from_mapping
+from .vehicle import VEHICLE_FILE_KEYS, Vehicle, load_vehicle, vehicle_from_mapping
+
+__all__ = [
+    "Grid", "InputError", "Route", "VEHICLE_FILE_KEYS", "Vehicle", "builtin_route", "load_route",
+    "load_vehicle", "make_grid", "route_from_mapping", "vehicle_from_mapping",
+]

@@ -1,0 +1,111 @@
+"""The distance grid the problem is solved on (DESIGN.md Sec. 4).
+
+Nodes ``s_0 < ... < s_N``; every stop is a node. Interval j is split into
+``max(2, ceil(L_j / ds))`` equal segments, so each interval has at least one node where
+the vehicle moves. Speed limits are made conservative on each segment: a segment takes
+the lowest ``v_max`` (highest ``v_min``) found anywhere on it, and a node the tighter of
+its two segments. Because the speed is monotone on a segment (constant force), limits at
+the nodes then hold on the whole segment.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .route import Route
+
+
+@dataclass(frozen=True, eq=False)
+class Grid:
+    s_m: np.ndarray  # (N+1,) node positions from the first stop
+    ds_m: np.ndarray  # (N,) segment lengths
+    is_stop: np.ndarray  # (N+1,) bool
+    stop_nodes: np.ndarray  # (n_stops,) node index of each stop
+    interval: np.ndarray  # (N,) interval index of each segment
+    v_max_mps: np.ndarray  # (N+1,) at nodes (0 at stops)
+    v_min_mps: np.ndarray  # (N+1,) at nodes (0 at stops)
+    grade_percent: np.ndarray  # (N,) at segment midpoints
+    budget_s: np.ndarray  # (n_intervals,)
+    dwell_s: np.ndarray  # (n_stops,)
+    route: Route
+
+    @property
+    def n_nodes(self) -> int:
+        return self.s_m.size
+
+    @property
+    def n_segments(self) -> int:
+        return self.ds_m.size
+
+    @property
+    def n_intervals(self) -> int:
+        return self.budget_s.size
+
+    @property
+    def length_m(self) -> float:
+        return float(self.s_m[-1])
+
+
+def _segment_extreme(edges: np.ndarray, positions: np.ndarray, values: np.ndarray, lowest: bool) -> np.ndarray:
+    """Min (or max) of a right-continuous step function over each [edges[k], edges[k+1])."""
+    inner = positions[(positions > edges[0]) & (positions < edges[-1])]
+    pts = np.union1d(edges, inner)  # sorted sub-pieces
+    idx = np.clip(np.searchsorted(positions, pts[:-1], side="right") - 1, 0, None)
+    piece_values = values[idx]
+    starts = np.searchsorted(pts, edges[:-1])
+    reduce = np.minimum if lowest else np.maximum
+    return reduce.reduceat(piece_values, starts)
+
+
+def make_grid(route: Route, ds_m: float) -> Grid:
+    """Resample ``route`` onto nodes about ``ds_m`` apart, every stop on a node."""
+    if not np.isfinite(ds_m) or ds_m <= 0:
+        raise InputError(f"ds must be a positive distance in metres, got {ds_m!r}")
+    stops = route.stop_positions_m - route.stop_positions_m[0]
+    lengths = np.diff(stops)
+    n_seg = np.maximum(2, np.ceil(lengths / ds_m - 1e-9).astype(np.int64))
+    interval = np.repeat(np.arange(lengths.size), n_seg)
+    first = np.concatenate(([0], np.cumsum(n_seg)))  # first segment of each interval
+    local = np.arange(interval.size) - first[interval]
+    step = lengths / n_seg
+    s = np.empty(interval.size + 1)
+    s[:-1] = stops[interval] + local * step[interval]
+    s[-1] = stops[-1]
+    ds = np.diff(s)
+    is_stop = np.zeros(s.size, dtype=bool)
+    is_stop[first] = True
+    abs_s = s + route.stop_positions_m[0]
+
+    seg_vmax = _segment_extreme(abs_s, route.speed_limit_positions_m, route.speed_limit_mps, lowest=True)
+    v_max = np.minimum(np.append(seg_vmax, np.inf), np.insert(seg_vmax, 0, np.inf))
+    if route.speed_min_mps is not None:
+        seg_vmin = _segment_extreme(abs_s, route.speed_min_positions_m, route.speed_min_mps, lowest=False)
+        v_min = np.maximum(np.append(seg_vmin, 0.0), np.insert(seg_vmin, 0, 0.0))
+    else:
+        v_min = np.zeros(s.size)
+    v_max[is_stop] = 0.0
+    v_min[is_stop] = 0.0
+    bad = np.flatnonzero(v_min > v_max + 1e-12)
+    if bad.size:
+        k = bad[0]
+        raise InputError(
+            f"route '{route.name}': minimum speed {v_min[k] * 3.6:g} km/h exceeds the speed limit "
+            f"{v_max[k] * 3.6:g} km/h at {abs_s[k]:g} m"
+        )
+    grade = route.grade_at(abs_s[:-1] + 0.5 * ds)
+    return Grid(
+        s_m=s,
+        ds_m=ds,
+        is_stop=is_stop,
+        stop_nodes=first,
+        interval=interval,
+        v_max_mps=v_max,
+        v_min_mps=v_min,
+        grade_percent=grade,
+        budget_s=route.budget_s.copy(),
+        dwell_s=route.dwell_s.copy(),
+        route=route,
+    )

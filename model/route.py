@@ -1,0 +1,231 @@
+"""A route in the distance domain (DESIGN.md Sec. 5) and its TOML file format.
+
+Distances in metres, speeds in m/s inside (km/h in files), grades in percent, times in s.
+"""
+
+from __future__ import annotations
+
+import difflib
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+KMH = 1 / 3.6
+
+
+def _array(values, name: str, where: str) -> np.ndarray:
+    try:
+        arr = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: {name} must be a list of numbers, got {values!r}") from None
+    if arr.ndim != 1:
+        raise InputError(f"{where}: {name} must be a one-dimensional list")
+    bad = np.flatnonzero(~np.isfinite(arr))
+    if bad.size:
+        raise InputError(f"{where}: {name}[{bad[0]}] is {arr[bad[0]]!r}; expected a finite number")
+    return arr
+
+
+def _increasing(arr: np.ndarray, name: str, where: str, strict: bool = True) -> None:
+    step = np.diff(arr)
+    bad = np.flatnonzero(step <= 0 if strict else step < 0)
+    if bad.size:
+        i = bad[0] + 1
+        raise InputError(f"{where}: {name} must increase; entry {i} is {arr[i]:g} after {arr[i - 1]:g}")
+
+
+@dataclass(frozen=True, eq=False)
+class Route:
+    """Stops, speed limits, grade and the time budget of each interval between stops.
+
+    ``speed_limit_mps[i]`` holds from ``speed_limit_positions_m[i]`` to the next position
+    (the last one to the end); the same for ``speed_min_mps``. The grade is linear between
+    its points and constant beyond them. ``budget_s[j]`` is the driving-time budget of
+    interval j, from stop j to stop j+1 (dwell not included).
+    """
+
+    stop_positions_m: np.ndarray
+    budget_s: np.ndarray
+    speed_limit_positions_m: np.ndarray
+    speed_limit_mps: np.ndarray
+    dwell_s: np.ndarray | None = None
+    speed_min_positions_m: np.ndarray | None = None
+    speed_min_mps: np.ndarray | None = None
+    grade_positions_m: np.ndarray | None = None
+    grade_percent: np.ndarray | None = None
+    name: str = "route"
+    source: str = field(default="", compare=False)
+
+    def __post_init__(self) -> None:
+        w = f"route '{self.name}'"
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 - frozen dataclass
+        stops = _array(self.stop_positions_m, "stop positions", w)
+        if stops.size < 2:
+            raise InputError(f"{w}: needs at least two stops, got {stops.size}")
+        _increasing(stops, "stop positions", w)
+        set_("stop_positions_m", stops)
+        budget = _array(self.budget_s, "time budgets", w)
+        if budget.size != stops.size - 1:
+            raise InputError(f"{w}: {stops.size} stops need {stops.size - 1} interval budgets, got {budget.size}")
+        bad = np.flatnonzero(budget <= 0)
+        if bad.size:
+            raise InputError(f"{w}: budget of interval {bad[0]} must be > 0 s, got {budget[bad[0]]:g}")
+        set_("budget_s", budget)
+        dwell = np.zeros(stops.size) if self.dwell_s is None else _array(self.dwell_s, "dwell times", w)
+        if dwell.size != stops.size:
+            raise InputError(f"{w}: {stops.size} stops need {stops.size} dwell times, got {dwell.size}")
+        if np.any(dwell < 0):
+            raise InputError(f"{w}: dwell of stop {np.flatnonzero(dwell < 0)[0]} must be >= 0 s")
+        set_("dwell_s", dwell)
+        for kind in ("speed_limit", "speed_min"):
+            pos_name = f"{kind}_positions_m"
+            val_name = "speed_limit_mps" if kind == "speed_limit" else "speed_min_mps"
+            pos, val = getattr(self, pos_name), getattr(self, val_name)
+            if pos is None and val is None:
+                continue
+            if pos is None or val is None:
+                raise InputError(f"{w}: {kind} needs both positions and values")
+            pos, val = _array(pos, f"{kind} positions", w), _array(val, f"{kind} values", w)
+            if pos.size == 0 or pos.size != val.size:
+                raise InputError(f"{w}: {kind} needs as many positions as values, got {pos.size} and {val.size}")
+            _increasing(pos, f"{kind} positions", w)
+            if pos[0] > stops[0]:
+                raise InputError(f"{w}: {kind} starts at {pos[0]:g} m, after the first stop at {stops[0]:g} m")
+            if kind == "speed_limit" and np.any(val <= 0):
+                i = np.flatnonzero(val <= 0)[0]
+                raise InputError(f"{w}: speed limit {i} must be > 0 km/h, got {val[i] / KMH:g}")
+            if kind == "speed_min" and np.any(val < 0):
+                raise InputError(f"{w}: minimum speeds must be >= 0")
+            set_(pos_name, pos)
+            set_(val_name, val)
+        if (self.grade_positions_m is None) != (self.grade_percent is None):
+            raise InputError(f"{w}: grade needs both positions and percent")
+        if self.grade_positions_m is not None:
+            gp = _array(self.grade_positions_m, "grade positions", w)
+            gv = _array(self.grade_percent, "grade percent", w)
+            if gp.size == 0 or gp.size != gv.size:
+                raise InputError(f"{w}: grade needs as many positions as values, got {gp.size} and {gv.size}")
+            _increasing(gp, "grade positions", w)
+            if np.any(np.abs(gv) > 40):
+                raise InputError(f"{w}: grade must be within +-40 %, got {gv[np.argmax(np.abs(gv))]:g}")
+            set_("grade_positions_m", gp)
+            set_("grade_percent", gv)
+
+    @property
+    def n_intervals(self) -> int:
+        return self.stop_positions_m.size - 1
+
+    @property
+    def length_m(self) -> float:
+        return float(self.stop_positions_m[-1] - self.stop_positions_m[0])
+
+    def speed_limit_at(self, s: np.ndarray) -> np.ndarray:
+        """v_max(s) in m/s (right-continuous piecewise constant)."""
+        i = np.searchsorted(self.speed_limit_positions_m, s, side="right") - 1
+        return self.speed_limit_mps[np.clip(i, 0, None)]
+
+    def grade_at(self, s: np.ndarray) -> np.ndarray:
+        """Grade in percent, linear between points."""
+        if self.grade_positions_m is None:
+            return np.zeros_like(np.asarray(s, dtype=float))
+        return np.interp(s, self.grade_positions_m, self.grade_percent)
+
+    def with_budgets(self, budget_s) -> "Route":
+        import dataclasses
+
+        return dataclasses.replace(self, budget_s=np.asarray(budget_s, dtype=float))
+
+
+_TOP_KEYS = {"name", "stops", "speed_limit", "speed_min", "grade", "description"}
+_STOP_KEYS = {"position_m", "dwell_s", "max_time_s", "name"}
+_TABLE_KEYS = {"speed_limit": {"position_m", "kmh"}, "speed_min": {"position_m", "kmh"}, "grade": {"position_m", "percent"}}
+
+
+def _check_keys(data: dict, known: set[str], where: str) -> None:
+    for key in data:
+        if key not in known:
+            close = difflib.get_close_matches(key, sorted(known), n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; expected one of {', '.join(sorted(known))}"
+            raise InputError(f"{where}: unknown key '{key}'{hint}")
+
+
+def route_from_mapping(data: dict, where: str = "route") -> Route:
+    """Build a route from the TOML schema documented in the README."""
+    _check_keys(data, _TOP_KEYS, where)
+    stops = data.get("stops")
+    if not isinstance(stops, list) or len(stops) < 2:
+        raise InputError(f"{where}: needs at least two [[stops]] tables")
+    pos, dwell, budget = [], [], []
+    for i, stop in enumerate(stops):
+        w = f"{where}: stops[{i}]"
+        if not isinstance(stop, dict):
+            raise InputError(f"{w}: must be a table")
+        _check_keys(stop, _STOP_KEYS, w)
+        if "position_m" not in stop:
+            raise InputError(f"{w}: position_m is missing")
+        for key in ("position_m", "dwell_s", "max_time_s"):
+            if key in stop and (isinstance(stop[key], bool) or not isinstance(stop[key], (int, float))):
+                raise InputError(f"{w}: {key} must be a number, got {stop[key]!r}")
+        pos.append(float(stop["position_m"]))
+        dwell.append(float(stop.get("dwell_s", 0.0)))
+        if i == 0:
+            if "max_time_s" in stop:
+                raise InputError(f"{w}: the first stop has no interval ending at it; remove max_time_s")
+        else:
+            if "max_time_s" not in stop:
+                raise InputError(f"{w}: max_time_s (budget of the interval ending here) is missing")
+            budget.append(float(stop["max_time_s"]))
+    if "speed_limit" not in data:
+        raise InputError(f"{where}: [speed_limit] table is missing")
+    tables = {}
+    for name, keys in _TABLE_KEYS.items():
+        table = data.get(name)
+        if table is None:
+            continue
+        if not isinstance(table, dict):
+            raise InputError(f"{where}: [{name}] must be a table")
+        _check_keys(table, keys, f"{where}: [{name}]")
+        for key in keys:
+            if key not in table:
+                raise InputError(f"{where}: [{name}] {key} is missing")
+            value = table[key]
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                value = [value]
+            tables[(name, key)] = _array(value, f"[{name}] {key}", where)
+    kmh = lambda name: tables[(name, "kmh")] * KMH if (name, "kmh") in tables else None  # noqa: E731
+    return Route(
+        name=str(data.get("name", "route")),
+        stop_positions_m=np.array(pos),
+        dwell_s=np.array(dwell),
+        budget_s=np.array(budget),
+        speed_limit_positions_m=tables[("speed_limit", "position_m")],
+        speed_limit_mps=kmh("speed_limit"),
+        speed_min_positions_m=tables.get(("speed_min", "position_m")),
+        speed_min_mps=kmh("speed_min"),
+        grade_positions_m=tables.get(("grade", "position_m")),
+        grade_percent=tables.get(("grade", "percent")),
+        source=where,
+    )
+
+
+def load_route(path: str | Path) -> Route:
+    """Read a TOML route file (schema in the README)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError(f"{path}: route file not found") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    return route_from_mapping(data, where=str(path))
+
+
+def builtin_route() -> Route:
+    """The built-in 28-stop example bus line (``model/lines/example_line.toml``)."""
+    return load_route(Path(__file__).parent / "lines" / "example_line.toml")

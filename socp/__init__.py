@@ -1,0 +1,20 @@
+"""Filter driving cycles for electrified vehicles by convex optimisation.
+
+After Murgovski, Hu, Johannesson and Egardt. ``solve(route, vehicle, ds)`` returns the
+fuel-optimal speed profile and power split that the vehicle follows exactly, with an
+exact re-check. ``ScpSolver`` is the lower layer (assemble once, update, solve).
+"""
+
+from model import InputError, Route, Vehicle, builtin_route, load_route, load_vehicle, make_grid
+
+from .api import DEFAULT_DS_M, solve
+from .errors import InfeasibleError, ScheduleError, SocpError, SolverError
+from .evaluate import Evaluation, evaluate_profile
+from .result import Result, time_cycle
+from .scp import ScpSolver
+
+__all__ = [
+    "DEFAULT_DS_M", "Evaluation", "InfeasibleError", "InputError", "Result", "Route", "ScheduleError",
+    "ScpSolver", "SocpError", "SolverError", "Vehicle", "builtin_route", "evaluate_profile", "load_route",
+    "load_vehicle", "make_grid", "solve", "time_cycle",
+]

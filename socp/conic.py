@@ -1,0 +1,81 @@
+"""Clarabel's low-level API: one persistent solver per problem structure, updated in place."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import clarabel
+import numpy as np
+
+from assemble import ConicProblem
+
+from .errors import SolverError
+
+# Settings that keep in-place data updates possible (presolve would drop rows).
+BASE_SETTINGS = {"verbose": False, "presolve_enable": False, "input_sparse_dropzeros": False}
+
+
+def make_settings(**overrides) -> clarabel.DefaultSettings:
+    settings = clarabel.DefaultSettings()
+    for key, value in {**BASE_SETTINGS, **overrides}.items():
+        if not hasattr(settings, key):
+            raise ValueError(f"unknown Clarabel setting '{key}'")
+        setattr(settings, key, value)
+    return settings
+
+
+def cones(problem: ConicProblem) -> list:
+    out = []
+    if problem.n_zero:
+        out.append(clarabel.ZeroConeT(problem.n_zero))
+    if problem.n_nonneg:
+        out.append(clarabel.NonnegativeConeT(problem.n_nonneg))
+    out.extend([clarabel.SecondOrderConeT(3)] * problem.n_soc)
+    return out
+
+
+@dataclass
+class ConicSolution:
+    x: np.ndarray
+    status: str
+    objective: float  # solver objective (scaled units) plus the problem's constant
+    ipm_iterations: int
+    solve_time_s: float  # wall time of solve()
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "Solved"
+
+
+class ConicSolver:
+    """Owns a ``clarabel.DefaultSolver``; ``update()`` pushes the problem's current values."""
+
+    def __init__(self, problem: ConicProblem, **settings):
+        self.problem = problem
+        self.settings = settings
+        self._solver = clarabel.DefaultSolver(
+            problem.P, problem.q, problem.A, problem.b, cones(problem), make_settings(**settings)
+        )
+
+    def update(self) -> None:
+        """Push new values of ``P``, ``A`` and ``b`` (same sparsity pattern) into the solver."""
+        p = self.problem
+        self._solver.update(P=p.P.data, A=p.A.data, b=p.b)
+
+    def solve(self) -> ConicSolution:
+        start = time.perf_counter()
+        sol = self._solver.solve()
+        wall = time.perf_counter() - start
+        return ConicSolution(
+            x=np.asarray(sol.x), status=str(sol.status), objective=float(sol.obj_val) + self.problem.constant_kj,
+            ipm_iterations=int(sol.iterations), solve_time_s=wall,
+        )
+
+
+def solve_once(problem: ConicProblem, what: str, **settings) -> ConicSolution:
+    """Solve a one-off problem; statuses other than Solved/PrimalInfeasible raise SolverError."""
+    sol = ConicSolver(problem, **settings).solve()
+    if sol.status not in ("Solved", "PrimalInfeasible", "AlmostPrimalInfeasible"):
+        raise SolverError(f"{what}: Clarabel stopped with status {sol.status}", sol.status)
+    return sol

@@ -1,0 +1,122 @@
+"""Drive a given speed profile exactly: optimal power split, exact figures, verification.
+
+This is the classical backward approach (speed fixed, power split optimised, solved as
+an exact convex problem) and the last step of every SCP solve: the optimum's speed is
+re-driven with exact limits and losses so that what is reported is exactly drivable.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from assemble import KJ, KN, build_fixed_speed_problem
+from model import Grid, Vehicle
+from model.physics import drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
+from model.vehicle import KWH_J
+
+from .conic import solve_once
+from .verify import Verification, verify
+
+
+@dataclass
+class Evaluation:
+    """A speed profile driven exactly by the vehicle (SI units)."""
+
+    v_mps: np.ndarray  # (N+1,) node speeds
+    drivable: bool
+    reason: str  # why not drivable ("" when drivable)
+    f_m_n: np.ndarray | None = field(default=None, repr=False)  # (N,) EM wheel force
+    f_g_n: np.ndarray | None = field(default=None, repr=False)
+    f_b_n: np.ndarray | None = field(default=None, repr=False)
+    f_t_n: np.ndarray | None = field(default=None, repr=False)  # demanded traction force
+    battery_j: np.ndarray | None = field(default=None, repr=False)  # (N+1,)
+    verification: Verification | None = None
+    solve_time_s: float = 0.0
+
+
+def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
+    """The paper's Table IV figures and the contract's summary numbers for one profile."""
+    v = ev.v_mps
+    dt = segment_times_s(grid, v)
+    t_int = np.bincount(grid.interval, weights=dt, minlength=grid.n_intervals)
+    driving = float(dt.sum())
+    dist = grid.length_m
+    f_t = traction_force_n(vehicle, grid, v * v)
+    drag = drag_coefficient_n_per_m2s2(vehicle) * 0.5 * (v[:-1] ** 2 + v[1:] ** 2)
+    out = {
+        "distance_m": dist,
+        "driving_time_s": driving,
+        "total_time_s": driving + float(grid.dwell_s.sum()),
+        "interval_times_s": t_int.tolist(),
+        "drag_energy_kwh": float(np.sum(drag * grid.ds_m)) / KWH_J,
+        "max_speed_kmh": float(v.max()) * 3.6,
+        "mean_speed_kmh": dist / driving * 3.6 if driving > 0 else 0.0,
+        "drivable": ev.drivable,
+    }
+    if ev.drivable:
+        fuel = ev.verification.fuel_j
+        out.update(
+            fuel_mj=fuel / 1e6,
+            fuel_l_per_100km=fuel / vehicle.fuel_heating_value_j_per_l / (dist / 1e5),
+            braking_energy_kwh=float(np.sum((ev.f_m_n - f_t) * grid.ds_m)) / KWH_J,
+            egu_energy_kwh=float(np.sum(ev.f_g_n * grid.ds_m)) / KWH_J,
+            battery_energy_start_kwh=float(ev.battery_j[0]) / KWH_J,
+            verified=ev.verification.ok,
+            max_violation=ev.verification.max_violation,
+        )
+    else:
+        out["reason"] = ev.reason
+    return out
+
+
+def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
+    """Name the first place where the demanded force cannot be delivered at all."""
+    s = grid.s_m + grid.route.stop_positions_m[0]
+    bad_speed = np.flatnonzero(v > grid.v_max_mps * (1 + 1e-9) + 1e-9)
+    if bad_speed.size:
+        k = bad_speed[0]
+        return f"speed {v[k] * 3.6:.1f} km/h above the limit {grid.v_max_mps[k] * 3.6:.1f} km/h at {s[k]:.0f} m"
+    f_t = problem.columns["f_t_n"]
+    lo, hi = problem.columns["em_bounds_n"]
+    v_fast = np.maximum(v[:-1], v[1:])
+    supply = vehicle.wheel_power_max_w / np.where(v_fast > 0, v_fast, np.inf)
+    over = np.flatnonzero(f_t > np.minimum(hi, np.where(v_fast > 0, supply, np.inf)) * (1 + 1e-9))
+    if over.size:
+        k = over[0]
+        if f_t[k] > hi[k]:
+            what = "EM torque" if hi[k] >= vehicle.em_force_max_n else "EM power"
+        else:
+            what = "EGU + battery power"
+        return (f"{what} limit: the profile demands {f_t[k] / 1e3:.1f} kN at the wheels at {s[k]:.0f} m, "
+                f"the vehicle can give {min(hi[k], supply[k]) / 1e3:.1f} kN")
+    return ""
+
+
+def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray) -> Evaluation:
+    """Drive node speeds ``v_mps`` exactly with the fuel-optimal power split."""
+    start = time.perf_counter()
+    v = np.asarray(v_mps, dtype=float).copy()
+    if v.shape != (grid.n_nodes,):
+        raise ValueError(f"speed profile must have one value per node ({grid.n_nodes}), got shape {v.shape}")
+    problem = build_fixed_speed_problem(grid, vehicle, v)
+    reason = _local_reason(grid, vehicle, v, problem)
+    if reason:
+        return Evaluation(v_mps=v, drivable=False, reason=reason, solve_time_s=time.perf_counter() - start)
+    sol = solve_once(problem, "fixed-speed power split")
+    if not sol.solved:
+        return Evaluation(
+            v_mps=v, drivable=False, solve_time_s=time.perf_counter() - start,
+            reason="no power split keeps the battery inside its energy window with equal start and end charge",
+        )
+    col = problem.columns
+    f_m, f_g, f_b = (sol.x[col[name]] * KN for name in ("FM", "FG", "FB"))
+    e0 = float(sol.x[col["E"][0]]) * KJ
+    check = verify(grid, vehicle, v, f_m, f_g, f_b, e0)
+    battery = e0 - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b)])
+    return Evaluation(
+        v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b,
+        f_t_n=col["f_t_n"], battery_j=battery, verification=check, solve_time_s=time.perf_counter() - start,
+    )

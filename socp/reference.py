@@ -1,0 +1,110 @@
+"""Minimum-time profiles and the automatic initial reference speed.
+
+The minimum time of an interval uses the vehicle's exact traction limit (EM torque, EM
+power, EGU plus the best battery power, less its loss) and unlimited friction brakes; it
+ignores the battery energy window, so it is a lower bound on what any profile can do.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from assemble.kernels import max_acceleration_pass
+from model import Grid, Vehicle
+from model.physics import drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+
+from .errors import ScheduleError
+
+# Decelerations tried for the shape of the reference before a stop (m/s^2); the first one
+# that still meets the budget is used. A gentle stop gives tangents near the optimum.
+REFERENCE_DECELERATIONS_MPS2 = (0.8, 1.5, np.inf)
+
+
+def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
+    """Driving time of each interval along node speeds ``v`` (inf where it cannot move)."""
+    dt = segment_times_s(grid, v)
+    dt = np.where(np.isfinite(dt) & (dt >= 0), dt, np.inf)
+    return np.bincount(grid.interval, weights=dt, minlength=grid.n_intervals)
+
+
+def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray) -> np.ndarray:
+    """Max-acceleration kinetic energy profile under ``z_cap``; -1 where it cannot move."""
+    return max_acceleration_pass(
+        np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, road_force_n(vehicle, grid), grid.is_stop,
+        0.5 * vehicle.effective_mass_kg, drag_coefficient_n_per_m2s2(vehicle),
+        vehicle.em_force_max_n, vehicle.wheel_power_max_w,
+    )
+
+
+def _speeds(z: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.maximum(z, 0.0)), z < 0
+
+
+def minimum_time_profile(grid: Grid, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
+    """(node speeds of the fastest profile, minimum time per interval; inf if impossible)."""
+    z = fastest_z(grid, vehicle, grid.v_max_mps**2)
+    v, stalled = _speeds(z)
+    times = interval_times_s(grid, v)
+    stalled_seg = stalled[1:] | stalled[:-1]
+    for j in np.unique(grid.interval[stalled_seg]):
+        times[j] = np.inf
+    return v, times
+
+
+def _decel_cap(grid: Grid, decel: float) -> np.ndarray:
+    """z_k <= z_stop + 2 a (s_stop - s_k): a constant-deceleration approach to every stop."""
+    if not np.isfinite(decel):
+        return np.full(grid.n_nodes, np.inf)
+    cap = np.where(grid.is_stop, 0.0, np.inf) + 2 * decel * grid.s_m
+    return np.minimum.accumulate(cap[::-1])[::-1] - 2 * decel * grid.s_m
+
+
+def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
+    """Raise :class:`ScheduleError` naming every interval whose budget is too short.
+
+    Returns the minimum time per interval."""
+    _, t_min = minimum_time_profile(grid, vehicle)
+    bad = np.flatnonzero(grid.budget_s < t_min)
+    if bad.size:
+        stops = grid.route.stop_positions_m
+        info = [
+            {"interval": int(j), "from_m": float(stops[j]), "to_m": float(stops[j + 1]),
+             "budget_s": float(grid.budget_s[j]), "min_time_s": float(t_min[j])}
+            for j in bad
+        ]
+        parts = []
+        for d in info[:5]:
+            what = (f"the vehicle cannot climb it (grade too steep for its traction)" if not np.isfinite(d["min_time_s"])
+                    else f"the minimum achievable time is {d['min_time_s']:.1f} s")
+            parts.append(f"interval {d['interval']} ({d['from_m']:g} m -> {d['to_m']:g} m): budget {d['budget_s']:g} s, {what}")
+        more = f" (and {len(info) - 5} more)" if len(info) > 5 else ""
+        raise ScheduleError("time budget infeasible: " + "; ".join(parts) + more, info)
+    return t_min
+
+
+def initial_reference(grid: Grid, vehicle: Vehicle, bisection_steps: int = 40) -> np.ndarray:
+    """A drivable node-speed profile that meets every budget: accelerate at the traction
+    limit up to a cruise cap, brake gently before stops; the cap of each interval is the
+    lowest that meets its budget (bisection, all intervals at once)."""
+    check_schedule(grid, vehicle)
+    j_node = np.concatenate([grid.interval, [grid.n_intervals - 1]])
+    vmax2 = grid.v_max_mps**2
+    chosen = np.full(grid.n_intervals, -1)
+    for i, decel in enumerate(REFERENCE_DECELERATIONS_MPS2):
+        cap = np.minimum(vmax2, _decel_cap(grid, decel))
+        v_fast, _ = _speeds(fastest_z(grid, vehicle, cap))
+        ok = (interval_times_s(grid, v_fast) <= grid.budget_s) & (chosen < 0)
+        chosen[ok] = i
+    chosen[chosen < 0] = len(REFERENCE_DECELERATIONS_MPS2) - 1  # unlimited braking: t_min <= budget
+    decel_cap = np.stack([_decel_cap(grid, d) for d in REFERENCE_DECELERATIONS_MPS2])
+    base_cap = np.minimum(vmax2, decel_cap[chosen[j_node], np.arange(grid.n_nodes)])
+    lo = np.zeros(grid.n_intervals)
+    hi = np.full(grid.n_intervals, float(np.max(grid.v_max_mps)))
+    for _ in range(bisection_steps):
+        mid = 0.5 * (lo + hi)
+        v, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, mid[j_node] ** 2)))
+        fast_enough = interval_times_s(grid, v) <= grid.budget_s
+        hi = np.where(fast_enough, mid, hi)
+        lo = np.where(fast_enough, lo, mid)
+    v_ref, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, hi[j_node] ** 2)))
+    return v_ref

@@ -1,0 +1,161 @@
+"""The result of a solve: the filtered profile, its figures, history and verification."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model import Grid, Vehicle
+from model.physics import segment_times_s
+from model.vehicle import KWH_J
+
+from .evaluate import Evaluation, figures
+
+
+@dataclass
+class Iteration:
+    iteration: int
+    delta_mps: float  # eq. (25): sum |v_r - v*| ds / s_f
+    objective_mj: float  # fuel of the convex problem (model, at the reference)
+    status: str
+    ipm_iterations: int
+    solve_time_s: float  # Clarabel solve()
+    update_time_s: float  # re-linearisation and in-place solver update before this solve
+
+
+@dataclass
+class Result:
+    """Filtered driving cycle. SI arrays on the node grid; figures in ``summary()``."""
+
+    grid: Grid = field(repr=False)
+    vehicle: Vehicle = field(repr=False)
+    optimum: Evaluation = field(repr=False)
+    reference: Evaluation = field(repr=False)
+    converged: bool
+    history: list[Iteration]
+    status: str  # "optimal", "not converged", "not verified"
+    assembly_time_s: float
+    solve_time_s: float  # wall time of the whole optimisation: assembly, SCP, verification
+    eps_mps: float
+    max_iterations: int
+
+    @property
+    def iterations(self) -> int:
+        return len(self.history)
+
+    @property
+    def verified(self) -> bool:
+        ev = self.optimum
+        return ev.drivable and ev.verification is not None and ev.verification.ok
+
+    @property
+    def ok(self) -> bool:
+        """Converged and verified: the only state reported as a success."""
+        return self.converged and self.verified
+
+    # -- profile on the node grid
+    @property
+    def distance_m(self) -> np.ndarray:
+        return self.grid.s_m + self.grid.route.stop_positions_m[0]
+
+    @property
+    def speed_mps(self) -> np.ndarray:
+        return self.optimum.v_mps
+
+    def arrival_times_s(self) -> np.ndarray:
+        """Time at each node (arrival; dwell at a stop is added after it)."""
+        return node_times_s(self.grid, self.optimum.v_mps)
+
+    def summary(self) -> dict:
+        out = {
+            "route": self.grid.route.name,
+            "status": self.status,
+            "converged": self.converged,
+            "iterations": self.iterations,
+            "verified": self.verified,
+        }
+        fig = figures(self.grid, self.vehicle, self.optimum)
+        out["max_violation"] = fig.pop("max_violation", None)
+        fig.pop("verified", None)
+        out.update(fig)
+        out.update(
+            stop_arrival_times_s=self.arrival_times_s()[self.grid.stop_nodes].tolist(),
+            nodes=self.grid.n_nodes,
+            ds_m=float(np.mean(self.grid.ds_m)),
+            solve_time_s=self.solve_time_s,
+            assembly_time_s=self.assembly_time_s,
+            clarabel_time_s=float(sum(it.solve_time_s for it in self.history)),
+            update_time_s=float(sum(it.update_time_s for it in self.history)),
+            eps_mps=self.eps_mps,
+            history=[it.__dict__ for it in self.history],
+            verification=[
+                {"check": c.name, "violation": c.violation, "unit": c.unit, "tolerance": c.tolerance,
+                 "ok": c.ok, "where_m": c.where_m}
+                for c in (self.optimum.verification.checks if self.optimum.verification else [])
+            ],
+            reference=figures(self.grid, self.vehicle, self.reference),
+        )
+        return out
+
+    def profile_table(self) -> dict[str, np.ndarray]:
+        """Columns of the node-grid CSV. Segment quantities (powers averaged over the
+        segment, torques) sit on the row of the node where the segment starts; the last
+        row has none (NaN)."""
+        g, veh, ev = self.grid, self.vehicle, self.optimum
+        v = ev.v_mps
+        dt = segment_times_s(g, v)
+        ratio = veh.wheel_radius_m / veh.final_gear_ratio
+
+        def seg(values):
+            return np.append(values, np.nan)
+
+        cols = {
+            "distance_m": self.distance_m,
+            "time_s": self.arrival_times_s(),
+            "speed_kmh": v * 3.6,
+            "speed_limit_kmh": g.v_max_mps * 3.6,
+            "stop": g.is_stop.astype(int),
+        }
+        if ev.drivable:
+            cols.update(
+                battery_energy_kwh=ev.battery_j / KWH_J,
+                egu_power_kw=seg(ev.f_g_n * g.ds_m / dt / 1e3),
+                battery_power_kw=seg(ev.f_b_n * g.ds_m / dt / 1e3),
+                em_torque_nm=seg(ev.f_m_n * ratio),
+                brake_torque_nm=seg((ev.f_m_n - ev.f_t_n) * ratio),
+            )
+        return cols
+
+
+def node_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
+    """Arrival time at every node, dwell at earlier stops included."""
+    dt = segment_times_s(grid, v)
+    dwell_after = np.zeros(grid.n_nodes)
+    dwell_after[grid.stop_nodes] = grid.dwell_s
+    t = np.zeros(grid.n_nodes)
+    t[1:] = np.cumsum(dt + dwell_after[:-1])
+    return t
+
+
+def time_cycle(grid: Grid, v: np.ndarray, step_s: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """The profile as a time-domain cycle ``(time_s, speed_mps)`` sampled every ``step_s``.
+
+    Between nodes the acceleration is constant, so speed is linear in time and linear
+    interpolation is exact; at every stop the speed stays 0 for its dwell time.
+    """
+    t_arr = node_times_s(grid, v)
+    dwell = np.zeros(grid.n_nodes)
+    dwell[grid.stop_nodes] = grid.dwell_s
+    t_dep = t_arr + dwell
+    has_dwell = dwell > 0
+    # points: arrival at every node, plus departure after a dwell
+    times = np.concatenate([t_arr, t_dep[has_dwell]])
+    speeds = np.concatenate([v, v[has_dwell]])
+    order = np.argsort(times, kind="stable")
+    times, speeds = times[order], speeds[order]
+    t_end = times[-1]
+    grid_t = np.arange(0.0, np.floor(t_end / step_s) * step_s + step_s / 2, step_s)
+    if grid_t[-1] < t_end - 1e-9:
+        grid_t = np.append(grid_t, grid_t[-1] + step_s)  # last sample at rest after arrival
+    return grid_t, np.interp(grid_t, times, speeds, right=0.0)

@@ -1,0 +1,132 @@
+"""Sequential convex programming (paper Sec. V) with one persistent Clarabel solver.
+
+Choose a reference v_r; solve the convex problem linearised at v_r; set v_r = v*; repeat
+until ``sum |v_r - v*| ds / s_f <= eps`` (eq. (25)) or ``max_iterations``. Between
+iterations only values change (tangent limits, loss and fuel coefficients): a numba kernel
+rewrites them in the CSC arrays and the solver is updated in place, never rebuilt.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from assemble import KN, build_scp_problem, relinearise
+from model import Grid, Vehicle
+
+from .conic import ConicSolver
+from .errors import InfeasibleError, SolverError
+from .evaluate import Evaluation, evaluate_profile
+from .reference import check_schedule, initial_reference
+from .result import Iteration, Result
+from .verify import verify
+
+DEFAULT_EPS_MPS = 1e-3
+DEFAULT_MAX_ITERATIONS = 20
+
+
+def node_weights(grid: Grid) -> np.ndarray:
+    """Trapezoidal distance weights of the nodes (sum = route length)."""
+    w = np.zeros(grid.n_nodes)
+    w[:-1] += 0.5 * grid.ds_m
+    w[1:] += 0.5 * grid.ds_m
+    return w
+
+
+class ScpSolver:
+    """Assemble once, then iterate: the lower layer for callers in sizing loops.
+
+    >>> solver = ScpSolver(grid, vehicle)          # assembles at the initial reference
+    >>> result = solver.run()                       # SCP to eq. (25), exact verification
+    """
+
+    def __init__(self, grid: Grid, vehicle: Vehicle, v_ref: np.ndarray | None = None,
+                 use_numba: bool = True, **clarabel_settings):
+        start = time.perf_counter()
+        self.grid, self.vehicle, self.use_numba = grid, vehicle, use_numba
+        check_schedule(grid, vehicle)
+        self.v_initial = initial_reference(grid, vehicle) if v_ref is None else self._checked(v_ref)
+        self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)
+        self.solver = ConicSolver(self.problem, **clarabel_settings)
+        self.v_ref = self.v_initial.copy()
+        self.assembly_time_s = time.perf_counter() - start
+        self._weights = node_weights(grid)
+
+    def _checked(self, v_ref) -> np.ndarray:
+        v = np.asarray(v_ref, dtype=float)
+        if v.shape != (self.grid.n_nodes,):
+            raise ValueError(f"reference speed must have one value per node ({self.grid.n_nodes}), got shape {v.shape}")
+        if not np.all(np.isfinite(v)) or np.any(v < 0):
+            raise ValueError("reference speed must be finite and >= 0 at every node")
+        return v
+
+    def set_reference(self, v_ref: np.ndarray) -> float:
+        """Re-linearise at ``v_ref`` and update the solver in place; returns the time taken."""
+        start = time.perf_counter()
+        self.v_ref = self._checked(v_ref)
+        relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
+        self.solver.update()
+        return time.perf_counter() - start
+
+    def solve_convex(self):
+        """One convex solve at the current reference; returns (solution, node speeds)."""
+        sol = self.solver.solve()
+        if not sol.solved:
+            return sol, None
+        z = np.zeros(self.grid.n_nodes)
+        col = self.problem.columns
+        z[col["free_nodes"]] = sol.x[col["z"]]
+        return sol, np.sqrt(np.maximum(z, 0.0))
+
+    def _iterate_forces(self, sol, v):
+        col = self.problem.columns
+        f_m, f_g, f_b = (sol.x[col[name]] * KN for name in ("FM", "FG", "FB"))
+        return verify(self.grid, self.vehicle, v, f_m, f_g, f_b, float(sol.x[col["E"][0]]) * 1e3), (f_m, f_g, f_b)
+
+    def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
+        if not eps_mps > 0:
+            raise ValueError(f"eps must be > 0 m/s, got {eps_mps!r}")
+        if int(max_iterations) < 1:
+            raise ValueError(f"max_iterations must be >= 1, got {max_iterations!r}")
+        start = time.perf_counter()
+        history: list[Iteration] = []
+        converged = False
+        update_s = 0.0
+        sol = v = None
+        for it in range(1, int(max_iterations) + 1):
+            if it > 1:
+                update_s = self.set_reference(v)
+            sol, v_new = self.solve_convex()
+            if v_new is None:
+                self._fail(sol, it, history)
+            delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
+            history.append(Iteration(it, delta, sol.objective / 1e3, sol.status, sol.ipm_iterations,
+                                     sol.solve_time_s, update_s))
+            v = v_new
+            if delta <= eps_mps:
+                converged = True
+                break
+        optimum = evaluate_profile(self.grid, self.vehicle, v)
+        if not optimum.drivable:
+            # keep the SCP's own power split so the failure is visible in the verification
+            check, (f_m, f_g, f_b) = self._iterate_forces(sol, v)
+            optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
+                                 f_b_n=f_b, verification=check)
+        reference = evaluate_profile(self.grid, self.vehicle, self.v_initial)
+        total = self.assembly_time_s + (time.perf_counter() - start)
+        status = "optimal" if converged and optimum.drivable and optimum.verification.ok else (
+            "not converged" if not converged else "not verified")
+        return Result(
+            grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference=reference, converged=converged,
+            history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,
+            eps_mps=eps_mps, max_iterations=int(max_iterations),
+        )
+
+    def _fail(self, sol, it: int, history) -> None:
+        if sol.status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+            where = "the first convex problem" if it == 1 else f"SCP iteration {it}"
+            ref = evaluate_profile(self.grid, self.vehicle, self.v_ref)
+            why = f"; the reference itself is not drivable: {ref.reason}" if not ref.drivable else ""
+            raise InfeasibleError(f"{where} is infeasible at this reference speed{why}")
+        raise SolverError(f"SCP iteration {it}: Clarabel stopped with status {sol.status}", sol.status)
