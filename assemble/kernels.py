@@ -65,13 +65,13 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
 
 
 @_jit
-def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_max):
+def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_max, accel_max):
     """Fastest kinetic-energy profile under the traction limit, capped by ``z_cap``.
 
     Units are SI (N, W, m). Per segment, the largest z_k+1 with
     ``mass_half (z_k+1 - z_k)/ds + drag (z_k + z_k+1)/2 + f_road <= min(f_max, p_max / v)``
     where v is the faster node of the segment; brakes are unlimited, so z may drop to the
-    cap at once. Stops restart from rest. Returns -1 at a node the vehicle cannot reach
+    cap at once; it accelerates at most at ``accel_max`` (m/s^2, inf for none). Stops restart from rest. Returns -1 at a node the vehicle cannot reach
     (it cannot move off, e.g. a grade too steep), and everything after it in the interval.
     """
     n = z_cap.size
@@ -104,6 +104,8 @@ def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_
                 else:
                     hi = mid
             z1 = lo
+        if z1 > z0 + 2.0 * accel_max * ds[k]:
+            z1 = z0 + 2.0 * accel_max * ds[k]
         if z1 > z_cap[k + 1]:
             z1 = z_cap[k + 1]
         if z1 <= 0.0:

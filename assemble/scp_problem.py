@@ -7,7 +7,7 @@ then per segment ``F_M, y, F_G, F_B, dt``.
 
 Rows: zero cone (battery dynamics), nonnegative cone (force balance with brakes
 F_M >= F_t, electric demand, EM torque limits, tangent power limits at both end nodes of
-every segment, F_G >= 0, battery window, speed limits, schedule), then second-order cones
+every segment, F_G >= 0, battery window, deceleration limit, speed limits, schedule), then second-order cones
 (battery loss; ``w^2 <= z``; ``dt (w_k + w_k+1) >= 2 ds``).
 
 Tangent power limits (valid for any reference, conservative): for a limit P on a force,
@@ -97,6 +97,12 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         t_power.append(np.full(seg.size, power_w / 1e3))
         t_row.append(r)
 
+    rows["deceleration"] = (t.n_rows, 0)
+    if np.isfinite(vehicle.decel_max_mps2):  # z_k - z_k+1 <= 2 a ds
+        r = t.rows(2 * vehicle.decel_max_mps2 * grid.ds_m) + k
+        t.add(r, zc[k], 1.0)
+        t.add(r, zc[k + 1], -1.0)
+        rows["deceleration"] = (r[0], n_seg)
     free = col["free_nodes"]
     rows["speed_max"] = (t.n_rows, free.size)
     r = t.rows(grid.v_max_mps[free] ** 2) + np.arange(free.size)

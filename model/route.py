@@ -6,12 +6,12 @@ Distances in metres, speeds in m/s inside (km/h in files), grades in percent, ti
 from __future__ import annotations
 
 import difflib
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ._toml import tomllib
 from .errors import InputError
 
 KMH = 1 / 3.6

@@ -10,10 +10,10 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
+from ._toml import tomllib
 from .errors import InputError
 
 KWH_J = 3.6e6
@@ -48,18 +48,21 @@ class Vehicle:
     air_density_kgm3: float = 1.18  # assumed
     gravity_mps2: float = 9.81  # assumed
     fuel_heating_value_j_per_l: float = 35.8e6  # diesel, assumed
+    # Passenger-comfort limit on service braking (not in the paper, assumed): without it the
+    # brakes are unbounded and a tight schedule is met by emergency stops. inf removes it.
+    decel_max_mps2: float = 1.5
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"vehicle: {f.name} must be a number, got {value!r}")
-            if not math.isfinite(value):
+            if not math.isfinite(value) and not (f.name == "decel_max_mps2" and value == math.inf):
                 raise InputError(f"vehicle: {f.name} must be finite, got {value!r}")
         positive = (
             "mass_kg frontal_area_m2 drag_coefficient wheel_radius_m final_gear_ratio "
             "battery_power_max_w battery_voltage_v egu_power_max_w em_torque_max_nm "
-            "em_power_max_w fuel_a1 air_density_kgm3 gravity_mps2 fuel_heating_value_j_per_l"
+            "em_power_max_w fuel_a1 decel_max_mps2 air_density_kgm3 gravity_mps2 fuel_heating_value_j_per_l"
         ).split()
         for name in positive:
             if getattr(self, name) <= 0:

@@ -79,6 +79,11 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     if bad_speed.size:
         k = bad_speed[0]
         return f"speed {v[k] * 3.6:.1f} km/h above the limit {grid.v_max_mps[k] * 3.6:.1f} km/h at {s[k]:.0f} m"
+    decel = (v[:-1] ** 2 - v[1:] ** 2) / (2 * grid.ds_m)
+    hard = np.flatnonzero(decel > vehicle.decel_max_mps2 * (1 + 1e-9))
+    if hard.size:
+        k = hard[0]
+        return f"deceleration {decel[k]:.2f} m/s^2 above the limit {vehicle.decel_max_mps2:g} m/s^2 at {s[k]:.0f} m"
     f_t = problem.columns["f_t_n"]
     lo, hi = problem.columns["em_bounds_n"]
     v_fast = np.maximum(v[:-1], v[1:])

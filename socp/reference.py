@@ -1,7 +1,7 @@
 """Minimum-time profiles and the automatic initial reference speed.
 
 The minimum time of an interval uses the vehicle's exact traction limit (EM torque, EM
-power, EGU plus the best battery power, less its loss) and unlimited friction brakes; it
+power, EGU plus the best battery power, less its loss) and its deceleration limit; it
 ignores the battery energy window, so it is a lower bound on what any profile can do.
 """
 
@@ -15,9 +15,10 @@ from model.physics import drag_coefficient_n_per_m2s2, road_force_n, segment_tim
 
 from .errors import ScheduleError
 
-# Decelerations tried for the shape of the reference before a stop (m/s^2); the first one
-# that still meets the budget is used. A gentle stop gives tangents near the optimum.
-REFERENCE_DECELERATIONS_MPS2 = (0.8, 1.5, np.inf)
+# Driving styles tried for the reference, (acceleration, deceleration) in m/s^2, gentlest
+# first; the first that still meets an interval's budget is used there. A gentle driver,
+# like the recorded runs of the paper, gives tangents near the optimum.
+REFERENCE_STYLES_MPS2 = ((0.7, 0.8), (1.0, 1.2), (np.inf, np.inf))
 
 
 def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
@@ -27,12 +28,12 @@ def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
     return np.bincount(grid.interval, weights=dt, minlength=grid.n_intervals)
 
 
-def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray) -> np.ndarray:
+def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float = np.inf) -> np.ndarray:
     """Max-acceleration kinetic energy profile under ``z_cap``; -1 where it cannot move."""
     return max_acceleration_pass(
         np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, road_force_n(vehicle, grid), grid.is_stop,
         0.5 * vehicle.effective_mass_kg, drag_coefficient_n_per_m2s2(vehicle),
-        vehicle.em_force_max_n, vehicle.wheel_power_max_w,
+        vehicle.em_force_max_n, vehicle.wheel_power_max_w, float(accel_max),
     )
 
 
@@ -42,7 +43,7 @@ def _speeds(z: np.ndarray) -> np.ndarray:
 
 def minimum_time_profile(grid: Grid, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
     """(node speeds of the fastest profile, minimum time per interval; inf if impossible)."""
-    z = fastest_z(grid, vehicle, grid.v_max_mps**2)
+    z = fastest_z(grid, vehicle, _decel_cap(grid, vehicle.decel_max_mps2, grid.v_max_mps**2))
     v, stalled = _speeds(z)
     times = interval_times_s(grid, v)
     stalled_seg = stalled[1:] | stalled[:-1]
@@ -51,11 +52,12 @@ def minimum_time_profile(grid: Grid, vehicle: Vehicle) -> tuple[np.ndarray, np.n
     return v, times
 
 
-def _decel_cap(grid: Grid, decel: float) -> np.ndarray:
-    """z_k <= z_stop + 2 a (s_stop - s_k): a constant-deceleration approach to every stop."""
+def _decel_cap(grid: Grid, decel: float, z_max: np.ndarray) -> np.ndarray:
+    """Largest z_k from which every later cap z_max_j is reached braking at ``decel``:
+    min over j >= k of z_max_j + 2 a (s_j - s_k)."""
     if not np.isfinite(decel):
-        return np.full(grid.n_nodes, np.inf)
-    cap = np.where(grid.is_stop, 0.0, np.inf) + 2 * decel * grid.s_m
+        return z_max.copy()
+    cap = z_max + 2 * decel * grid.s_m
     return np.minimum.accumulate(cap[::-1])[::-1] - 2 * decel * grid.s_m
 
 
@@ -84,27 +86,33 @@ def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
 
 def initial_reference(grid: Grid, vehicle: Vehicle, bisection_steps: int = 40) -> np.ndarray:
     """A drivable node-speed profile that meets every budget: accelerate at the traction
-    limit up to a cruise cap, brake gently before stops; the cap of each interval is the
+    limit up to a cruise cap, brake gently before stops and speed-limit drops; the cap of each interval is the
     lowest that meets its budget (bisection, all intervals at once)."""
     check_schedule(grid, vehicle)
     j_node = np.concatenate([grid.interval, [grid.n_intervals - 1]])
     vmax2 = grid.v_max_mps**2
+    styles = [(a, min(d, vehicle.decel_max_mps2)) for a, d in REFERENCE_STYLES_MPS2]
+    caps = np.stack([_decel_cap(grid, d, vmax2) for _, d in styles])
     chosen = np.full(grid.n_intervals, -1)
-    for i, decel in enumerate(REFERENCE_DECELERATIONS_MPS2):
-        cap = np.minimum(vmax2, _decel_cap(grid, decel))
-        v_fast, _ = _speeds(fastest_z(grid, vehicle, cap))
+    for i, (accel, _) in enumerate(styles):
+        v_fast, _ = _speeds(fastest_z(grid, vehicle, caps[i], accel))
         ok = (interval_times_s(grid, v_fast) <= grid.budget_s) & (chosen < 0)
         chosen[ok] = i
-    chosen[chosen < 0] = len(REFERENCE_DECELERATIONS_MPS2) - 1  # unlimited braking: t_min <= budget
-    decel_cap = np.stack([_decel_cap(grid, d) for d in REFERENCE_DECELERATIONS_MPS2])
-    base_cap = np.minimum(vmax2, decel_cap[chosen[j_node], np.arange(grid.n_nodes)])
+    chosen[chosen < 0] = len(styles) - 1  # the vehicle's own limits: t_min <= budget was checked
+    node_style = chosen[j_node]
+    base_cap = caps[node_style, np.arange(grid.n_nodes)]
+    def drive(cruise):
+        v = np.zeros(grid.n_nodes)
+        for i, (a, _) in enumerate(styles):  # one pass per style, each kept on its intervals
+            vi, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, cruise[j_node] ** 2), a))
+            v = np.where(node_style == i, vi, v)
+        return v
+
     lo = np.zeros(grid.n_intervals)
     hi = np.full(grid.n_intervals, float(np.max(grid.v_max_mps)))
     for _ in range(bisection_steps):
         mid = 0.5 * (lo + hi)
-        v, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, mid[j_node] ** 2)))
-        fast_enough = interval_times_s(grid, v) <= grid.budget_s
+        fast_enough = interval_times_s(grid, drive(mid)) <= grid.budget_s
         hi = np.where(fast_enough, mid, hi)
         lo = np.where(fast_enough, lo, mid)
-    v_ref, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, hi[j_node] ** 2)))
-    return v_ref
+    return drive(hi)

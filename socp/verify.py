@@ -89,6 +89,9 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     add("speed limit", (v - grid.v_max_mps)[moving], "m/s", vmax_scale, s_node[moving])
     add("minimum speed", (grid.v_min_mps - v)[moving], "m/s", vmax_scale, s_node[moving])
 
+    if np.isfinite(veh.decel_max_mps2):
+        decel = (v[:-1] ** 2 - v[1:] ** 2) / (2 * grid.ds_m)
+        add("deceleration limit", decel - veh.decel_max_mps2, "m/s^2", veh.decel_max_mps2, s_seg)
     f_t = traction_force_n(veh, grid, v * v)
     f_scale = veh.em_force_max_n
     add("brake force >= 0 (F_M >= F_t)", f_t - f_m, "N", f_scale, s_seg)

@@ -1,0 +1,68 @@
+"""A figure like the paper's Fig. 3: speed over distance (v_max shaded, reference
+dash-dotted, optimum solid), then battery energy and the power split."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from model.vehicle import KWH_J
+
+from .result import Result
+
+
+def plot_result(result: Result, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s_km = result.distance_m / 1e3
+    g = result.grid
+    fig, axes = plt.subplots(3, 1, figsize=(12, 8.5), sharex=True, gridspec_kw={"height_ratios": [2.2, 1, 1.3]})
+    ax = axes[0]
+    vmax = np.where(g.is_stop, np.nan, g.v_max_mps * 3.6)
+    ax.fill_between(s_km, 0, vmax, step=None, color="0.88", label="speed limit $v_{max}$")
+    ax.plot(s_km, result.reference.v_mps * 3.6, "-.", color="tab:gray", lw=1.2, label="initial reference")
+    ax.plot(s_km, result.speed_mps * 3.6, "-", color="tab:blue", lw=1.6, label="optimum (filtered)")
+    ax.plot(s_km[g.stop_nodes], np.zeros(g.stop_nodes.size), "v", color="k", ms=5, label="stops")
+    ax.set_ylabel("speed (km/h)")
+    ax.set_ylim(0, np.nanmax(vmax) * 1.08)
+    summary = result.summary()
+    ref_fuel = summary["reference"].get("fuel_mj")
+    title = f"{g.route.name}: fuel {summary.get('fuel_mj', float('nan')):.1f} MJ"
+    if ref_fuel:
+        title += f" (reference {ref_fuel:.1f} MJ)"
+    title += f", {summary['iterations']} SCP iterations, " + ("verified" if result.verified else "NOT verified")
+    ax.set_title(title)
+    ax.legend(loc="upper right", ncol=4, fontsize=8)
+    ev = result.optimum
+    if ev.drivable:
+        axes[1].plot(s_km, ev.battery_j / KWH_J, color="tab:green")
+        axes[1].axhline(result.vehicle.battery_energy_min_j / KWH_J, color="k", ls=":", lw=0.8)
+        axes[1].axhline(result.vehicle.battery_energy_max_j / KWH_J, color="k", ls=":", lw=0.8)
+        s_mid = 0.5 * (s_km[:-1] + s_km[1:])
+        dt = 2 * g.ds_m / (ev.v_mps[:-1] + ev.v_mps[1:])
+        for force, label, color in ((ev.f_g_n, "EGU", "tab:red"), (ev.f_b_n, "battery", "tab:green"),
+                                    (ev.f_m_n, "EM (wheel)", "tab:blue"), (ev.f_m_n - ev.f_t_n, "brakes", "k")):
+            sign = -1 if label == "brakes" else 1
+            axes[2].plot(s_mid, sign * force * g.ds_m / dt / 1e3, lw=0.9, label=label, color=color)
+        axes[2].legend(loc="upper right", ncol=4, fontsize=8)
+    axes[1].set_ylabel("battery (kWh)")
+    axes[2].set_ylabel("mean power (kW)")
+    axes[2].set_xlabel("distance (km)")
+    for a in axes:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    from .report import atomic_path
+
+    fd, tmp = atomic_path(Path(path), suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+        plt.close(fig)
