@@ -1,0 +1,106 @@
+"""The assembled matrices against the physics, the update map against fresh assembly."""
+
+import numpy as np
+import pytest
+from conftest import TOL
+
+from assemble import KJ, KN, build_scp_problem, relinearise
+from assemble.kernels import update_numba, update_numpy
+from model.physics import distance_mean_speed, segment_times_s, traction_force_n
+from socp.reference import initial_reference
+
+
+def _hand_point(grid, vehicle, prob, v):
+    """A point built from the physics: v given, F_M = F_t, some battery use, exact times."""
+    col = prob.columns
+    n = grid.n_segments
+    x = np.zeros(prob.n)
+    z = v * v
+    x[col["z"]] = z[col["free_nodes"]]
+    x[col["w"]] = v[col["free_nodes"]]
+    f_t = traction_force_n(vehicle, grid, z)
+    f_b = 0.3 * f_t - 500.0 * np.cos(np.arange(n))  # arbitrary battery force (N)
+    f_b -= np.sum(f_b * grid.ds_m) / grid.length_m  # balanced: E_B(end) = E_B(0)
+    e = 2.0e6 - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b)])
+    eta = vehicle.em_efficiency
+    y = np.maximum(eta * f_t, f_t / eta)
+    x[col["FM"]], x[col["Y"]], x[col["FB"]] = f_t / KN, y / KN, f_b / KN
+    x[col["FG"]] = np.maximum(y - f_b, 0) / KN
+    x[col["E"]] = e[:-1] / KJ
+    x[col["dt"]] = segment_times_s(grid, v)
+    return x, f_t, f_b, e
+
+
+def test_matrices_reproduce_the_physics(short_grid, vehicle):
+    g = short_grid
+    v = initial_reference(g, vehicle)
+    prob = build_scp_problem(g, vehicle, v)
+    x, f_t, f_b, e = _hand_point(g, vehicle, prob, v)
+    slack = prob.b - prob.A @ x
+    tol = TOL["physics_residual"]
+    first, count = prob.rows["battery"]
+    assert np.abs(slack[first:first + count]).max() < tol * 1e3  # kJ
+    first, count = prob.rows["force_balance"]
+    assert np.abs(slack[first:first + count]).max() < tol * 1e3  # F_M - F_t = 0 (kN)
+    # with F_M = F_t + 1 kN, the force-balance slack is 1 kN: it is the brake force
+    x2 = x.copy()
+    x2[prob.columns["FM"]] += 1.0
+    s2 = prob.b - prob.A @ x2
+    assert np.allclose(s2[first:first + count], 1.0, atol=1e-9)
+    # time cones: exact dt and w = v put every cone on its boundary (4 dt W = 8 ds)
+    first, count = prob.rows["time_cone"]
+    c = slack[first:first + count].reshape(-1, 3)
+    assert np.allclose(c[:, 0] ** 2 - c[:, 1] ** 2, c[:, 2] ** 2, rtol=1e-9)
+    assert np.allclose(c[:, 2] ** 2, 8 * g.ds_m)
+    # speed cones: w = sqrt(z) on the boundary
+    first, count = prob.rows["speed_cone"]
+    c = slack[first:first + count].reshape(-1, 3)
+    assert np.allclose(c[:, 0] ** 2 - c[:, 1] ** 2 - c[:, 2] ** 2, 0.0, atol=1e-7)
+    # at v_ref = v the tangent limits equal the exact limits: the EGU row reads P_Gmax / v
+    first, count = prob.rows["power_limits"]
+    fg_rows = slice(first + 2 * count // 5, first + 3 * count // 5)
+    rhs = prob.b[fg_rows] - (prob.A @ np.where(np.isin(np.arange(prob.n), prob.columns["z"]), x, 0))[fg_rows]
+    node = prob.update.t_node[2 * count // 5: 3 * count // 5]
+    assert np.allclose(rhs, vehicle.egu_power_max_w / np.maximum(v[node], 1.0) / KN, rtol=1e-9)
+    # objective at the point equals the fuel of the exact model when v_ref = v
+    fuel_kj = 0.5 * x @ (prob.P @ x) + prob.q @ x
+    f_g = x[prob.columns["FG"]] * KN
+    exact = np.sum(vehicle.fuel_a0_w * segment_times_s(g, v) + vehicle.fuel_a1 * f_g * g.ds_m
+                   + vehicle.fuel_a2_per_w * f_g**2 * g.ds_m * distance_mean_speed(v))
+    assert fuel_kj * KJ == pytest.approx(exact, rel=1e-9)
+
+
+def test_cone_order_and_sizes(short_grid, vehicle):
+    prob = build_scp_problem(short_grid, vehicle, initial_reference(short_grid, vehicle))
+    assert prob.n_zero + prob.n_nonneg + 3 * prob.n_soc == prob.m
+    assert prob.rows["battery"] == (0, short_grid.n_segments)
+    assert prob.rows["loss_cone"][0] == prob.n_zero + prob.n_nonneg
+    P = prob.P.tocoo()
+    assert np.all(P.row <= P.col)  # upper triangular
+    assert prob.A.has_sorted_indices
+
+
+def test_numba_kernel_equals_numpy_twin(short_grid, vehicle):
+    prob = build_scp_problem(short_grid, vehicle, initial_reference(short_grid, vehicle))
+    rng = np.random.default_rng(7)
+    v = rng.uniform(0, 20, short_grid.n_nodes)
+    v[short_grid.is_stop] = 0.0
+    v[3] = 0.2  # below the floor
+    outs = []
+    for kernel in (update_numba, update_numpy):
+        a, b, p = prob.A.data.copy(), prob.b.copy(), prob.P.data.copy()
+        kernel(prob.update, v, a, b, p)
+        outs.append((a, b, p))
+    for x, y in zip(*outs):
+        np.testing.assert_allclose(x, y, rtol=TOL["kernel_twin"], atol=0)
+    assert not np.allclose(outs[0][0], prob.A.data)  # it did change something
+
+
+def test_relinearise_equals_fresh_assembly(short_grid, vehicle):
+    v0 = initial_reference(short_grid, vehicle)
+    v1 = v0 * 0.9 + 0.5 * ~short_grid.is_stop
+    prob = build_scp_problem(short_grid, vehicle, v0)
+    relinearise(prob, v1)
+    fresh = build_scp_problem(short_grid, vehicle, v1)
+    assert (prob.A != fresh.A).nnz == 0 and np.array_equal(prob.b, fresh.b) and (prob.P != fresh.P).nnz == 0
+    assert np.array_equal(prob.A.indices, fresh.A.indices) and np.array_equal(prob.A.indptr, fresh.A.indptr)

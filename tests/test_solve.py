@@ -1,0 +1,130 @@
+"""Solving: independent formulation, in-place update, the built-in line's claims."""
+
+import json
+
+import numpy as np
+import pytest
+from conftest import TOL, rel
+
+import socp
+from assemble import build_scp_problem
+from model import Vehicle, make_grid, route_from_mapping
+from socp.conic import ConicSolver
+from socp.reference import initial_reference, minimum_time_profile
+from socp.scp import ScpSolver
+
+cvxpy_model = pytest.importorskip("cvxpy_model")
+
+
+def test_same_optimum_as_independent_cvxpy_formulation(short_grid, vehicle):
+    v_ref = initial_reference(short_grid, vehicle)
+    ours = ConicSolver(build_scp_problem(short_grid, vehicle, v_ref)).solve()
+    assert ours.solved
+    theirs, v_cvx = cvxpy_model.solve(short_grid, vehicle, v_ref)
+    assert rel(ours.objective, theirs) < TOL["fuel_vs_cvxpy"]
+
+
+def test_same_scp_result_as_cvxpy_loop(short_route, short_grid, vehicle):
+    result = socp.solve(short_route, vehicle, ds=10.0)
+    assert result.ok
+    obj, v, its = cvxpy_model.scp(short_grid, vehicle, initial_reference(short_grid, vehicle))
+    assert rel(result.history[-1].objective_mj * 1e3, obj) < TOL["fuel_vs_cvxpy"]
+    assert np.max(np.abs(v - result.speed_mps)) < 0.05  # same profile (m/s)
+
+
+def test_update_then_solve_equals_fresh_solve(short_grid, vehicle):
+    v0 = initial_reference(short_grid, vehicle)
+    solver = ScpSolver(short_grid, vehicle, v_ref=v0)
+    _, v1 = solver.solve_convex()
+    solver.set_reference(v1)
+    updated, _ = solver.solve_convex()
+    fresh = ConicSolver(build_scp_problem(short_grid, vehicle, v1)).solve()
+    assert updated.solved and fresh.solved
+    assert rel(updated.objective, fresh.objective) < TOL["update_vs_fresh"]
+    # the speed profile is the same; other variables may be degenerate (e.g. E_B offset)
+    z = solver.problem.columns["z"]
+    assert np.allclose(updated.x[z], fresh.x[z], rtol=1e-5, atol=1e-6)
+
+
+def test_builtin_line_claims(builtin_result):
+    r = builtin_result
+    s = r.summary()
+    assert r.converged and r.iterations <= 6
+    assert r.verified and all(c["ok"] for c in s["verification"])
+    g = r.grid
+    assert np.all(r.speed_mps <= g.v_max_mps + 1e-6)
+    assert np.all(np.array(s["interval_times_s"]) <= g.budget_s + 1e-6)
+    ref = s["reference"]
+    assert ref["drivable"] and ref["verified"]
+    assert s["braking_energy_kwh"] < ref["braking_energy_kwh"]
+    assert s["max_speed_kmh"] < ref["max_speed_kmh"]
+    assert s["fuel_mj"] < ref["fuel_mj"]
+    # the convex model's fuel at convergence matches the exact re-evaluation
+    assert rel(r.history[-1].objective_mj, s["fuel_mj"]) < 1e-3
+    json.dumps(s)  # serialisable
+
+
+def test_builtin_budgets_are_achievable():
+    route = socp.builtin_route()
+    _, t_min = minimum_time_profile(make_grid(route, 10.0), Vehicle())
+    assert np.all(route.budget_s >= t_min)
+
+
+def test_budget_below_minimum_time_names_the_interval(short_route):
+    tight = short_route.with_budgets([80.0, 30.0])
+    with pytest.raises(socp.ScheduleError, match=r"interval 1 \(640 m -> 1400 m\): budget 30 s, the minimum achievable time is \d+\.\d s") as exc:
+        socp.solve(tight, ds=10.0)
+    info = exc.value.intervals
+    assert [d["interval"] for d in info] == [1] and info[0]["min_time_s"] > 30
+
+
+def test_grade_too_steep_is_reported():
+    r = route_from_mapping({
+        "stops": [{"position_m": 0.0}, {"position_m": 500.0, "max_time_s": 200.0}],
+        "speed_limit": {"position_m": [0.0], "kmh": [50.0]},
+        "grade": {"position_m": [0.0], "percent": [25.0]},
+    })
+    with pytest.raises(socp.ScheduleError, match="cannot climb"):
+        socp.solve(r, ds=10.0)
+
+
+def test_verification_rejects_a_violated_profile(short_grid, vehicle, short_route):
+    """The check can fail: a profile above the speed limit and an EGU power beyond its rating."""
+    from socp.verify import verify
+
+    result = socp.solve(short_route, vehicle, ds=10.0)
+    ev = result.optimum
+    ok = verify(short_grid, vehicle, ev.v_mps, ev.f_m_n, ev.f_g_n, ev.f_b_n, ev.battery_j[0])
+    assert ok.ok
+    too_much = ev.f_g_n * 1.0
+    too_much[10] = 1.5 * vehicle.egu_power_max_w / max(ev.v_mps[10], ev.v_mps[11])
+    bad = verify(short_grid, vehicle, ev.v_mps, ev.f_m_n, too_much, ev.f_b_n, ev.battery_j[0])
+    names = [c.name for c in bad.failed()]
+    assert "EGU power max" in names and not bad.ok
+    fast = ev.v_mps * 1.0
+    fast[~short_grid.is_stop] += 2.0
+    bad = verify(short_grid, vehicle, fast, ev.f_m_n, ev.f_g_n, ev.f_b_n, ev.battery_j[0])
+    assert "speed limit" in [c.name for c in bad.failed()]
+
+
+def test_not_converged_is_labelled(short_route):
+    r = socp.solve(short_route, ds=10.0, max_iterations=1)
+    assert not r.converged and not r.ok and r.status == "not converged" and r.iterations == 1
+
+
+def test_user_reference_is_used(short_route, short_grid, vehicle):
+    v = initial_reference(short_grid, vehicle) * 0.97
+    r = socp.solve(short_route, vehicle, ds=10.0, v_ref=v)
+    assert np.allclose(r.reference.v_mps, v)
+    assert r.ok
+    with pytest.raises(ValueError, match="one value per node"):
+        socp.solve(short_route, vehicle, ds=10.0, v_ref=v[:-1])
+
+
+def test_time_cycle_reproduces_distance_and_stops(builtin_result):
+    r = builtin_result
+    t, v = socp.time_cycle(r.grid, r.speed_mps)
+    assert np.allclose(np.diff(t), 1.0)
+    dist = np.trapezoid(v, t)
+    assert rel(dist, r.grid.length_m) < 2e-3
+    assert v[0] == 0 and v[-1] == 0
