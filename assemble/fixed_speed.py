@@ -11,18 +11,25 @@ from __future__ import annotations
 import numpy as np
 
 from model import Grid, Vehicle
-from model.physics import distance_mean_speed, segment_times_s, traction_force_n
+from model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
 
 from .csc import Triplets
 from .power_split import battery_rows, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows
 from .problem import KN, ConicProblem, diagonal_p
 
 
-def em_force_bounds_n(vehicle: Vehicle, v_fast: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Exact EM wheel-force range on segments whose faster node runs at ``v_fast`` (m/s)."""
-    with np.errstate(divide="ignore"):
-        hi = np.minimum(vehicle.em_force_max_n, vehicle.em_power_max_w / v_fast)
-        lo = np.maximum(vehicle.em_force_min_n, vehicle.em_power_min_w / v_fast)
+def em_force_bounds_n(vehicle: Vehicle, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact range of the mean EM wheel force F_M on each segment for node speeds ``v``.
+
+    At end node j the EM force is F_M + D (z_j - z_other) / 2 (the drag varies on the
+    segment); the torque and power limits hold there, at the exact omega of the node."""
+    z = v * v
+    half_drag = 0.5 * drag_coefficient_n_per_m2s2(vehicle) * (z[1:] - z[:-1])  # node k+1 minus mean
+    lo, hi = np.full(z.size - 1, -np.inf), np.full(z.size - 1, np.inf)
+    for vj, shift in ((v[:-1], -half_drag), (v[1:], half_drag)):
+        with np.errstate(divide="ignore"):
+            hi = np.minimum(hi, np.minimum(vehicle.em_force_max_n, vehicle.em_power_max_w / vj) - shift)
+            lo = np.maximum(lo, np.maximum(vehicle.em_force_min_n, vehicle.em_power_min_w / vj) - shift)
     return lo, hi
 
 
@@ -34,7 +41,7 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     col["n"] = 5 * n
     v_fast = np.maximum(v[:-1], v[1:])
     f_t = traction_force_n(vehicle, grid, v * v)
-    lo, hi = em_force_bounds_n(vehicle, v_fast)
+    lo, hi = em_force_bounds_n(vehicle, v)
     t = Triplets(col["n"])
     rows = {"battery": (0, n)}
     battery_rows(t, grid, col)

@@ -4,7 +4,7 @@ Each kernel is a flat loop over preallocated arrays (numba), with a NumPy twin t
 tests compare against. Inputs: ``v_ref`` node speeds (m/s, >= 0); index arrays are int64.
 Outputs are written in place into ``a_data`` (``A.data``), ``b`` and ``p_data`` (``P.data``).
 
-- tangent rows  ``+-F + P/(2 v^3) z_j <= 3 P / (2 v)`` with ``v = max(v_ref[j], v_floor)``
+- tangent rows  ``+-F + (P/(2 v^3) + offset) z_j <= 3 P / (2 v)``, ``v = max(v_ref[j], v_floor)``
 - loss cone     entry ``-2 sqrt(c v)`` on ``F_B``, ``v`` the faster node of the segment
 - fuel          ``P`` diagonal ``2 a2 ds vbar``, ``vbar`` the distance-mean segment speed
 """
@@ -20,10 +20,10 @@ _jit = njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _update_kernel(v_ref, v_floor, t_node, t_power, t_pos_a, t_pos_b, l_seg, l_coef, l_pos, f_seg, f_coef, f_pos, a_data, b, p_data):
+def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_pos_a, t_pos_b, l_seg, l_coef, l_pos, f_seg, f_coef, f_pos, a_data, b, p_data):
     for i in range(t_node.size):
         v = max(v_ref[t_node[i]], v_floor)
-        a_data[t_pos_a[i]] = t_power[i] / (2.0 * v * v * v)
+        a_data[t_pos_a[i]] = t_power[i] / (2.0 * v * v * v) + t_offset[i]
         b[t_pos_b[i]] = 1.5 * t_power[i] / v
     for i in range(l_seg.size):
         k = l_seg[i]
@@ -43,7 +43,7 @@ def _update_kernel(v_ref, v_floor, t_node, t_power, t_pos_a, t_pos_b, l_seg, l_c
 def update_numba(spec, v_ref, a_data, b, p_data) -> None:
     _update_kernel(
         np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor,
-        spec.t_node, spec.t_power, spec.t_pos_a, spec.t_pos_b,
+        spec.t_node, spec.t_power, spec.t_offset, spec.t_pos_a, spec.t_pos_b,
         spec.l_seg, spec.l_coef, spec.l_pos,
         spec.f_seg, spec.f_coef, spec.f_pos,
         a_data, b, p_data,
@@ -53,7 +53,7 @@ def update_numba(spec, v_ref, a_data, b, p_data) -> None:
 def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
     """NumPy twin of the numba kernel (same results, used by the tests)."""
     v = np.maximum(v_ref[spec.t_node], spec.v_floor)
-    a_data[spec.t_pos_a] = spec.t_power / (2.0 * v**3)
+    a_data[spec.t_pos_a] = spec.t_power / (2.0 * v**3) + spec.t_offset
     b[spec.t_pos_b] = 1.5 * spec.t_power / v
     vm = np.maximum(v_ref[spec.l_seg], v_ref[spec.l_seg + 1])
     a_data[spec.l_pos] = -2.0 * np.sqrt(spec.l_coef * vm)

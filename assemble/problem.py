@@ -25,6 +25,7 @@ class UpdateSpec:
     v_floor: float
     t_node: np.ndarray  # tangent rows: node of the speed state
     t_power: np.ndarray  # |P_limit| in kW
+    t_offset: np.ndarray  # constant added to the z coefficient (node-force drag term)
     t_pos_a: np.ndarray  # position in A.data of the z coefficient
     t_pos_b: np.ndarray  # row in b
     l_seg: np.ndarray  # loss cones: segment

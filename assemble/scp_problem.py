@@ -69,32 +69,40 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
 
     rows["demand"] = (t.n_rows, 5 * n_seg)
     demand_rows(t, vehicle, grid, col)
-    rows["em_torque"] = (t.n_rows, 2 * n_seg)
-    r = t.rows(np.full(n_seg, vehicle.em_force_max_n / KN))
-    t.add(r + k, col["FM"], 1.0)
-    r = t.rows(np.full(n_seg, -vehicle.em_force_min_n / KN))
-    t.add(r + k, col["FM"], -1.0)
-
-    # tangent power limits at each moving end node of each segment
+    # The EM force varies on a segment with the drag: F_M is its mean, and at end node j it
+    # is F_M + D (z_j - z_other) / 2. EM limits hold for that node force at both nodes.
     seg = np.concatenate([k, k])
     node = np.concatenate([k, k + 1])
+    other = np.concatenate([k + 1, k])
+    rows["em_torque"] = (t.n_rows, 2 * seg.size)
+    for sign, limit in ((1.0, vehicle.em_force_max_n), (-1.0, -vehicle.em_force_min_n)):
+        r = t.rows(np.full(seg.size, limit / KN)) + np.arange(seg.size)
+        t.add(r, col["FM"][seg], sign)
+        t.add(r, zc[node], sign * 0.5 * drag)
+        t.add(r, zc[other], -sign * 0.5 * drag)
+
+    # tangent power limits at each moving end node of each segment
     moving = zc[node] >= 0
-    seg, node = seg[moving], node[moving]
-    limits = [  # (force column, sign, |P| in kW)
-        ("FM", 1.0, vehicle.em_power_max_w),
-        ("FM", -1.0, -vehicle.em_power_min_w),
-        ("FG", 1.0, vehicle.egu_power_max_w),
-        ("FB", 1.0, vehicle.battery_power_max_w),
-        ("FB", -1.0, -vehicle.battery_power_min_w),
+    seg, node, other = seg[moving], node[moving], other[moving]
+    limits = [  # (force column, sign, |P| in kW, node-force correction)
+        ("FM", 1.0, vehicle.em_power_max_w, True),
+        ("FM", -1.0, -vehicle.em_power_min_w, True),
+        ("FG", 1.0, vehicle.egu_power_max_w, False),
+        ("FB", 1.0, vehicle.battery_power_max_w, False),
+        ("FB", -1.0, -vehicle.battery_power_min_w, False),
     ]
-    t_node, t_power, t_entry, t_row = [], [], [], []
+    t_node, t_power, t_offset, t_entry, t_row = [], [], [], [], []
     rows["power_limits"] = (t.n_rows, len(limits) * seg.size)
-    for name, sign, power_w in limits:
+    for name, sign, power_w, node_force in limits:
         r = t.rows(np.zeros(seg.size)) + np.arange(seg.size)
         t.add(r, col[name][seg], sign)
+        offset = sign * 0.5 * drag if node_force else 0.0
         t_entry.append(t.add(r, zc[node], 0.0))
+        if node_force:
+            t.add(r, zc[other], -offset)
         t_node.append(node)
         t_power.append(np.full(seg.size, power_w / 1e3))
+        t_offset.append(np.full(seg.size, offset))
         t_row.append(r)
 
     rows["deceleration"] = (t.n_rows, 0)
@@ -146,6 +154,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         v_floor=V_FLOOR_MPS,
         t_node=np.concatenate(t_node).astype(np.int64),
         t_power=np.concatenate(t_power),
+        t_offset=np.concatenate(t_offset),
         t_pos_a=position[np.concatenate(t_entry)],
         t_pos_b=np.concatenate(t_row).astype(np.int64),
         l_seg=k.astype(np.int64),

@@ -9,3 +9,13 @@ __all__ = [
     "Grid", "InputError", "Route", "VEHICLE_FILE_KEYS", "Vehicle", "builtin_route", "load_route",
     "load_vehicle", "make_grid", "route_from_mapping", "vehicle_from_mapping",
 ]
+
+from .cycle import (  # noqa: E402
+    Cycle, CycleOptions, CycleRoute, bundled_cycles, cycle_from_arrays, cycles_to_route, read_cycle, read_stops,
+    resolve_cycle,
+)
+
+__all__ += [
+    "Cycle", "CycleOptions", "CycleRoute", "bundled_cycles", "cycle_from_arrays", "cycles_to_route", "read_cycle",
+    "read_stops", "resolve_cycle",
+]

@@ -48,9 +48,10 @@ class Vehicle:
     air_density_kgm3: float = 1.18  # assumed
     gravity_mps2: float = 9.81  # assumed
     fuel_heating_value_j_per_l: float = 35.8e6  # diesel, assumed
-    # Passenger-comfort limit on service braking (not in the paper, assumed): without it the
+    # Service-braking limit (not in the paper, assumed; bus test cycles brake at up to 3.6 m/s^2
+    # in single seconds, 2.1 at their 99th percentile): without it the
     # brakes are unbounded and a tight schedule is met by emergency stops. inf removes it.
-    decel_max_mps2: float = 1.5
+    decel_max_mps2: float = 3.0
 
     def __post_init__(self) -> None:
         for f in fields(self):

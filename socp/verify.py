@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from model import Grid, Vehicle
-from model.physics import distance_mean_speed, segment_times_s, traction_force_n
+from model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
 
 # One table of tolerances, relative to the rating named with each (DESIGN.md: a result the
 # check rejects is never reported as a success). Interior-point tolerance is 1e-8 in scaled
@@ -95,19 +95,24 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     f_t = traction_force_n(veh, grid, v * v)
     f_scale = veh.em_force_max_n
     add("brake force >= 0 (F_M >= F_t)", f_t - f_m, "N", f_scale, s_seg)
-    torque = f_m * veh.wheel_radius_m / veh.final_gear_ratio
-    add("EM torque max", torque - veh.em_torque_max_nm, "Nm", veh.em_torque_max_nm, s_seg)
-    add("EM torque min", veh.em_torque_min_nm - torque, "Nm", veh.em_torque_max_nm, s_seg)
+    # the EM force at the end nodes: F_M + D (z_j - z_other) / 2 (drag varies on a segment)
+    half_drag = 0.5 * drag_coefficient_n_per_m2s2(veh) * (v[1:] ** 2 - v[:-1] ** 2)
+    f_m_nodes = (f_m - half_drag, f_m + half_drag)
+    ratio = veh.wheel_radius_m / veh.final_gear_ratio
+    torque_hi = np.maximum(*f_m_nodes) * ratio
+    torque_lo = np.minimum(*f_m_nodes) * ratio
+    add("EM torque max", torque_hi - veh.em_torque_max_nm, "Nm", veh.em_torque_max_nm, s_seg)
+    add("EM torque min", veh.em_torque_min_nm - torque_lo, "Nm", veh.em_torque_max_nm, s_seg)
 
     # pointwise limits at both end nodes of every segment, at the exact omega
     v0, v1 = v[:-1], v[1:]
     rated = max(veh.egu_power_max_w, veh.battery_power_max_w, veh.em_power_max_w)
-    for name, force, lo, hi in (
-        ("EM power", f_m, veh.em_power_min_w, veh.em_power_max_w),
-        ("EGU power", f_g, 0.0, veh.egu_power_max_w),
-        ("battery power", f_b, veh.battery_power_min_w, veh.battery_power_max_w),
+    for name, f0, f1, lo, hi in (
+        ("EM power", f_m_nodes[0], f_m_nodes[1], veh.em_power_min_w, veh.em_power_max_w),
+        ("EGU power", f_g, f_g, 0.0, veh.egu_power_max_w),
+        ("battery power", f_b, f_b, veh.battery_power_min_w, veh.battery_power_max_w),
     ):
-        p = np.maximum(force * v0, force * v1), np.minimum(force * v0, force * v1)
+        p = np.maximum(f0 * v0, f1 * v1), np.minimum(f0 * v0, f1 * v1)
         add(f"{name} max", p[0] - hi, "W", rated, s_seg)
         add(f"{name} min", lo - p[1], "W", rated, s_seg)
     add("EGU force >= 0", -f_g, "N", f_scale, s_seg)

@@ -15,6 +15,12 @@ from model.physics import distance_mean_speed
 V_FLOOR = 1.0
 
 
+def fm_node(z, fm, drag, off):
+    """EM force at the start (off=0) or end (off=1) node: the mean plus half the drag change."""
+    half = 0.5 * drag * (z[1:] - z[:-1])
+    return fm - half if off == 0 else fm + half
+
+
 def build(grid, vehicle, v_ref):
     veh = vehicle
     n = grid.n_segments
@@ -35,7 +41,8 @@ def build(grid, vehicle, v_ref):
     cons = [
         z[grid.is_stop] == 0, z >= 0,
         fm >= f_t,
-        fm <= veh.em_force_max_n / 1e3, fm >= veh.em_force_min_n / 1e3,
+        fm_node(z, fm, drag, 0) <= veh.em_force_max_n / 1e3, fm_node(z, fm, drag, 0) >= veh.em_force_min_n / 1e3,
+        fm_node(z, fm, drag, 1) <= veh.em_force_max_n / 1e3, fm_node(z, fm, drag, 1) >= veh.em_force_min_n / 1e3,
         fg >= 0,
         fg + fb >= cp.maximum(eta * fm, fm / eta) + cp.multiply(loss, cp.square(fb)),
         e[1:] == e[:-1] - cp.multiply(ds, fb), e[0] == e[-1],
@@ -54,8 +61,9 @@ def build(grid, vehicle, v_ref):
         def tangent(p_w):
             p = p_w / 1e3
             return cp.multiply(p / (2 * vr[j]), 3 - cp.multiply(1 / vr[j] ** 2, z[j]))
+        f_node = fm_node(z, fm, drag, off)[seg]
         cons += [
-            fm[seg] <= tangent(veh.em_power_max_w), fm[seg] >= -tangent(-veh.em_power_min_w),
+            f_node <= tangent(veh.em_power_max_w), f_node >= -tangent(-veh.em_power_min_w),
             fg[seg] <= tangent(veh.egu_power_max_w),
             fb[seg] <= tangent(veh.battery_power_max_w), fb[seg] >= -tangent(-veh.battery_power_min_w),
         ]

@@ -1,0 +1,353 @@
+"""Time-domain driving cycles: reading, validation, and conversion to a route.
+
+A cycle is ``time_s,speed_kmh`` (any constant or varying time step). Converting one or
+several recorded runs of a line to a distance-domain :class:`Route`:
+
+- distance: trapezoidal integral of speed;
+- stops: wherever the speed stays below ``standstill_kmh`` (default 1 km/h, so a measured
+  trace with GPS noise at rest is handled) for at least ``min_standstill_s`` (default 2 s);
+  standstills closer than ``min_interval_m`` (default 10 m, queue creeping) merge into one
+  stop; the start and the end of the cycle are always stops. With given stop positions
+  (``stop_position_m,dwell_s`` CSV) only those are stops: standstills elsewhere (signals,
+  queues) are not, and a stop's standstill must lie within ``stop_tolerance_m`` (50 m);
+- speed limit v_max(s): the cycle's speed over distance, maximum over windows of
+  ``envelope_m`` (default 25 m) widened by one window on each side, plus
+  ``speed_margin_kmh`` (default 5 km/h), optionally capped by ``speed_cap_kmh``;
+- time budget of each interval: its duration in the cycle (departure to arrival) times
+  ``1 + time_margin`` (default 0); dwell times: the standstill durations.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+from .route import KMH, Route
+
+CYCLE_DIR = Path(__file__).parent / "cycles"
+
+
+@dataclass(frozen=True, eq=False)
+class Cycle:
+    time_s: np.ndarray
+    speed_mps: np.ndarray
+    name: str = "cycle"
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.time_s, dtype=float)
+        v = np.asarray(self.speed_mps, dtype=float)
+        w = f"cycle '{self.name}'"
+        if t.ndim != 1 or t.shape != v.shape:
+            raise InputError(f"{w}: time and speed must be one-dimensional and of equal length")
+        if t.size < 2:
+            raise InputError(f"{w}: needs at least two samples, got {t.size}")
+        for arr, what in ((t, "time"), (v, "speed")):
+            bad = np.flatnonzero(~np.isfinite(arr))
+            if bad.size:
+                raise InputError(f"{w}: sample {bad[0]} has {what} {arr[bad[0]]!r}; expected a finite number")
+        bad = np.flatnonzero(v < 0)
+        if bad.size:
+            raise InputError(f"{w}: sample {bad[0]} has negative speed {v[bad[0]] / KMH:g} km/h")
+        step = np.diff(t)
+        bad = np.flatnonzero(step <= 0)
+        if bad.size:
+            i = bad[0] + 1
+            what = "repeats" if step[bad[0]] == 0 else "goes back to"
+            raise InputError(f"{w}: time {what} {t[i]:g} s at sample {i} (after {t[i - 1]:g} s); time must increase")
+        if not np.any(v > 0):
+            raise InputError(f"{w}: the vehicle never moves")
+        object.__setattr__(self, "time_s", t)
+        object.__setattr__(self, "speed_mps", v)
+
+    @property
+    def distance_m(self) -> np.ndarray:
+        """Distance at every sample: trapezoidal integral of speed."""
+        return np.concatenate([[0.0], np.cumsum(0.5 * (self.speed_mps[1:] + self.speed_mps[:-1]) * np.diff(self.time_s))])
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.time_s[-1] - self.time_s[0])
+
+
+def cycle_from_arrays(time_s, speed_kmh, name: str = "cycle") -> Cycle:
+    return Cycle(np.asarray(time_s, dtype=float), np.asarray(speed_kmh, dtype=float) * KMH, name=name)
+
+
+def read_cycle(path: str | Path) -> Cycle:
+    """Read a ``time_s,speed_kmh`` CSV; errors name the file and the line."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise InputError(f"{path}: cycle file not found") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text CSV file") from None
+    rows = list(csv.reader(text.splitlines()))
+    if not rows:
+        raise InputError(f"{path}: empty file; expected a header 'time_s,speed_kmh' and samples")
+    header = [h.strip() for h in rows[0]]
+    if header[:2] != ["time_s", "speed_kmh"]:
+        raise InputError(f"{path}: line 1: header must be 'time_s,speed_kmh', got '{','.join(rows[0])}'")
+    data = [(i + 2, r) for i, r in enumerate(rows[1:]) if r and any(c.strip() for c in r)]
+    if not data:
+        raise InputError(f"{path}: header only, no samples")
+    t = np.empty(len(data))
+    v = np.empty(len(data))
+    for j, (line, r) in enumerate(data):
+        if len(r) < 2:
+            raise InputError(f"{path}: line {line}: expected two values 'time_s,speed_kmh', got '{','.join(r)}'")
+        for arr, cell, what in ((t, r[0], "time_s"), (v, r[1], "speed_kmh")):
+            try:
+                arr[j] = float(cell)
+            except ValueError:
+                raise InputError(f"{path}: line {line}: {what} '{cell.strip()}' is not a number") from None
+            if not np.isfinite(arr[j]):
+                raise InputError(f"{path}: line {line}: {what} is {cell.strip()}; expected a finite number")
+        if v[j] < 0:
+            raise InputError(f"{path}: line {line}: negative speed {v[j]:g} km/h")
+        if j and t[j] <= t[j - 1]:
+            what = "repeats" if t[j] == t[j - 1] else "goes back to"
+            raise InputError(f"{path}: line {line}: time {what} {t[j]:g} s (previous {t[j - 1]:g} s); time must increase")
+    name = path.stem
+    try:
+        return cycle_from_arrays(t, v, name=name)
+    except InputError as exc:
+        raise InputError(f"{path}: {exc}") from None
+
+
+def bundled_cycles() -> dict[str, Path]:
+    """Name -> path of every cycle shipped with the package (provenance: cycles/PROVENANCE.md)."""
+    return {p.stem: p for p in sorted(CYCLE_DIR.glob("*.csv"))}
+
+
+def resolve_cycle(name_or_path: str | Path) -> Cycle:
+    """A bundled cycle by name, or a CSV file by path."""
+    bundled = bundled_cycles()
+    if str(name_or_path) in bundled:
+        return read_cycle(bundled[str(name_or_path)])
+    path = Path(name_or_path)
+    if not path.exists() and path.suffix == "":
+        import difflib
+
+        close = difflib.get_close_matches(str(name_or_path), list(bundled), n=1)
+        hint = f"; did you mean '{close[0]}'?" if close else f"; bundled cycles: {', '.join(bundled)}"
+        raise InputError(f"'{name_or_path}' is neither a cycle file nor a bundled cycle{hint}")
+    return read_cycle(path)
+
+
+def read_stops(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
+    """Read a ``stop_position_m,dwell_s`` CSV (as in the measured TUM route data)."""
+    path = Path(path)
+    try:
+        rows = list(csv.reader(path.read_text().splitlines()))
+    except FileNotFoundError:
+        raise InputError(f"{path}: stops file not found") from None
+    if not rows or [h.strip() for h in rows[0]][:1] != ["stop_position_m"]:
+        raise InputError(f"{path}: line 1: header must be 'stop_position_m,dwell_s'")
+    pos, dwell = [], []
+    for i, r in enumerate(rows[1:], start=2):
+        if not r or not any(c.strip() for c in r):
+            continue
+        try:
+            pos.append(float(r[0]))
+            dwell.append(float(r[1]) if len(r) > 1 and r[1].strip() else 0.0)
+        except ValueError:
+            raise InputError(f"{path}: line {i}: '{','.join(r)}' is not 'position,dwell' numbers") from None
+        if not np.isfinite(pos[-1]) or not np.isfinite(dwell[-1]) or dwell[-1] < 0:
+            raise InputError(f"{path}: line {i}: position and dwell must be finite, dwell >= 0")
+    if len(pos) < 2:
+        raise InputError(f"{path}: needs at least two stops")
+    pos_a = np.array(pos)
+    bad = np.flatnonzero(np.diff(pos_a) <= 0)
+    if bad.size:
+        raise InputError(f"{path}: line {bad[0] + 3}: stop positions must increase ({pos_a[bad[0] + 1]:g} after {pos_a[bad[0]]:g})")
+    return pos_a, np.array(dwell)
+
+
+@dataclass(frozen=True)
+class CycleOptions:
+    """How a cycle becomes a route (see the module docstring)."""
+
+    standstill_kmh: float = 1.0
+    min_standstill_s: float = 2.0
+    min_interval_m: float = 10.0
+    stop_tolerance_m: float = 50.0
+    envelope_m: float = 25.0
+    speed_margin_kmh: float = 5.0
+    speed_cap_kmh: float | None = None
+    time_margin: float = 0.0
+    budget_quantile: float | None = None  # several runs: None = mean duration
+    length_tolerance: float = 0.05  # several runs: relative length disagreement allowed
+
+    def __post_init__(self) -> None:
+        for name in ("standstill_kmh", "envelope_m"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"cycle options: {name} must be > 0, got {getattr(self, name)!r}")
+        for name in ("min_standstill_s", "min_interval_m", "stop_tolerance_m", "speed_margin_kmh", "time_margin", "length_tolerance"):
+            if not getattr(self, name) >= 0:
+                raise InputError(f"cycle options: {name} must be >= 0, got {getattr(self, name)!r}")
+        if self.speed_cap_kmh is not None and not self.speed_cap_kmh > 0:
+            raise InputError(f"cycle options: speed_cap_kmh must be > 0, got {self.speed_cap_kmh!r}")
+        if self.budget_quantile is not None and not 0 <= self.budget_quantile <= 1:
+            raise InputError(f"cycle options: budget quantile must be in [0, 1], got {self.budget_quantile!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class RunStops:
+    """Where and when one run stands at each stop (indices into its samples)."""
+
+    position_m: np.ndarray
+    arrival_s: np.ndarray
+    departure_s: np.ndarray
+
+
+def standstill_runs(cycle: Cycle, opts: CycleOptions) -> list[tuple[int, int]]:
+    """(first, last) sample of every standstill of at least ``min_standstill_s``; the first
+    and last samples always count as standstills (departure and arrival)."""
+    still = cycle.speed_mps < opts.standstill_kmh * KMH
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], still.astype(int), [0]])))
+    runs = []
+    t = cycle.time_s
+    for a, b in zip(edges[::2], edges[1::2] - 1):
+        if t[b] - t[a] >= opts.min_standstill_s or a == 0 or b == t.size - 1:
+            runs.append((int(a), int(b)))
+    if not runs or runs[0][0] != 0:
+        runs.insert(0, (0, 0))
+    if runs[-1][1] != t.size - 1:
+        runs.append((t.size - 1, t.size - 1))
+    return runs
+
+
+def detect_stops(cycle: Cycle, opts: CycleOptions) -> RunStops:
+    s = cycle.distance_m
+    t = cycle.time_s
+    merged: list[list[int]] = []
+    for a, b in standstill_runs(cycle, opts):
+        if merged and s[a] - s[merged[-1][1]] < opts.min_interval_m:
+            merged[-1][1] = b  # creeping in a queue: one stop
+        else:
+            merged.append([a, b])
+    pos = np.array([0.5 * (s[a] + s[b]) for a, b in merged])
+    pos[0], pos[-1] = 0.0, s[-1]
+    return RunStops(pos, np.array([t[a] for a, _ in merged]), np.array([t[b] for _, b in merged]))
+
+
+def match_stops(cycle: Cycle, positions: np.ndarray, opts: CycleOptions) -> RunStops:
+    """Times at the given stop positions: the standstill nearest each (within tolerance),
+    else the moment the run passes it."""
+    s, t = cycle.distance_m, cycle.time_s
+    runs = standstill_runs(cycle, opts)
+    run_pos = np.array([0.5 * (s[a] + s[b]) for a, b in runs])
+    arr, dep = np.empty(positions.size), np.empty(positions.size)
+    moving = np.concatenate([[True], np.diff(s) > 0])
+    for i, p in enumerate(positions):
+        j = int(np.argmin(np.abs(run_pos - p)))
+        if abs(run_pos[j] - p) <= opts.stop_tolerance_m:
+            arr[i], dep[i] = t[runs[j][0]], t[runs[j][1]]
+        else:
+            arr[i] = dep[i] = float(np.interp(p, s[moving], t[moving]))
+    arr[0] = min(arr[0], t[0])
+    dep[-1] = max(dep[-1], arr[-1])
+    if np.any(np.diff(arr) <= 0):
+        i = int(np.flatnonzero(np.diff(arr) <= 0)[0]) + 1
+        raise InputError(f"cycle '{cycle.name}': stop {i} at {positions[i]:g} m is not reached after stop {i - 1}")
+    return RunStops(positions.astype(float), arr, dep)
+
+
+@dataclass(frozen=True, eq=False)
+class CycleRoute:
+    """A route made from recorded runs, with the runs' mean speed as reference."""
+
+    route: Route
+    reference_s_m: np.ndarray  # distance of the reference speed samples
+    reference_v_mps: np.ndarray
+    run_stops: list[RunStops] = field(repr=False)
+    cycles: list[Cycle] = field(repr=False)
+
+    def reference_at(self, s_m: np.ndarray) -> np.ndarray:
+        return np.interp(s_m, self.reference_s_m, self.reference_v_mps)
+
+
+def _aligned_distance(cycle: Cycle, stops: RunStops, target: np.ndarray) -> np.ndarray:
+    """Map the run's distance piecewise-linearly so that its stops land on ``target``."""
+    return np.interp(cycle.distance_m, stops.position_m, target)
+
+
+def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = None,
+                    stop_dwell_s: np.ndarray | None = None, opts: CycleOptions | None = None,
+                    name: str | None = None) -> CycleRoute:
+    """Build a route from one or several runs of one line (DESIGN.md Sec. 5)."""
+    opts = opts or CycleOptions()
+    if not cycles:
+        raise InputError("no cycle given")
+    lengths = np.array([c.distance_m[-1] for c in cycles])
+    ref_len = float(np.median(lengths))
+    for c, length in zip(cycles, lengths):
+        if abs(length - ref_len) > opts.length_tolerance * ref_len:
+            raise InputError(
+                f"run '{c.name}' is {length:.0f} m long, the runs' median is {ref_len:.0f} m "
+                f"(tolerance {100 * opts.length_tolerance:g} %)")
+    if stop_positions_m is not None:
+        target = np.asarray(stop_positions_m, dtype=float)
+        if target[-1] > ref_len * (1 + opts.length_tolerance):
+            raise InputError(f"the last stop at {target[-1]:g} m lies beyond the runs' length {ref_len:.0f} m")
+        # each run's own distance to the given stops is scaled to its length first
+        run_stops = [match_stops(c, target * (c.distance_m[-1] / target[-1]), opts) for c in cycles]
+    else:
+        run_stops = [detect_stops(c, opts) for c in cycles]
+        counts = [rs.position_m.size for rs in run_stops]
+        for c, n in zip(cycles, counts):
+            if n != counts[0]:
+                raise InputError(f"run '{c.name}' has {n - 2} stops, run '{cycles[0].name}' has {counts[0] - 2}; "
+                                 "give the stop positions (--stops) to align them")
+        target = np.mean([rs.position_m for rs in run_stops], axis=0)
+
+    aligned = [_aligned_distance(c, rs, target) for c, rs in zip(cycles, run_stops)]
+    # speed over distance on a 1 m grid, per run (moving samples only; 0 at the stops)
+    s_fine = np.linspace(0.0, target[-1], max(2, int(np.ceil(target[-1])) + 1))
+    speeds = []
+    for c, s in zip(cycles, aligned):
+        moving = c.speed_mps >= opts.standstill_kmh * KMH
+        keep = moving & np.concatenate([[True], np.diff(s) > 0])
+        xp = np.concatenate([target, s[keep]])
+        fp = np.concatenate([np.zeros(target.size), c.speed_mps[keep]])
+        order = np.argsort(xp, kind="stable")
+        speeds.append(np.interp(s_fine, xp[order], fp[order]))
+    speeds = np.array(speeds)
+    reference = speeds.mean(axis=0)
+
+    # speed limit: windowed maximum over the runs, widened by one window, plus the margin
+    env = speeds.max(axis=0)
+    n_bins = int(np.ceil(target[-1] / opts.envelope_m))
+    bins = np.minimum((s_fine / opts.envelope_m).astype(int), n_bins - 1)
+    bin_max = np.zeros(n_bins)
+    np.maximum.at(bin_max, bins, env)
+    widened = np.maximum(bin_max, np.maximum(np.append(bin_max[1:], 0), np.insert(bin_max[:-1], 0, 0)))
+    vmax = widened + opts.speed_margin_kmh * KMH
+    if opts.speed_cap_kmh is not None:
+        vmax = np.minimum(vmax, opts.speed_cap_kmh * KMH)
+    vmax = np.maximum(vmax, 1.0 * KMH)  # a limit must be positive even at a long standstill
+
+    durations = np.array([rs.arrival_s[1:] - rs.departure_s[:-1] for rs in run_stops])
+    if opts.budget_quantile is None:
+        budget = durations.mean(axis=0)
+    else:
+        budget = np.quantile(durations, opts.budget_quantile, axis=0)
+    budget = budget * (1 + opts.time_margin)
+    if stop_dwell_s is not None:
+        dwell = np.asarray(stop_dwell_s, dtype=float)
+    else:
+        dwell = np.mean([rs.departure_s - rs.arrival_s for rs in run_stops], axis=0)
+    bad = np.flatnonzero(budget <= 0)
+    if bad.size:
+        raise InputError(f"interval {bad[0]} has no driving time in the cycle")
+    route = Route(
+        stop_positions_m=target, budget_s=budget, dwell_s=dwell,
+        speed_limit_positions_m=np.arange(n_bins) * opts.envelope_m, speed_limit_mps=vmax,
+        name=name or "+".join(c.name for c in cycles), source="cycle",
+    )
+    return CycleRoute(route=route, reference_s_m=s_fine, reference_v_mps=reference, run_stops=run_stops, cycles=list(cycles))
