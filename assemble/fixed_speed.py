@@ -47,7 +47,9 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     battery_rows(t, grid, col)
     n_zero = t.n_rows
     rows["force_balance"] = (t.n_rows, n)
-    r = t.rows(-np.maximum(f_t, lo) / KN)
+    # where F_t exceeds hi by round-off only (the caller rejects real excess), F_M = hi and
+    # the verification reports the (tiny) missing brake force
+    r = t.rows(-np.minimum(np.maximum(f_t, lo), hi) / KN)
     t.add(r + k, col["FM"], -1.0)
     rows["em_limit"] = (t.n_rows, n)
     r = t.rows(hi / KN)

@@ -14,7 +14,9 @@ several recorded runs of a line to a distance-domain :class:`Route`:
   ``envelope_m`` (default 25 m) widened by one window on each side, plus
   ``speed_margin_kmh`` (default 5 km/h), optionally capped by ``speed_cap_kmh``;
 - time budget of each interval: its duration in the cycle (departure to arrival) times
-  ``1 + time_margin`` (default 0); dwell times: the standstill durations.
+  ``1 + time_margin`` (default 0.02, a test-cycle style tolerance: Braunschweig has two
+  105 m intervals in 16 s that need 2.4 m/s^2 where the default bus gives 1.2, 1 % short;
+  0 keeps the cycle's own times exactly); dwell times: the standstill durations.
 """
 
 from __future__ import annotations
@@ -179,7 +181,7 @@ class CycleOptions:
     envelope_m: float = 25.0
     speed_margin_kmh: float = 5.0
     speed_cap_kmh: float | None = None
-    time_margin: float = 0.0
+    time_margin: float = 0.02
     budget_quantile: float | None = None  # several runs: None = mean duration
     length_tolerance: float = 0.05  # several runs: relative length disagreement allowed
 
@@ -236,17 +238,52 @@ def detect_stops(cycle: Cycle, opts: CycleOptions) -> RunStops:
     return RunStops(pos, np.array([t[a] for a, _ in merged]), np.array([t[b] for _, b in merged]))
 
 
+def _align(stops: np.ndarray, runs: np.ndarray, tol: float) -> np.ndarray:
+    """Monotone matching of stops to standstill positions (edit-distance DP): matching
+    costs the distance (only within ``tol``), leaving a stop unmatched costs ``tol``,
+    skipping a standstill (a signal, a queue) is free. Returns run index or -1 per stop."""
+    n, m = stops.size, runs.size
+    cost = np.full((n + 1, m + 1), np.inf)
+    cost[0, :] = 0.0
+    move = np.zeros((n + 1, m + 1), dtype=np.int8)  # 1 match, 2 stop unmatched, 3 skip run
+    for i in range(1, n + 1):
+        cost[i, 0] = cost[i - 1, 0] + tol
+        move[i, 0] = 2
+        d = np.abs(stops[i - 1] - runs)
+        for j in range(1, m + 1):
+            best, how = cost[i - 1, j] + tol, 2
+            if d[j - 1] <= tol and cost[i - 1, j - 1] + d[j - 1] < best:
+                best, how = cost[i - 1, j - 1] + d[j - 1], 1
+            if cost[i, j - 1] < best:
+                best, how = cost[i, j - 1], 3
+            cost[i, j], move[i, j] = best, how
+    match = np.full(n, -1)
+    i, j = n, m
+    while i > 0:
+        how = move[i, j]
+        if how == 1:
+            match[i - 1] = j - 1
+            i, j = i - 1, j - 1
+        elif how == 2:
+            i -= 1
+        else:
+            j -= 1
+    return match
+
+
 def match_stops(cycle: Cycle, positions: np.ndarray, opts: CycleOptions) -> RunStops:
-    """Times at the given stop positions: the standstill nearest each (within tolerance),
-    else the moment the run passes it."""
+    """Times at the given stop positions. Stops are matched to standstills in order (an
+    alignment minimising the total distance, each pair within ``stop_tolerance_m``); a stop
+    without a standstill takes the moment the run passes its position."""
     s, t = cycle.distance_m, cycle.time_s
     runs = standstill_runs(cycle, opts)
     run_pos = np.array([0.5 * (s[a] + s[b]) for a, b in runs])
+    match = _align(positions, run_pos, opts.stop_tolerance_m)
     arr, dep = np.empty(positions.size), np.empty(positions.size)
     moving = np.concatenate([[True], np.diff(s) > 0])
     for i, p in enumerate(positions):
-        j = int(np.argmin(np.abs(run_pos - p)))
-        if abs(run_pos[j] - p) <= opts.stop_tolerance_m:
+        j = match[i]
+        if j >= 0:
             arr[i], dep[i] = t[runs[j][0]], t[runs[j][1]]
         else:
             arr[i] = dep[i] = float(np.interp(p, s[moving], t[moving]))

@@ -18,7 +18,7 @@ from model.physics import drag_coefficient_n_per_m2s2, segment_times_s, traction
 from model.vehicle import KWH_J
 
 from .conic import solve_once
-from .verify import Verification, verify
+from .verify import REL_TOL, Verification, verify
 
 
 @dataclass
@@ -88,7 +88,9 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     lo, hi = problem.columns["em_bounds_n"]
     v_fast = np.maximum(v[:-1], v[1:])
     supply = vehicle.wheel_power_max_w / np.where(v_fast > 0, v_fast, np.inf)
-    over = np.flatnonzero(f_t > np.minimum(hi, np.where(v_fast > 0, supply, np.inf)) * (1 + 1e-9))
+    # an excess within the verification tolerance is solver round-off, not a limit
+    slack = REL_TOL * vehicle.em_force_max_n
+    over = np.flatnonzero(f_t > np.minimum(hi, np.where(v_fast > 0, supply, np.inf)) + slack)
     if over.size:
         k = over[0]
         if f_t[k] > hi[k]:

@@ -66,3 +66,51 @@ def plot_result(result: Result, path: Path) -> None:
     finally:
         Path(tmp).unlink(missing_ok=True)
         plt.close(fig)
+
+
+def plot_filter(fr, path: Path) -> None:
+    """Original vs filtered speed over time and over distance, with the stops."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .report import atomic_path
+
+    cr, res = fr.cycle_route, fr.result
+    fig, (ax_t, ax_s) = plt.subplots(2, 1, figsize=(12, 7.5))
+    for i, c in enumerate(cr.cycles):
+        label = "original" if len(cr.cycles) == 1 else ("runs" if i == 0 else None)
+        ax_t.plot(c.time_s - c.time_s[0], c.speed_mps * 3.6, color="tab:gray", lw=0.9, alpha=0.8 if len(cr.cycles) == 1 else 0.4, label=label)
+    ax_t.plot(fr.filtered.time_s, fr.filtered.speed_mps * 3.6, color="tab:blue", lw=1.3, label="filtered")
+    arr = fr.filtered_arrivals_s()
+    ax_t.plot(arr, np.zeros_like(arr), "v", color="k", ms=5, label="stops (filtered arrival)")
+    s_orig = fr.summary()
+    ax_t.set_title(
+        f"{res.grid.route.name}: original not followable at {s_orig['original_unfollowable_samples']} samples, "
+        f"filtered at {s_orig['filtered_unfollowable_samples']}; fuel {s_orig.get('fuel_mj', float('nan')):.1f} MJ, "
+        + ("verified" if res.verified else "NOT verified"))
+    ax_t.set_xlabel("time (s)")
+    ax_t.set_ylabel("speed (km/h)")
+    ax_t.legend(loc="upper right", fontsize=8, ncol=3)
+    s_km = res.distance_m / 1e3
+    g = res.grid
+    ax_s.fill_between(s_km, 0, np.where(g.is_stop, np.nan, g.v_max_mps * 3.6), color="0.9", label="speed limit (envelope + margin)")
+    ax_s.plot(cr.reference_s_m / 1e3, cr.reference_v_mps * 3.6, "-.", color="tab:gray", lw=1.0, label="original (mean of runs)" if len(cr.cycles) > 1 else "original")
+    ax_s.plot(s_km, res.speed_mps * 3.6, color="tab:blue", lw=1.3, label="filtered")
+    ax_s.plot(s_km[g.stop_nodes], np.zeros(g.stop_nodes.size), "v", color="k", ms=5, label="stops")
+    ax_s.set_xlabel("distance (km)")
+    ax_s.set_ylabel("speed (km/h)")
+    ax_s.legend(loc="upper right", fontsize=8, ncol=4)
+    for a in (ax_t, ax_s):
+        a.grid(alpha=0.3)
+        a.set_ylim(bottom=0)
+    fig.tight_layout()
+    fd, tmp = atomic_path(Path(path), suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=110)
+        os.replace(tmp, path)
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+        plt.close(fig)

@@ -66,7 +66,7 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value)}")
 
 
-def summary_json(result: Result) -> str:
+def summary_json(result: Result, summary: dict | None = None) -> str:
     def clean(x):
         if isinstance(x, float) and not np.isfinite(x):
             return None
@@ -76,7 +76,7 @@ def summary_json(result: Result) -> str:
             return [clean(v) for v in x]
         return x
 
-    return json.dumps(clean(result.summary()), indent=2, default=_json_default)
+    return json.dumps(clean(summary if summary is not None else result.summary()), indent=2, default=_json_default)
 
 
 def atomic_path(path: Path, suffix: str = ".tmp"):
@@ -111,19 +111,50 @@ def csv_text(columns: dict[str, np.ndarray], fmt: str = "{:.6g}") -> str:
     return buf.getvalue()
 
 
-def write_outputs(result: Result, out_dir: Path, plot: bool = True) -> list[Path]:
+def filter_text(fr) -> str:
+    s = fr.summary()
+    lines = [summary_text(fr.result), "", "Backward simulation (time domain, every step of the cycle):"]
+    for c, rep in zip(fr.cycle_route.cycles, fr.original_reports):
+        lines.append(f"  original '{c.name}': {rep.describe()}")
+    lines.append(f"  filtered: {fr.filtered_report.describe()}")
+    for d in s["relaxations"]:
+        lines.append(f"  stretched interval {d['interval']} ({d['from_m']:.0f} m -> {d['to_m']:.0f} m): budget "
+                     f"{d['budget_s']:.1f} s -> {d['relaxed_budget_s']:.1f} s (minimum {d['min_time_s']:.1f} s)")
+    arr_f, arr_o = s["filtered_stop_arrival_times_s"], s["original_stop_arrival_times_s"]
+    late = max(a - b for a, b in zip(arr_f, arr_o))
+    lines.append(f"Stops: {len(arr_f)}; filtered arrival vs original: at most {late:+.1f} s; "
+                 f"duration {s['filtered_duration_s']:.0f} s vs {s['original_duration_s']:.0f} s")
+    return "\n".join(lines)
+
+
+def write_filter_outputs(fr, out_dir: Path, plot: bool = True) -> list[Path]:
+    """The filtered cycle, profile, summary, and both figures."""
+    out_dir = Path(out_dir)
+    written = write_outputs(fr.result, out_dir, plot=plot, summary=fr.summary(),
+                            cycle=(fr.filtered.time_s, fr.filtered.speed_mps))
+    if plot:
+        from .plot import plot_filter
+
+        path = out_dir / "filter.png"
+        plot_filter(fr, path)
+        written.append(path)
+    return written
+
+
+def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dict | None = None,
+                  cycle: tuple[np.ndarray, np.ndarray] | None = None) -> list[Path]:
     """Profile CSV, 1 Hz cycle CSV, summary JSON (and figure); each file written atomically."""
     out_dir = Path(out_dir)
     written = []
     path = out_dir / "profile.csv"
     write_atomic(path, csv_text(result.profile_table()))
     written.append(path)
-    t, v = time_cycle(result.grid, result.speed_mps)
+    t, v = cycle if cycle is not None else time_cycle(result.grid, result.speed_mps)
     path = out_dir / "cycle.csv"
     write_atomic(path, csv_text({"time_s": t, "speed_kmh": v * 3.6}, fmt="{:.4f}").replace(".0000,", ","))
     written.append(path)
     path = out_dir / "summary.json"
-    write_atomic(path, summary_json(result) + "\n")
+    write_atomic(path, summary_json(result, summary) + "\n")
     written.append(path)
     if plot:
         from .plot import plot_result

@@ -39,6 +39,7 @@ class Result:
     solve_time_s: float  # wall time of the whole optimisation: assembly, SCP, verification
     eps_mps: float
     max_iterations: int
+    notes: list[str] = field(default_factory=list)
 
     @property
     def iterations(self) -> int:
@@ -88,6 +89,7 @@ class Result:
             clarabel_time_s=float(sum(it.solve_time_s for it in self.history)),
             update_time_s=float(sum(it.update_time_s for it in self.history)),
             eps_mps=self.eps_mps,
+            notes=self.notes,
             history=[it.__dict__ for it in self.history],
             verification=[
                 {"check": c.name, "violation": c.violation, "unit": c.unit, "tolerance": c.tolerance,
@@ -128,25 +130,31 @@ class Result:
         return cols
 
 
-def node_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
+def node_times_s(grid: Grid, v: np.ndarray, dwell_s: np.ndarray | None = None) -> np.ndarray:
     """Arrival time at every node, dwell at earlier stops included."""
     dt = segment_times_s(grid, v)
     dwell_after = np.zeros(grid.n_nodes)
-    dwell_after[grid.stop_nodes] = grid.dwell_s
+    dwell_after[grid.stop_nodes] = grid.dwell_s if dwell_s is None else dwell_s
     t = np.zeros(grid.n_nodes)
     t[1:] = np.cumsum(dt + dwell_after[:-1])
     return t
 
 
-def time_cycle(grid: Grid, v: np.ndarray, step_s: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def time_cycle(grid: Grid, v: np.ndarray, step_s: float = 1.0, keep_schedule: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The profile as a time-domain cycle ``(time_s, speed_mps)`` sampled every ``step_s``.
 
     Between nodes the acceleration is constant, so speed is linear in time and linear
-    interpolation is exact; at every stop the speed stays 0 for its dwell time.
+    interpolation is exact; at every stop the speed stays 0 for its dwell time. With
+    ``keep_schedule``, time an interval leaves unused of its budget is spent waiting at the
+    stop it arrives at, so departures keep the timetable (budgets plus dwell).
     """
-    t_arr = node_times_s(grid, v)
+    stop_dwell = grid.dwell_s.astype(float).copy()
+    if keep_schedule:
+        used = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
+        stop_dwell[1:] += np.maximum(grid.budget_s - used, 0.0)
+    t_arr = node_times_s(grid, v, stop_dwell)
     dwell = np.zeros(grid.n_nodes)
-    dwell[grid.stop_nodes] = grid.dwell_s
+    dwell[grid.stop_nodes] = stop_dwell
     t_dep = t_arr + dwell
     has_dwell = dwell > 0
     # points: arrival at every node, plus departure after a dwell

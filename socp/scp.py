@@ -46,6 +46,7 @@ class ScpSolver:
         start = time.perf_counter()
         self.grid, self.vehicle, self.use_numba = grid, vehicle, use_numba
         check_schedule(grid, vehicle)
+        self.user_reference = v_ref is not None
         self.v_initial = initial_reference(grid, vehicle) if v_ref is None else self._checked(v_ref)
         self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)
         self.solver = ConicSolver(self.problem, **clarabel_settings)
@@ -94,10 +95,18 @@ class ScpSolver:
         converged = False
         update_s = 0.0
         sol = v = None
+        notes: list[str] = []
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v)
             sol, v_new = self.solve_convex()
+            if v_new is None and it == 1 and self.user_reference and sol.status.endswith("PrimalInfeasible"):
+                # the paper's warning: a poor reference can make the first problem infeasible
+                # (tangents cut speeds above sqrt(3) v_r); restart from the derived reference
+                notes.append("the first convex problem was infeasible at the given reference; "
+                             "restarted from the automatic reference")
+                update_s = self.set_reference(initial_reference(self.grid, self.vehicle))
+                sol, v_new = self.solve_convex()
             if v_new is None:
                 self._fail(sol, it, history)
             delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
@@ -120,7 +129,7 @@ class ScpSolver:
         return Result(
             grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference=reference, converged=converged,
             history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,
-            eps_mps=eps_mps, max_iterations=int(max_iterations),
+            eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes,
         )
 
     def _fail(self, sol, it: int, history) -> None:

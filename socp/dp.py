@@ -1,0 +1,438 @@
+"""Dynamic-programming reference on the *original* (non-convexified) discrete problem.
+
+DESIGN.md Sec. 6 asks how good the convexification is: this module solves the same discrete
+problem as the SCP (same distance grid ``model.make_grid(route, ds)``, same vehicle, same
+schedule) by dynamic programming, with every limit and loss evaluated exactly at the true
+speed, so the two optima can be compared. Nothing here is convexified or linearised:
+
+* states at node k: the speed ``v_k`` on a grid of levels (uniform from 0 to the route's top
+  speed limit, plus each node's own limits ``v_max``/``v_min`` as extra levels, and 0 at
+  stops) and the battery energy relative to the start, ``Delta_k = E_B,k - E_B,0``, on a
+  uniform grid of ``n_battery`` points over ``[-W, W]`` (W = battery window width);
+* for a transition (v_k, v_k+1) everything except the battery force follows exactly:
+  ``F_t`` (Euler step, drag at the segment mean of v^2, as ``model.physics``), the (mean) EM
+  force ``F_M = max(F_t, EM lower bound)`` (the brakes take the rest) and its feasibility
+  ``F_t <= EM upper bound``, where the bounds are the torque and P/omega limits at both end
+  nodes at their exact omega, applied to the node force ``F_M +- D (z_1 - z_0) / 2`` (as
+  ``assemble.fixed_speed.em_force_bounds_n`` and ``socp.verify``), the deceleration limit, the electric
+  demand ``y = max(eta F_M, F_M / eta)``, the exact time ``2 ds / (v_k + v_k+1)``;
+* the battery force ``F_B`` is a continuous control: ``F_G = max(0, y + R vf F_B^2 / V^2 - F_B)``
+  (power balance as an inequality: surplus energy may be dumped), with the battery and EGU
+  power limits at ``vf``, the faster end node; fuel ``a0 dt + a1 F_G ds + a2 F_G^2 ds vbar`` with ``vbar`` the
+  distance-mean speed (``model.physics.distance_mean_speed``). Per state, F_B is optimised
+  exactly against the next value function, which is linearly interpolated in Delta
+  (convex per interpolation cell, so the minimum is found cell by cell);
+* charge balance ``E_B(end) = E_B(0)``: by an exact penalty, the value function at the last
+  node is 0 for ``Delta_N >= 0`` (a surplus can be dumped: F_B raised within its limits,
+  which never costs fuel) and ``charge_penalty(vehicle) * (-Delta_N)`` for a deficit, more
+  than any way of making the deficit up costs. (A hard wall, +inf for ``Delta_N < 0``, is
+  worse on a grid: linear interpolation next to +inf is +inf, which loses up to one cell
+  of the feasible battery range and biases the fuel by percents.) The forward pass ends
+  within a fraction of a battery cell of ``Delta_N = 0``; that gap is then closed exactly
+  (``_balance_charge``: surplus dumped, deficit charged where it costs least) and reported
+  as ``end_gap_j``. The grid keeps ``|Delta| <= W``, a relaxation of the battery window;
+  the window itself is checked on the result (its swing ``max Delta - min Delta`` must be
+  <= W) and by the exact verification;
+* time budgets: a Lagrange multiplier ``mu_j`` (W, i.e. J of fuel per s) per interval adds
+  ``mu_j dt`` to every segment cost of interval j, so no time state is needed. The smallest
+  multipliers whose optimal profile meets every budget are found by bracketing (doubling
+  from 2 a0) and then bisection, all intervals at once (each interval's bracket is updated
+  from its own time); bisection stops when each bracket is narrower than ``mu_rtol`` times
+  its upper end, or that interval's time is within ``time_tol_s`` of its budget. Every
+  profile evaluated is an exact, drivable grid profile; the result is the one of least fuel
+  among those that meet all budgets. Its remaining slack (budget minus time) is reported:
+  a fuel-time trade-off at slope ``mu`` means it costs about ``mu * slack`` of fuel.
+
+Two fuels are reported for the DP speed profile, both verified with ``socp.verify``: the
+DP's own power split (``fuel_own_split_mj``) and the optimal exact power split re-solved
+for the same speed profile by ``socp.evaluate.evaluate_profile`` (``fuel_mj``), which is
+exactly what the SCP result reports for its own profile (``Result.summary()["fuel_mj"]``).
+
+Cost: ``O(N * n_speed * reachable levels * n_battery * cells)`` per DP, times the number of
+multiplier evaluations (~10-25). Meant for short routes (one to three intervals).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model import Grid, Route, Vehicle, make_grid
+from model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+
+from . import dp_kernels as K
+from .errors import InfeasibleError
+from .evaluate import Evaluation, evaluate_profile
+from .reference import check_schedule
+from .verify import Verification, verify
+
+DEFAULT_N_SPEED = 61
+DEFAULT_N_BATTERY = 41
+DEFAULT_MU_RTOL = 1e-3
+DEFAULT_TIME_TOL_S = 0.01
+
+
+@dataclass
+class DPResult:
+    """The DP optimum on the node grid (SI arrays) and its figures."""
+
+    fuel_mj: float  # exact optimal power split for the DP speed profile (evaluate_profile)
+    fuel_own_split_mj: float  # the DP's own power split, exactly recomputed by verify
+    value_mj: float  # the DP's backward value at the start, less sum mu_j t_j (interpolated estimate)
+    v_mps: np.ndarray = field(repr=False)  # (N+1,) node speeds
+    f_m_n: np.ndarray = field(repr=False)  # (N,) DP's own split
+    f_g_n: np.ndarray = field(repr=False)
+    f_b_n: np.ndarray = field(repr=False)
+    battery_j: np.ndarray = field(repr=False)  # (N+1,) battery energy of the own split
+    interval_times_s: np.ndarray = field(repr=False)
+    budget_s: np.ndarray = field(repr=False)
+    mu_w: np.ndarray = field(repr=False)  # time multiplier per interval (J/s)
+    n_speed: int  # uniform speed levels 0..top speed limit (nodes add their own limits)
+    n_battery: int  # relative battery-energy grid points over [-W, W]
+    battery_step_j: float
+    max_levels: int  # largest number of speed levels at one node
+    n_nodes: int
+    ds_m: float  # mean segment length
+    battery_swing_j: float  # max - min battery energy of the own split
+    end_gap_j: float  # Delta_N of the forward pass before the charge was balanced exactly
+    n_dp_solves: int  # DP passes (backward + forward) used by the multiplier search
+    run_time_s: float  # wall time of solve_dp, evaluation included
+    own_verification: Verification = field(repr=False)
+    evaluation: Evaluation = field(repr=False)
+    grid: Grid = field(repr=False)
+
+    @property
+    def verified(self) -> bool:
+        """Both the own split and the re-solved split pass the exact verification."""
+        ev = self.evaluation
+        return bool(self.own_verification.ok and ev.drivable and ev.verification is not None and ev.verification.ok)
+
+    @property
+    def slack_s(self) -> np.ndarray:
+        return self.budget_s - self.interval_times_s
+
+    def summary(self) -> dict:
+        return {
+            "fuel_mj": self.fuel_mj,
+            "fuel_own_split_mj": self.fuel_own_split_mj,
+            "value_mj": self.value_mj,
+            "verified": self.verified,
+            "own_split_verified": bool(self.own_verification.ok),
+            "own_split_check": self.own_verification.describe(),
+            "interval_times_s": self.interval_times_s.tolist(),
+            "budget_s": self.budget_s.tolist(),
+            "slack_s": self.slack_s.tolist(),
+            "mu_kw": (self.mu_w / 1e3).tolist(),
+            "n_speed": self.n_speed,
+            "n_battery": self.n_battery,
+            "battery_step_kj": self.battery_step_j / 1e3,
+            "max_levels_per_node": self.max_levels,
+            "nodes": self.n_nodes,
+            "ds_m": self.ds_m,
+            "battery_swing_kwh": self.battery_swing_j / 3.6e6,
+            "end_gap_kj": self.end_gap_j / 1e3,
+            "max_speed_kmh": float(np.max(self.v_mps)) * 3.6,
+            "n_dp_solves": self.n_dp_solves,
+            "run_time_s": self.run_time_s,
+        }
+
+
+def _params(vehicle: Vehicle) -> np.ndarray:
+    p = np.empty(K.N_PARAMS)
+    p[K.M_EFF] = vehicle.effective_mass_kg
+    p[K.DRAG] = drag_coefficient_n_per_m2s2(vehicle)
+    p[K.FM_MIN] = vehicle.em_force_min_n
+    p[K.FM_MAX] = vehicle.em_force_max_n
+    p[K.PM_MIN] = vehicle.em_power_min_w
+    p[K.PM_MAX] = vehicle.em_power_max_w
+    p[K.ETA] = vehicle.em_efficiency
+    p[K.PB_MIN] = vehicle.battery_power_min_w
+    p[K.PB_MAX] = vehicle.battery_power_max_w
+    p[K.PG_MAX] = vehicle.egu_power_max_w
+    p[K.CR] = vehicle.battery_resistance_ohm / vehicle.battery_voltage_v**2
+    p[K.A0] = vehicle.fuel_a0_w
+    p[K.A1] = vehicle.fuel_a1
+    p[K.A2] = vehicle.fuel_a2_per_w
+    p[K.DECEL] = vehicle.decel_max_mps2
+    return p
+
+
+def speed_levels(grid: Grid, n_speed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Speed levels per node, padded: (levels (N+1, L), count per node (N+1,)).
+
+    Uniform levels 0, h, 2h, ... up to the route's top limit (``n_speed`` of them), kept
+    where ``v_min <= v < v_max`` at the node, plus the node's own ``v_max`` (and ``v_min``
+    when positive) so that driving exactly at a limit is representable. Stops: 0 only.
+    """
+    if int(n_speed) < 3:
+        raise ValueError(f"n_speed must be >= 3, got {n_speed!r}")
+    base = np.linspace(0.0, float(np.max(grid.v_max_mps)), int(n_speed))
+    per_node = []
+    for k in range(grid.n_nodes):
+        if grid.is_stop[k]:
+            per_node.append(np.zeros(1))
+            continue
+        lo, hi = grid.v_min_mps[k], grid.v_max_mps[k]
+        tol = 1e-9 * max(hi, 1.0)
+        lv = base[(base >= lo - tol) & (base < hi - tol)]
+        extra = [hi] + ([lo] if lo > 0 and not np.any(np.abs(lv - lo) <= tol) else [])
+        per_node.append(np.unique(np.concatenate([lv, extra])))
+    count = np.array([lv.size for lv in per_node], dtype=np.int64)
+    levels = np.zeros((grid.n_nodes, int(count.max())))
+    for k, lv in enumerate(per_node):
+        levels[k, : lv.size] = lv
+    return levels, count
+
+
+@dataclass
+class _Path:
+    mu: np.ndarray
+    idx: np.ndarray
+    f_m: np.ndarray
+    f_b: np.ndarray
+    f_g: np.ndarray
+    delta: np.ndarray
+    times: np.ndarray
+    value: float  # backward value at (rest, Delta = 0)
+
+
+class _Dp:
+    """Arrays of one DP problem; ``run(mu)`` does one backward and one forward pass."""
+
+    def __init__(self, grid: Grid, vehicle: Vehicle, n_speed: int, n_battery: int, n_threads: int):
+        self.grid, self.vehicle = grid, vehicle
+        self.p = _params(vehicle)
+        self.levels, self.nlev = speed_levels(grid, n_speed)
+        n_battery = int(n_battery)
+        if n_battery < 3:
+            raise ValueError(f"n_battery must be >= 3, got {n_battery!r}")
+        if n_battery % 2 == 0:
+            raise ValueError(f"n_battery must be odd (Delta = 0 must be a grid point), got {n_battery}")
+        self.ne = n_battery
+        width = vehicle.battery_energy_max_j - vehicle.battery_energy_min_j
+        self.dd = 2.0 * width / (n_battery - 1)
+        self.d0 = -width
+        self.b0 = (n_battery - 1) // 2  # index of Delta = 0
+        self.penalty = charge_penalty(vehicle)
+        self.ds = np.ascontiguousarray(grid.ds_m, dtype=float)
+        self.froad = np.ascontiguousarray(road_force_n(vehicle, grid), dtype=float)
+        self.value = np.empty((grid.n_nodes, self.levels.shape[1], n_battery))
+        self.n_threads = max(1, int(n_threads))
+        self._pool = ThreadPoolExecutor(self.n_threads) if self.n_threads > 1 else None
+        self.n_solves = 0
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
+
+    def run(self, mu: np.ndarray) -> _Path:
+        g = self.grid
+        n = g.n_segments
+        mu_seg = np.ascontiguousarray(np.asarray(mu, float)[g.interval])
+        value = self.value
+        value[-1] = np.inf
+        deltas = self.dd * (np.arange(self.ne) - self.b0)
+        # charge balance by exact penalty: a deficit at the end costs more than any way of
+        # making it up (a surplus is free: it can be dumped)
+        value[-1, 0] = self.penalty * np.maximum(0.0, -deltas)
+        args = (self.levels, self.nlev, self.ds, self.froad, mu_seg, self.p, self.ne, self.d0, self.dd, value)
+        for k in range(n - 1, -1, -1):
+            if self._pool is None:
+                K.backward_stage(k, 0, 1, *args)
+            else:
+                jobs = [self._pool.submit(K.backward_stage, k, t, self.n_threads, *args) for t in range(self.n_threads)]
+                for job in jobs:
+                    job.result()
+        idx = np.zeros(n + 1, dtype=np.int64)
+        f_m, f_b, f_g = np.zeros(n), np.zeros(n), np.zeros(n)
+        delta = np.zeros(n + 1)
+        bad = K.forward(*args, idx, f_m, f_b, f_g, delta)
+        self.n_solves += 1
+        if bad >= 0:
+            s = g.s_m[bad] + g.route.stop_positions_m[0]
+            raise InfeasibleError(
+                f"DP: no drivable profile on this speed/battery grid from {s:.0f} m on "
+                f"(refine n_speed / n_battery, or the budget is too tight for the grid)"
+            )
+        v = self.levels[np.arange(g.n_nodes), idx]
+        dt = segment_times_s(g, v)
+        times = np.bincount(g.interval, weights=dt, minlength=g.n_intervals)
+        return _Path(np.asarray(mu, float).copy(), idx, f_m, f_b, f_g, delta, times, float(value[0, 0, self.b0]))
+
+
+def charge_penalty(vehicle: Vehicle) -> float:
+    """Fuel per joule of battery deficit at the end (J/J), an exact penalty.
+
+    Storing one more joule costs at most ``(a1 + 2 a2 P_Gmax) (1 + 2 R |P_Bmin| / V^2)`` J of
+    fuel on any segment where the EGU can charge (marginal EGU fuel times the marginal
+    charging loss at the largest charging power); the penalty is twice that, so an optimal
+    profile never ends with a deficit it could make up on the way."""
+    v = vehicle
+    marginal_fuel = v.fuel_a1 + 2.0 * v.fuel_a2_per_w * v.egu_power_max_w
+    marginal_loss = 1.0 + 2.0 * v.battery_resistance_ohm * abs(v.battery_power_min_w) / v.battery_voltage_v**2
+    return 2.0 * marginal_fuel * marginal_loss
+
+
+def _search_multipliers(dp: _Dp, budget: np.ndarray, mu_rtol: float, time_tol_s: float,
+                        max_solves: int) -> _Path:
+    """Smallest per-interval time multipliers whose DP profile meets every budget."""
+    fuel_of = lambda path: _own_fuel_j(dp, path) + dp.penalty * max(0.0, -float(path.delta[-1]))  # noqa: E731
+    first = dp.run(np.zeros(budget.size))
+    feasible = [first] if np.all(first.times <= budget) else []
+    lo = np.zeros(budget.size)
+    hi = np.zeros(budget.size)
+    active = first.times > budget  # intervals whose budget binds
+    hi[active] = 2.0 * dp.vehicle.fuel_a0_w
+    slack = np.where(active, np.inf, budget - first.times)
+    while np.any(active) and not feasible:
+        path = dp.run(hi)
+        late = active & (path.times > budget)
+        if not np.any(late):
+            feasible.append(path)
+            slack = np.where(active, budget - path.times, slack)
+            break
+        lo[late] = hi[late]
+        hi[late] *= 2.0
+        if np.max(hi) > 1e9 or dp.n_solves >= max_solves:
+            raise InfeasibleError(
+                "DP: no profile on this speed grid meets the time budgets "
+                f"(times {np.round(path.times, 2).tolist()} s, budgets {budget.tolist()} s); refine n_speed"
+            )
+    while dp.n_solves < max_solves:
+        open_ = active & (hi - lo > mu_rtol * hi) & (slack > time_tol_s)
+        if not np.any(open_):
+            break
+        mid = hi.copy()
+        mid[open_] = 0.5 * (lo[open_] + hi[open_])
+        path = dp.run(mid)
+        on_time = path.times <= budget
+        hi = np.where(open_ & on_time, mid, hi)
+        lo = np.where(open_ & ~on_time, mid, lo)
+        slack = np.where(open_ & on_time, budget - path.times, slack)
+        if np.all(on_time):
+            feasible.append(path)
+    # each bracket's upper end was feasible for its own interval when it was set; together
+    # (the battery couples the intervals) they are checked once more
+    if not any(np.array_equal(path.mu, hi) for path in feasible) and dp.n_solves < max_solves + 4:
+        path = dp.run(hi)
+        if np.all(path.times <= budget):
+            feasible.append(path)
+    return min(feasible, key=fuel_of)
+
+
+def _own_fuel_j(dp: _Dp, path: _Path) -> float:
+    g, veh = dp.grid, dp.vehicle
+    v = dp.levels[np.arange(g.n_nodes), path.idx]
+    dt = segment_times_s(g, v)
+    return float(np.sum(veh.fuel_a0_w * dt + g.ds_m * (veh.fuel_a1 * path.f_g + veh.fuel_a2_per_w * path.f_g**2
+                                                        * distance_mean_speed(v))))
+
+
+def _balance_charge(dp: _Dp, v: np.ndarray, path: _Path, step_j: float = 200.0) -> float:
+    """Make ``E_B(end) = E_B(0)`` exact for the DP's own split; returns the surplus (J, > 0)
+    or deficit (< 0) that was removed.
+
+    The forward pass re-optimises F_B against an interpolated value function, so it may end
+    a little off Delta_N = 0. A surplus is dumped on the last segments (F_B raised within its
+    useful range: F_G = max(0, y + c F_B^2 - F_B) does not grow). A deficit is made up by
+    lowering F_B (more charging, or less dumping) ``step_j`` at a time on the segment where
+    that costs the least fuel (each segment's fuel is convex in F_B, so this greedy is optimal
+    up to the step); the fuel it costs is counted by the exact verification."""
+    g = dp.grid
+    n = g.n_segments
+    seg = [K.segment(v[k], v[k + 1], dp.ds[k], dp.froad[k], dp.p) for k in range(n)]
+    gap = float(path.delta[-1])
+    surplus = gap
+    k = n - 1
+    while surplus > 0.0 and k >= 0:
+        ok, fm, y, c, vbar, dt, lo, hi, r1 = seg[k]
+        take = min(surplus, max(0.0, (hi - path.f_b[k]) * dp.ds[k]))
+        if take > 0.0:
+            path.f_b[k] += take / dp.ds[k]
+            path.f_g[k] = K.egu_force(path.f_b[k], y, c)
+            path.delta[k + 1:] -= take
+            surplus -= take
+        k -= 1
+    deficit = -gap
+    veh = dp.vehicle
+
+    def fuel(k, fb):
+        ok, fm, y, c, vbar, dt, lo, hi, r1 = seg[k]
+        gk = K.egu_force(fb, y, c)
+        return dp.ds[k] * (veh.fuel_a1 * gk + veh.fuel_a2_per_w * vbar * gk * gk)
+
+    while deficit > 1e-9:
+        take = min(step_j, deficit)
+        best, best_k = np.inf, -1
+        for k in range(n):
+            lo = seg[k][6]
+            fb_new = path.f_b[k] - take / dp.ds[k]
+            if fb_new < lo:
+                continue
+            cost = fuel(k, fb_new) - fuel(k, path.f_b[k])
+            if cost < best:
+                best, best_k = cost, k
+        if best_k < 0:
+            break  # cannot be made up: the verification reports the charge balance
+        y, c = seg[best_k][2], seg[best_k][3]
+        path.f_b[best_k] -= take / dp.ds[best_k]
+        path.f_g[best_k] = K.egu_force(path.f_b[best_k], y, c)
+        path.delta[best_k + 1:] += take
+        deficit -= take
+    return gap
+
+
+def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: float = 10.0, *,
+             n_speed: int = DEFAULT_N_SPEED, n_battery: int = DEFAULT_N_BATTERY,
+             mu_rtol: float = DEFAULT_MU_RTOL, time_tol_s: float = DEFAULT_TIME_TOL_S,
+             max_solves: int = 60, n_threads: int | None = None) -> DPResult:
+    """Fuel-optimal profile of the original discrete problem by dynamic programming.
+
+    Parameters
+    ----------
+    route_or_grid : Route or Grid
+        A route (gridded with ``model.make_grid(route, ds)``) or a grid (``ds`` ignored).
+    vehicle : Vehicle, optional
+        Defaults to the bus of DESIGN.md.
+    n_speed : int
+        Uniform speed levels from 0 to the top speed limit (each node adds its own limits).
+    n_battery : int, odd
+        Points of the relative battery-energy grid over [-W, W], W the battery window.
+    mu_rtol, time_tol_s, max_solves
+        Stopping rule of the time-multiplier search (module docstring).
+    n_threads : int, optional
+        Threads for the backward pass (numba kernels release the GIL); default: all CPUs.
+    """
+    start = time.perf_counter()
+    vehicle = vehicle or Vehicle()
+    grid = route_or_grid if isinstance(route_or_grid, Grid) else make_grid(route_or_grid, ds)
+    check_schedule(grid, vehicle)
+    dp = _Dp(grid, vehicle, n_speed, n_battery, n_threads or os.cpu_count() or 1)
+    try:
+        path = _search_multipliers(dp, grid.budget_s, mu_rtol, time_tol_s, max_solves)
+    finally:
+        dp.close()
+    v = dp.levels[np.arange(grid.n_nodes), path.idx]
+    value_mj = (path.value - float(np.sum(path.mu * path.times))) / 1e6
+    end_gap_j = _balance_charge(dp, v, path)
+    swing = float(np.max(path.delta) - np.min(path.delta))
+    width = vehicle.battery_energy_max_j - vehicle.battery_energy_min_j
+    e_start = vehicle.battery_energy_min_j - float(np.min(path.delta)) + 0.5 * max(width - swing, 0.0)
+    own = verify(grid, vehicle, v, path.f_m, path.f_g, path.f_b, e_start)
+    evaluation = evaluate_profile(grid, vehicle, v)
+    fuel = evaluation.verification.fuel_j / 1e6 if evaluation.drivable else float("nan")
+    return DPResult(
+        fuel_mj=fuel, fuel_own_split_mj=own.fuel_j / 1e6, value_mj=value_mj, v_mps=v,
+        f_m_n=path.f_m, f_g_n=path.f_g, f_b_n=path.f_b, battery_j=e_start + path.delta,
+        interval_times_s=path.times, budget_s=grid.budget_s.copy(), mu_w=path.mu, n_speed=int(n_speed),
+        n_battery=dp.ne, battery_step_j=dp.dd, max_levels=int(dp.nlev.max()), n_nodes=grid.n_nodes,
+        ds_m=float(np.mean(grid.ds_m)), battery_swing_j=swing, end_gap_j=end_gap_j, n_dp_solves=dp.n_solves,
+        run_time_s=time.perf_counter() - start, own_verification=own, evaluation=evaluation, grid=grid,
+    )
+
+
+__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "solve_dp", "speed_levels"]

@@ -1,0 +1,103 @@
+"""Filter recorded cycles: one or several runs in, a drivable cycle out, checked twice
+(exact model on the distance grid, backward simulation in the time domain)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model import Cycle, CycleOptions, CycleRoute, Vehicle, cycle_from_arrays, cycles_to_route, make_grid
+
+from model.physics import segment_times_s
+
+from .backward import BackwardReport, backward_simulate
+from .errors import ScheduleError
+from .reference import check_schedule
+from .result import Result, time_cycle
+from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+
+# --stretch relaxes an infeasible budget to the minimum achievable time plus this share,
+# so the relaxed interval is not driven at the traction limit all the way.
+STRETCH_SLACK = 0.01
+
+
+@dataclass
+class FilterResult:
+    result: Result
+    cycle_route: CycleRoute = field(repr=False)
+    filtered: Cycle = field(repr=False)  # the filtered cycle at 1 Hz
+    original_reports: list[BackwardReport] = field(repr=False)
+    filtered_report: BackwardReport = field(repr=False)
+    relaxations: list[dict]  # budgets relaxed by --stretch
+
+    def filtered_arrivals_s(self) -> np.ndarray:
+        """Arrival time at each stop in the filtered cycle (timetable kept: waits included)."""
+        from .result import node_times_s
+
+        g, v = self.result.grid, self.result.speed_mps
+        used = np.bincount(g.interval, weights=segment_times_s(g, v), minlength=g.n_intervals)
+        dwell = g.dwell_s.astype(float).copy()
+        dwell[1:] += np.maximum(g.budget_s - used, 0.0)
+        return node_times_s(g, v, dwell)[g.stop_nodes]
+
+    def summary(self) -> dict:
+        s = self.result.summary()
+        rs = self.cycle_route.run_stops
+        s.update(
+            cycles=[c.name for c in self.cycle_route.cycles],
+            original_unfollowable_samples=int(sum(r.count for r in self.original_reports)),
+            filtered_unfollowable_samples=self.filtered_report.count,
+            original_backward=[r.summary() for r in self.original_reports],
+            filtered_backward=self.filtered_report.summary(),
+            original_stop_arrival_times_s=np.mean([r.arrival_s - r.arrival_s[0] for r in rs], axis=0).tolist(),
+            filtered_stop_arrival_times_s=self.filtered_arrivals_s().tolist(),
+            original_duration_s=float(np.mean([c.duration_s for c in self.cycle_route.cycles])),
+            filtered_duration_s=self.filtered.duration_s,
+            budgets_s=self.result.grid.budget_s.tolist(),
+            relaxations=self.relaxations,
+        )
+        return s
+
+
+def _stretch(grid, vehicle) -> list[dict]:
+    try:
+        check_schedule(grid, vehicle)
+        return []
+    except ScheduleError as exc:
+        relaxed = []
+        for d in exc.intervals:
+            if not np.isfinite(d["min_time_s"]):
+                raise
+            new = d["min_time_s"] * (1 + STRETCH_SLACK)
+            grid.budget_s[d["interval"]] = new
+            relaxed.append({**d, "relaxed_budget_s": new})
+        return relaxed
+
+
+def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float = 10.0, *,
+                  stop_positions_m=None, stop_dwell_s=None, options: CycleOptions | None = None,
+                  stretch: bool = False, eps_mps: float = DEFAULT_EPS_MPS,
+                  max_iterations: int = DEFAULT_MAX_ITERATIONS) -> FilterResult:
+    """Filter one or several recorded runs of a line for ``vehicle`` (default bus).
+
+    The route comes from :func:`model.cycles_to_route`; the initial reference is the runs'
+    mean speed over distance, so the table's reference column is the recorded driving.
+    With ``stretch``, budgets below the minimum achievable time are relaxed to it (plus
+    ``STRETCH_SLACK``) and reported; otherwise :class:`ScheduleError` names them.
+    """
+    vehicle = vehicle or Vehicle()
+    cr = cycles_to_route(cycles, stop_positions_m, stop_dwell_s, options)
+    grid = make_grid(cr.route, ds)
+    relaxations = _stretch(grid, vehicle) if stretch else []
+    v_ref = cr.reference_at(grid.s_m)
+    v_ref[grid.is_stop] = 0.0
+    solver = ScpSolver(grid, vehicle, v_ref=v_ref)
+    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
+    t, v = time_cycle(grid, result.speed_mps, keep_schedule=True)
+    filtered = cycle_from_arrays(t, np.round(v * 3.6, 4), name="filtered")  # as written to disk
+    return FilterResult(
+        result=result, cycle_route=cr, filtered=filtered,
+        original_reports=[backward_simulate(c, vehicle) for c in cycles],
+        filtered_report=backward_simulate(filtered, vehicle), relaxations=relaxations,
+    )
