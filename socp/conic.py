@@ -58,10 +58,23 @@ class ConicSolver:
             problem.P, problem.q, problem.A, problem.b, cones(problem), make_settings(**settings)
         )
 
-    def update(self) -> None:
-        """Push new values of ``P``, ``A`` and ``b`` (same sparsity pattern) into the solver."""
-        p = self.problem
-        self._solver.update(P=p.P.data, A=p.A.data, b=p.b)
+    def update(self, problem: ConicProblem | None = None) -> None:
+        """Push new values into the solver in place (same sparsity pattern).
+
+        Without ``problem``: the reference-dependent values of ``P``, ``A`` and ``b``. With
+        ``problem`` (e.g. another vehicle on the same grid): all of ``P, q, A, b``."""
+        if problem is None:
+            p = self.problem
+            self._solver.update(P=p.P.data, A=p.A.data, b=p.b)
+            return
+        old = self.problem
+        same = (problem.n_zero, problem.n_nonneg, problem.n_soc) == (old.n_zero, old.n_nonneg, old.n_soc) and all(
+            np.array_equal(getattr(problem, m).indptr, getattr(old, m).indptr)
+            and np.array_equal(getattr(problem, m).indices, getattr(old, m).indices) for m in ("P", "A"))
+        if not same:
+            raise ValueError("the new problem's sparsity pattern differs; build a new solver")
+        self.problem = problem
+        self._solver.update(P=problem.P.data, q=problem.q, A=problem.A.data, b=problem.b)
 
     def solve(self) -> ConicSolution:
         start = time.perf_counter()

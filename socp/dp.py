@@ -203,7 +203,8 @@ class _Path:
 class _Dp:
     """Arrays of one DP problem; ``run(mu)`` does one backward and one forward pass."""
 
-    def __init__(self, grid: Grid, vehicle: Vehicle, n_speed: int, n_battery: int, n_threads: int):
+    def __init__(self, grid: Grid, vehicle: Vehicle, n_speed: int, n_battery: int, n_threads: int,
+                 battery_range_j: float | None = None):
         self.grid, self.vehicle = grid, vehicle
         self.p = _params(vehicle)
         self.levels, self.nlev = speed_levels(grid, n_speed)
@@ -214,8 +215,13 @@ class _Dp:
             raise ValueError(f"n_battery must be odd (Delta = 0 must be a grid point), got {n_battery}")
         self.ne = n_battery
         width = vehicle.battery_energy_max_j - vehicle.battery_energy_min_j
-        self.dd = 2.0 * width / (n_battery - 1)
-        self.d0 = -width
+        if battery_range_j is None:
+            battery_range_j = width
+        if not 0 < battery_range_j <= width:
+            raise ValueError(f"battery range must be in (0, {width:g}] J (the window width), got {battery_range_j!r}")
+        self.range_j = float(battery_range_j)
+        self.dd = 2.0 * self.range_j / (n_battery - 1)
+        self.d0 = -self.range_j
         self.b0 = (n_battery - 1) // 2  # index of Delta = 0
         self.penalty = charge_penalty(vehicle)
         self.ds = np.ascontiguousarray(grid.ds_m, dtype=float)

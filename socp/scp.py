@@ -62,6 +62,21 @@ class ScpSolver:
             raise ValueError("reference speed must be finite and >= 0 at every node")
         return v
 
+    def set_vehicle(self, vehicle: Vehicle, v_ref: np.ndarray | None = None) -> float:
+        """Another vehicle on the same grid (sizing loops): values are re-assembled and
+        pushed into the existing Clarabel solver in place; its structure is reused.
+        Returns the time taken. Raises ValueError if the pattern would change (e.g. the
+        deceleration limit switched between finite and none)."""
+        start = time.perf_counter()
+        check_schedule(self.grid, vehicle)
+        self.user_reference = v_ref is not None
+        v0 = initial_reference(self.grid, vehicle) if v_ref is None else self._checked(v_ref)
+        problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
+        self.solver.update(problem)
+        self.problem, self.vehicle, self.v_initial, self.v_ref = problem, vehicle, v0, v0.copy()
+        self.assembly_time_s = time.perf_counter() - start
+        return self.assembly_time_s
+
     def set_reference(self, v_ref: np.ndarray) -> float:
         """Re-linearise at ``v_ref`` and update the solver in place; returns the time taken."""
         start = time.perf_counter()

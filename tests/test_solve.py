@@ -128,3 +128,17 @@ def test_time_cycle_reproduces_distance_and_stops(builtin_result):
     dist = np.trapezoid(v, t)
     assert rel(dist, r.grid.length_m) < 2e-3
     assert v[0] == 0 and v[-1] == 0
+
+
+def test_set_vehicle_reuses_solver_and_equals_fresh_solve(short_route, short_grid):
+    small = Vehicle(battery_energy_max_j=0.8 * 3.6e6, egu_power_max_w=150e3, mass_kg=14000.0)
+    solver = ScpSolver(short_grid, Vehicle())
+    first = solver.run()
+    inner = solver.solver._solver
+    solver.set_vehicle(small)
+    reused = solver.run()
+    assert solver.solver._solver is inner  # the same Clarabel object, updated in place
+    fresh = socp.solve(short_route, small, ds=10.0)
+    assert reused.ok and fresh.ok
+    assert rel(reused.summary()["fuel_mj"], fresh.summary()["fuel_mj"]) < 1e-6
+    assert rel(reused.summary()["fuel_mj"], first.summary()["fuel_mj"]) > 1e-3  # it did change
