@@ -393,7 +393,7 @@ def _balance_charge(dp: _Dp, v: np.ndarray, path: _Path, step_j: float = 200.0) 
 
 
 def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: float = 10.0, *,
-             n_speed: int = DEFAULT_N_SPEED, n_battery: int = DEFAULT_N_BATTERY,
+             n_speed: int = DEFAULT_N_SPEED, n_battery: int = DEFAULT_N_BATTERY, battery_range_j: float | None = None,
              mu_rtol: float = DEFAULT_MU_RTOL, time_tol_s: float = DEFAULT_TIME_TOL_S,
              max_solves: int = 60, n_threads: int | None = None) -> DPResult:
     """Fuel-optimal profile of the original discrete problem by dynamic programming.
@@ -417,7 +417,7 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     vehicle = vehicle or Vehicle()
     grid = route_or_grid if isinstance(route_or_grid, Grid) else make_grid(route_or_grid, ds)
     check_schedule(grid, vehicle)
-    dp = _Dp(grid, vehicle, n_speed, n_battery, n_threads or os.cpu_count() or 1)
+    dp = _Dp(grid, vehicle, n_speed, n_battery, n_threads or os.cpu_count() or 1, battery_range_j)
     try:
         path = _search_multipliers(dp, grid.budget_s, mu_rtol, time_tol_s, max_solves)
     finally:

@@ -94,7 +94,8 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     if over.size:
         k = over[0]
         if f_t[k] > hi[k]:
-            what = "EM torque" if hi[k] >= vehicle.em_force_max_n else "EM power"
+            half_drag = 0.5 * drag_coefficient_n_per_m2s2(vehicle) * abs(v[k + 1] ** 2 - v[k] ** 2)
+            what = "EM torque" if f_t[k] > vehicle.em_force_max_n - half_drag + slack else "EM power"
         else:
             what = "EGU + battery power"
         return (f"{what} limit: the profile demands {f_t[k] / 1e3:.1f} kN at the wheels at {s[k]:.0f} m, "
