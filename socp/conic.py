@@ -14,6 +14,9 @@ from .errors import SolverError
 
 # Settings that keep in-place data updates possible (presolve would drop rows).
 BASE_SETTINGS = {"verbose": False, "presolve_enable": False, "input_sparse_dropzeros": False}
+# Retry of a failed solve: Clarabel's own defaults (iterative refinement on, 1e-8).
+SAFE_SETTINGS: dict = {}
+RETRY_STATUSES = ("NumericalError", "MaxIterations", "InsufficientProgress", "AlmostSolved", "MaxTime")
 
 
 def make_settings(**overrides) -> clarabel.DefaultSettings:
@@ -53,10 +56,17 @@ class ConicSolver:
 
     def __init__(self, problem: ConicProblem, **settings):
         self.problem = problem
-        self.settings = settings
+        self.user_settings = settings
+        self.settings = dict(settings)
+        self.retries = 0
         self._solver = clarabel.DefaultSolver(
             problem.P, problem.q, problem.A, problem.b, cones(problem), make_settings(**settings)
         )
+
+    def set_settings(self, settings: dict) -> None:
+        """Interior-point settings for the next solves (user settings take precedence)."""
+        self.settings = {**settings, **self.user_settings}
+        self._solver.update(settings=make_settings(**self.settings))
 
     def update(self, problem: ConicProblem | None = None) -> None:
         """Push new values into the solver in place (same sparsity pattern).
@@ -77,8 +87,15 @@ class ConicSolver:
         self._solver.update(P=problem.P.data, q=problem.q, A=problem.A.data, b=problem.b)
 
     def solve(self) -> ConicSolution:
+        """Solve; a numerical failure is retried once with Clarabel's defaults, then reported."""
         start = time.perf_counter()
         sol = self._solver.solve()
+        if str(sol.status) in RETRY_STATUSES:
+            self.retries += 1
+            current = self.settings
+            self._solver.update(settings=make_settings(**{**SAFE_SETTINGS, **self.user_settings}))
+            sol = self._solver.solve()
+            self._solver.update(settings=make_settings(**current))
         wall = time.perf_counter() - start
         return ConicSolution(
             x=np.asarray(sol.x), status=str(sol.status), objective=float(sol.obj_val) + self.problem.constant_kj,

@@ -22,6 +22,7 @@ class Iteration:
     ipm_iterations: int
     solve_time_s: float  # Clarabel solve()
     update_time_s: float  # re-linearisation and in-place solver update before this solve
+    tolerance: str = "final"  # "loose" (1e-6, steering) or "final" (Clarabel's 1e-8)
 
 
 @dataclass
@@ -40,6 +41,7 @@ class Result:
     eps_mps: float
     max_iterations: int
     notes: list[str] = field(default_factory=list)
+    coarse: "Result | None" = field(default=None, repr=False)  # continuation: the coarser solve
 
     @property
     def iterations(self) -> int:
@@ -91,6 +93,7 @@ class Result:
             eps_mps=self.eps_mps,
             notes=self.notes,
             history=[it.__dict__ for it in self.history],
+            continuation=self._levels(),
             verification=[
                 {"check": c.name, "violation": c.violation, "unit": c.unit, "tolerance": c.tolerance,
                  "ok": c.ok, "where_m": c.where_m}
@@ -99,6 +102,15 @@ class Result:
             reference=figures(self.grid, self.vehicle, self.reference),
         )
         return out
+
+    def _levels(self) -> list[dict]:
+        """Coarser solves of the continuation, coarsest first (empty without one)."""
+        levels, r = [], self.coarse
+        while r is not None:
+            levels.insert(0, {"nodes": r.grid.n_nodes, "ds_m": float(np.mean(r.grid.ds_m)), "iterations": r.iterations,
+                              "converged": r.converged, "clarabel_time_s": float(sum(i.solve_time_s for i in r.history))})
+            r = r.coarse
+        return levels
 
     def profile_table(self) -> dict[str, np.ndarray]:
         """Columns of the node-grid CSV. Segment quantities (powers averaged over the

@@ -24,6 +24,15 @@ from .verify import verify
 
 DEFAULT_EPS_MPS = 1e-3
 DEFAULT_MAX_ITERATIONS = 20
+# Interior-point settings: early SCP iterations only steer the reference, so they stop at
+# 1e-6; once eq. (25) is within LOOSE_UNTIL * eps, the remaining solves use Clarabel's
+# default 1e-8 tolerances. Iterative refinement is off in both (measured ~2x faster per
+# solve on this problem, whose cones never sit at their apex: stops are eliminated); a
+# failed solve is retried once with Clarabel's defaults (conic.SAFE_SETTINGS).
+LOOSE_SETTINGS = {"iterative_refinement_enable": False, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
+                  "tol_ktratio": 1e-5}
+FINAL_SETTINGS = {"iterative_refinement_enable": False}
+LOOSE_UNTIL = 10.0
 
 
 def node_weights(grid: Grid) -> np.ndarray:
@@ -42,12 +51,15 @@ class ScpSolver:
     """
 
     def __init__(self, grid: Grid, vehicle: Vehicle, v_ref: np.ndarray | None = None,
-                 use_numba: bool = True, **clarabel_settings):
+                 use_numba: bool = True, loose_start: bool = True, table_reference: np.ndarray | None = None,
+                 **clarabel_settings):
         start = time.perf_counter()
-        self.grid, self.vehicle, self.use_numba = grid, vehicle, use_numba
+        self.grid, self.vehicle, self.use_numba, self.loose_start = grid, vehicle, use_numba, loose_start
         check_schedule(grid, vehicle)
         self.user_reference = v_ref is not None
         self.v_initial = initial_reference(grid, vehicle) if v_ref is None else self._checked(v_ref)
+        # the profile of the table's reference column (default: the initial reference)
+        self.v_table = self.v_initial if table_reference is None else self._checked(table_reference)
         self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)
         self.solver = ConicSolver(self.problem, **clarabel_settings)
         self.v_ref = self.v_initial.copy()
@@ -74,6 +86,7 @@ class ScpSolver:
         problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
         self.solver.update(problem)
         self.problem, self.vehicle, self.v_initial, self.v_ref = problem, vehicle, v0, v0.copy()
+        self.v_table = v0
         self.assembly_time_s = time.perf_counter() - start
         return self.assembly_time_s
 
@@ -111,6 +124,8 @@ class ScpSolver:
         update_s = 0.0
         sol = v = None
         notes: list[str] = []
+        final = not self.loose_start  # loose interior-point tolerances until the SCP is close
+        self.solver.set_settings(FINAL_SETTINGS if final else LOOSE_SETTINGS)
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v)
@@ -126,18 +141,21 @@ class ScpSolver:
                 self._fail(sol, it, history)
             delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
             history.append(Iteration(it, delta, sol.objective / 1e3, sol.status, sol.ipm_iterations,
-                                     sol.solve_time_s, update_s))
+                                     sol.solve_time_s, update_s, "final" if final else "loose"))
             v = v_new
-            if delta <= eps_mps:
+            if delta <= eps_mps and final:
                 converged = True
                 break
+            if not final and delta <= LOOSE_UNTIL * eps_mps:
+                final = True  # the stopping rule is only ever met by a tight solve
+                self.solver.set_settings(FINAL_SETTINGS)
         optimum = evaluate_profile(self.grid, self.vehicle, v)
         if not optimum.drivable:
             # keep the SCP's own power split so the failure is visible in the verification
             check, (f_m, f_g, f_b) = self._iterate_forces(sol, v)
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, verification=check)
-        reference = evaluate_profile(self.grid, self.vehicle, self.v_initial)
+        reference = evaluate_profile(self.grid, self.vehicle, self.v_table)
         total = self.assembly_time_s + (time.perf_counter() - start)
         status = "optimal" if converged and optimum.drivable and optimum.verification.ok else (
             "not converged" if not converged else "not verified")

@@ -1,3 +1,4 @@
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -6,6 +7,7 @@ import pytest
 from model import Vehicle, load_route, make_grid
 
 DATA = Path(__file__).parent / "data"
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))  # the CVXPY peer lives in bench/
 SHARED_CYCLES = Path(__file__).resolve().parents[2] / "shared" / "cycles"
 
 # One table of tolerances for the tests (relative unless the name says otherwise).

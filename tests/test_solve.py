@@ -13,7 +13,8 @@ from socp.conic import ConicSolver
 from socp.reference import initial_reference, minimum_time_profile
 from socp.scp import ScpSolver
 
-cvxpy_model = pytest.importorskip("cvxpy_model")
+pytest.importorskip("cvxpy")
+cvxpy_model = pytest.importorskip("peer_cvxpy")
 
 
 def test_same_optimum_as_independent_cvxpy_formulation(short_grid, vehicle):
@@ -27,7 +28,7 @@ def test_same_optimum_as_independent_cvxpy_formulation(short_grid, vehicle):
 def test_same_scp_result_as_cvxpy_loop(short_route, short_grid, vehicle):
     result = socp.solve(short_route, vehicle, ds=10.0)
     assert result.ok
-    obj, v, its = cvxpy_model.scp(short_grid, vehicle, initial_reference(short_grid, vehicle))
+    obj, v, its, _ = cvxpy_model.scp(short_grid, vehicle, initial_reference(short_grid, vehicle))
     assert rel(result.history[-1].objective_mj * 1e3, obj) < TOL["fuel_vs_cvxpy"]
     assert np.max(np.abs(v - result.speed_mps)) < 0.05  # same profile (m/s)
 

@@ -1,0 +1,130 @@
+"""The peer: the same discrete problem written with a modelling layer (CVXPY + Clarabel).
+
+Independent of ``assemble/``: written from DESIGN.md Sec. 3-4 with CVXPY atoms (the time
+as ``inv_pos(sqrt(z_k) + sqrt(z_k+1))``, the battery loss as a square, the EM force at the
+end nodes as the mean plus half the drag change), in the same scaled units (kN, kJ). The
+reference-speed dependent coefficients are constants, so every SCP iteration builds and
+compiles the problem anew: CVXPY Parameters (DPP) would compile once, but its parameter
+tensor for this problem needs tens of GiB already at ~2 000 nodes (measured: a 72 GiB
+allocation at ds = 10 m on the built-in line). Test and benchmark dependency only; never
+on the solving path.
+"""
+
+from __future__ import annotations
+
+import time
+
+import cvxpy as cp
+import numpy as np
+
+from model.physics import distance_mean_speed
+
+V_FLOOR = 1.0
+
+
+class PeerProblem:
+    """``formulation="atoms"``: time as inv_pos(sqrt + sqrt), loss as a square, demand as a
+    maximum, the way a CVXPY user writes it. ``formulation="cones"``: the project's own
+    cones (w^2 <= z, dt (w_k + w_k+1) >= 2 ds, rotated loss cone) written as cp.SOC, so
+    CVXPY hands Clarabel nearly the same conic problem and only the modelling layer differs.
+    """
+
+    def __init__(self, grid, vehicle, v_ref, formulation: str = "cones"):
+        veh = vehicle
+        self.grid, self.vehicle = grid, veh
+        n = grid.n_segments
+        ds = grid.ds_m
+        z = cp.Variable(n + 1, name="z")
+        fm, fg, fb = cp.Variable(n, name="fm"), cp.Variable(n, name="fg"), cp.Variable(n, name="fb")
+        e = cp.Variable(n + 1, name="e")
+        self.var = {"z": z, "fm": fm, "fg": fg, "fb": fb, "e": e}
+        m_half = 0.5 * veh.effective_mass_kg / 1e3
+        drag = 0.5 * veh.air_density_kgm3 * veh.drag_coefficient * veh.frontal_area_m2 / 1e3
+        alpha = np.arctan(grid.grade_percent / 100)
+        road = veh.mass_kg * veh.gravity_mps2 * (veh.rolling_resistance * np.cos(alpha) + np.sin(alpha)) / 1e3
+        eta = veh.em_efficiency
+        f_t = m_half * (z[1:] - z[:-1]) / ds + drag * 0.5 * (z[:-1] + z[1:]) + road
+        half = 0.5 * drag * (z[1:] - z[:-1])
+        f_node = (fm - half, fm + half)  # EM force at the start and end node of each segment
+        vr = np.maximum(v_ref, V_FLOOR)
+        v_fast = np.maximum(v_ref[:-1], v_ref[1:])
+        loss = 1e3 * veh.battery_resistance_ohm * v_fast / veh.battery_voltage_v**2
+        fuel_quad = veh.fuel_a2_per_w * 1e3 * ds * distance_mean_speed(v_ref)
+        if formulation == "atoms":
+            dt = 2 * cp.multiply(ds, cp.inv_pos(cp.sqrt(z[:-1]) + cp.sqrt(z[1:])))
+            cons = [fg + fb >= cp.maximum(eta * fm, fm / eta) + cp.multiply(loss, cp.square(fb)), z >= 0]
+        elif formulation == "cones":
+            w, dt, y = cp.Variable(n + 1, name="w"), cp.Variable(n, name="dt"), cp.Variable(n, name="y")
+            u = fg + fb - y
+            wsum = w[:-1] + w[1:]
+            cons = [
+                w[grid.is_stop] == 0, y >= eta * fm, y >= fm / eta,
+                cp.SOC(u + 1, cp.vstack([u - 1, 2 * cp.multiply(np.sqrt(loss), fb)]), axis=0),
+                cp.SOC(z + 1, cp.vstack([z - 1, 2 * w]), axis=0),
+                cp.SOC(dt + wsum, cp.vstack([dt - wsum, np.full(n, 0.0) + 2 * np.sqrt(2 * ds)]), axis=0),
+            ]
+        else:
+            raise ValueError(f"unknown formulation {formulation!r}")
+        cons += [
+            z[grid.is_stop] == 0,
+            fm >= f_t,
+            fg >= 0,
+            e[1:] == e[:-1] - cp.multiply(ds, fb), e[0] == e[-1],
+            e <= veh.battery_energy_max_j / 1e3, e >= veh.battery_energy_min_j / 1e3,
+        ]
+        for f in f_node:
+            cons += [f <= veh.em_force_max_n / 1e3, f >= veh.em_force_min_n / 1e3]
+        moving = np.flatnonzero(~grid.is_stop)
+        cons += [z[moving] <= grid.v_max_mps[moving] ** 2]
+        vmin = moving[grid.v_min_mps[moving] > 0]
+        if vmin.size:
+            cons += [z[vmin] >= grid.v_min_mps[vmin] ** 2]
+        if np.isfinite(veh.decel_max_mps2):
+            cons += [z[:-1] - z[1:] <= 2 * veh.decel_max_mps2 * ds]
+        # tangent limits F <= P/(2 v_r)(3 - z/v_r^2) = b - a z at both end nodes of each segment
+        for off in (0, 1):
+            seg = np.flatnonzero(~grid.is_stop[off:n + off])
+            j = seg + off
+            for force, power_w, sign in (
+                (f_node[off][seg], veh.em_power_max_w, 1), (f_node[off][seg], -veh.em_power_min_w, -1),
+                (fg[seg], veh.egu_power_max_w, 1),
+                (fb[seg], veh.battery_power_max_w, 1), (fb[seg], -veh.battery_power_min_w, -1),
+            ):
+                p = power_w / 1e3
+                cons.append(sign * force <= 1.5 * p / vr[j] - cp.multiply(p / (2 * vr[j] ** 3), z[j]))
+        # sum of dt per interval <= budget, as one sparse matrix (no per-interval masks)
+        import scipy.sparse as sp
+
+        member = sp.csr_matrix((np.ones(n), (grid.interval, np.arange(n))), shape=(grid.n_intervals, n))
+        cons.append(member @ dt <= grid.budget_s)
+        fuel = (veh.fuel_a0_w / 1e3 * cp.sum(dt) + veh.fuel_a1 * cp.sum(cp.multiply(ds, fg))
+                + cp.sum(cp.multiply(fuel_quad, cp.square(fg))))
+        self.problem = cp.Problem(cp.Minimize(fuel), cons)
+
+    def solve(self, **settings):
+        """Objective (kJ) and node speeds of the convex problem."""
+        self.problem.solve(solver=cp.CLARABEL, **settings)
+        if self.problem.status != cp.OPTIMAL:
+            raise RuntimeError(f"peer: CVXPY status {self.problem.status}")
+        # problem.value re-evaluates sqrt(z), NaN when z sits at -1e-12: take the solver's value
+        return self.problem.solution.opt_val, np.sqrt(np.maximum(self.var["z"].value, 0))
+
+
+def solve(grid, vehicle, v_ref, formulation="cones"):
+    """Objective (kJ) and node speeds of the convex problem linearised at ``v_ref``."""
+    return PeerProblem(grid, vehicle, v_ref, formulation).solve()
+
+
+def scp(grid, vehicle, v_ref, eps=1e-3, max_iterations=20, formulation="cones", **settings):
+    """The SCP loop through CVXPY; returns (objective kJ, v, iterations, seconds)."""
+    start = time.perf_counter()
+    w = np.zeros(grid.n_nodes)
+    w[:-1] += 0.5 * grid.ds_m
+    w[1:] += 0.5 * grid.ds_m
+    for it in range(1, max_iterations + 1):
+        obj, v = PeerProblem(grid, vehicle, v_ref, formulation).solve(**settings)
+        delta = np.sum(np.abs(v - v_ref) * w) / grid.length_m
+        v_ref = v
+        if delta <= eps:
+            break
+    return obj, v, it, time.perf_counter() - start
