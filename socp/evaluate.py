@@ -75,7 +75,8 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
 def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     """Name the first place where the demanded force cannot be delivered at all."""
     s = grid.s_m + grid.route.stop_positions_m[0]
-    bad_speed = np.flatnonzero(v > grid.v_max_mps * (1 + 1e-9) + 1e-9)
+    # excesses within the verification tolerance are round-off of a solver, not a violation
+    bad_speed = np.flatnonzero(v > grid.v_max_mps + REL_TOL * float(np.max(grid.v_max_mps)))
     if bad_speed.size:
         k = bad_speed[0]
         return f"speed {v[k] * 3.6:.1f} km/h above the limit {grid.v_max_mps[k] * 3.6:.1f} km/h at {s[k]:.0f} m"

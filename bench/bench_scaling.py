@@ -1,0 +1,223 @@
+"""Project vs modelling-layer peer, and how time grows with the node count (issue 6).
+
+Run (one run, same machine, cases interleaved; each case in a fresh process so that its
+peak memory is its own):
+
+    python bench/bench_scaling.py                       # writes bench/results/scaling.json + .png
+    python bench/bench_scaling.py --quick               # ds = 10, 5 only
+
+Per size: node count, Clarabel n and m, assembly time, mean per-iteration update time,
+Clarabel solve time, interior-point and SCP iterations, total wall time, peak memory, fuel,
+and the ratio peer/project. Both solve the same discrete problem (bench/peer_cvxpy.py,
+"cones" formulation, checked against the project by tests/test_solve.py) to the same
+eq. (25) rule (eps = 1e-3 m/s) and Clarabel's default final tolerance (1e-8). The peer is
+left out above PEER_MAX_NODES nodes, where it takes minutes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import resource
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+PEER_MAX_NODES = 20000
+ROUTES = ("builtin", "braunschweig")
+DS = (10.0, 5.0, 2.0, 1.0, 0.5, 0.25)
+
+
+def _route(name):
+    import socp
+    from model import cycles_to_route, resolve_cycle
+
+    if name == "builtin":
+        return socp.builtin_route()
+    return cycles_to_route([resolve_cycle(name)]).route
+
+
+def _peak_mib() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def case_project(route_name: str, ds: float) -> dict:
+    import socp
+    from assemble import build_scp_problem  # noqa: F401  (imported before timing: startup is not measured)
+
+    route = _route(route_name)
+    socp.solve(route, ds=40.0)  # warm: numba cache load, imports
+    start = time.perf_counter()
+    res = socp.solve(route, ds=ds)
+    wall = time.perf_counter() - start
+    s = res.summary()
+    levels = [res] + []
+    r = res.coarse
+    while r is not None:
+        levels.append(r)
+        r = r.coarse
+    hist = [it for lv in levels for it in lv.history]
+    return {
+        "impl": "project", "route": route_name, "ds_m": ds, "nodes": res.grid.n_nodes,
+        "n": None, "m": None, "ok": res.ok, "fuel_mj": s["fuel_mj"],
+        "assembly_s": float(sum(lv.assembly_time_s for lv in levels)),
+        "update_per_iteration_s": float(np.mean([it.update_time_s for it in hist if it.iteration > 1] or [0.0])),
+        "clarabel_s": float(sum(it.solve_time_s for it in hist)),
+        "ipm_iterations": int(sum(it.ipm_iterations for it in hist)),
+        "scp_iterations": res.iterations, "scp_iterations_all_levels": [lv.iterations for lv in levels],
+        "total_s": wall, "solve_time_s": s["solve_time_s"], "peak_mib": _peak_mib(),
+    }
+
+
+def case_peer(route_name: str, ds: float) -> dict:
+    import cvxpy as cp
+
+    import peer_cvxpy
+    from model import Vehicle, make_grid
+    from socp.reference import initial_reference
+
+    warnings.simplefilter("ignore")
+    route = _route(route_name)
+    grid, veh = make_grid(route, ds), Vehicle()
+    start = time.perf_counter()
+    v_ref = initial_reference(grid, veh)  # the same first reference as the project's
+    w = np.zeros(grid.n_nodes)
+    w[:-1] += 0.5 * grid.ds_m
+    w[1:] += 0.5 * grid.ds_m
+    compile_s = solve_s = 0.0
+    ipm = 0
+    for it in range(1, 21):
+        p = peer_cvxpy.PeerProblem(grid, veh, v_ref, "cones")
+        obj, v = p.solve()
+        compile_s += p.problem.compilation_time
+        solve_s += p.problem.solver_stats.solve_time
+        ipm += p.problem.solver_stats.num_iters
+        delta = np.sum(np.abs(v - v_ref) * w) / grid.length_m
+        v_ref = v
+        if delta <= 1e-3:
+            break
+    wall = time.perf_counter() - start
+    data = p.problem.get_problem_data(cp.CLARABEL)[0]
+    from socp import evaluate_profile
+
+    ev = evaluate_profile(grid, veh, v)
+    return {
+        "impl": "peer", "route": route_name, "ds_m": ds, "nodes": grid.n_nodes,
+        "n": int(data["A"].shape[1]), "m": int(data["A"].shape[0]), "ok": bool(ev.drivable and ev.verification.ok),
+        "fuel_mj": ev.verification.fuel_j / 1e6 if ev.drivable else None, "assembly_s": compile_s,
+        "update_per_iteration_s": None, "clarabel_s": solve_s, "ipm_iterations": ipm, "scp_iterations": it,
+        "total_s": wall, "peak_mib": _peak_mib(),
+    }
+
+
+def _problem_size(route_name, ds):
+    from assemble import build_scp_problem
+    from model import Vehicle, make_grid
+    from socp.reference import initial_reference
+
+    grid, veh = make_grid(_route(route_name), ds), Vehicle()
+    p = build_scp_problem(grid, veh, initial_reference(grid, veh))
+    return p.n, p.m
+
+
+def run_case(impl, route, ds) -> dict:
+    out = subprocess.run([sys.executable, __file__, "--case", impl, route, str(ds)], capture_output=True, text=True,
+                         cwd=ROOT)
+    if out.returncode != 0:
+        return {"impl": impl, "route": route, "ds_m": ds, "error": out.stderr.strip().splitlines()[-1:]}
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--case", nargs=3)
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "scaling.json"))
+    args = ap.parse_args(argv)
+    if args.case:
+        impl, route, ds = args.case
+        rec = (case_project if impl == "project" else case_peer)(route, float(ds))
+        if impl == "project":
+            rec["n"], rec["m"] = _problem_size(route, float(ds))
+        print(json.dumps(rec))
+        return 0
+    ds_list = DS[:2] if args.quick else DS
+    records = []
+    for route in ROUTES:
+        for ds in ds_list:
+            proj = run_case("project", route, ds)
+            records.append(proj)
+            nodes = proj.get("nodes", 0)
+            if nodes and nodes <= PEER_MAX_NODES:
+                peer = run_case("peer", route, ds)
+                records.append(peer)
+                if "total_s" in peer and "total_s" in proj:
+                    peer["ratio_peer_over_project"] = peer["total_s"] / proj["total_s"]
+                    peer["fuel_rel_diff"] = abs(peer["fuel_mj"] - proj["fuel_mj"]) / proj["fuel_mj"]
+            print(_row(proj), flush=True)
+            if nodes and nodes <= PEER_MAX_NODES:
+                print(_row(peer), flush=True)
+            else:
+                print(f"{'peer':>8} {route:>13} {ds:>6g}  left out (> {PEER_MAX_NODES} nodes)", flush=True)
+    fit = {}
+    for route in ROUTES:
+        pts = [(r["nodes"], r["total_s"]) for r in records if r.get("impl") == "project" and r.get("route") == route
+               and "total_s" in r and r["nodes"] >= 1500]
+        if len(pts) >= 2:
+            x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+            fit[route] = float(np.polyfit(x, y, 1)[0])
+    out = {
+        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cores": __import__("os").cpu_count(),
+                    "processor": platform.processor()},
+        "date": time.strftime("%Y-%m-%d %H:%M"),
+        "command": "python bench/bench_scaling.py" + (" --quick" if args.quick else ""),
+        "records": records, "fitted_exponent_total_time_vs_nodes": fit,
+    }
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    _plot(records, fit, Path(args.out).with_suffix(".png"))
+    print("fitted exponent (project total time vs nodes):", fit)
+    return 0
+
+
+def _row(r) -> str:
+    if "error" in r:
+        return f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g}  ERROR {r['error']}"
+    ratio = f"{r['ratio_peer_over_project']:.1f}x" if "ratio_peer_over_project" in r else ""
+    return (f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g} {r['nodes']:>7} n={r['n']:>7} m={r['m']:>8} "
+            f"asm {r['assembly_s']:6.2f}s clarabel {r['clarabel_s']:7.2f}s ipm {r['ipm_iterations']:>4} "
+            f"scp {r['scp_iterations']:>2} total {r['total_s']:7.2f}s peak {r['peak_mib']:6.0f}MiB "
+            f"fuel {r['fuel_mj']:.4f} {ratio}")
+
+
+def _plot(records, fit, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 5))
+    for route, marker in zip(ROUTES, "os"):
+        for impl, color in (("project", "tab:blue"), ("peer", "tab:red")):
+            pts = sorted((r["nodes"], r["total_s"]) for r in records
+                         if r.get("impl") == impl and r.get("route") == route and "total_s" in r)
+            if pts:
+                label = f"{impl}, {route}" + (f" (slope {fit[route]:.2f})" if impl == "project" and route in fit else "")
+                ax.loglog(*zip(*pts), marker=marker, color=color, label=label, ls="-" if route == "builtin" else "--")
+    ax.set_xlabel("nodes")
+    ax.set_ylabel("total wall time (s)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
