@@ -94,16 +94,21 @@ def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_
         cap0 = f_max if v0 <= 0.0 else min(f_max, p_max / v0)
         z1 = (c + cap0) / a
         if z1 > z0:
-            lo, hi = z0, z1  # force cap at v1 <= cap at v0: true root lies in [z0, z1]
-            for _ in range(60):
-                mid = 0.5 * (lo + hi)
-                vm = math.sqrt(mid)
-                cap = f_max if vm <= 0.0 else min(f_max, p_max / vm)
-                if a * mid - c <= cap:
-                    lo = mid
-                else:
-                    hi = mid
-            z1 = lo
+            # accelerating: the cap holds at the new node. Torque-limited if f_max fits there;
+            # otherwise power-limited: a u^3 - c u - p = 0 with u = v1, solved by Newton from
+            # above (the cubic is convex for u > 0, so the iterates decrease to the root)
+            zt = (c + f_max) / a
+            if f_max * math.sqrt(zt) <= p_max:
+                z1 = zt
+            else:
+                u = math.sqrt(zt)
+                for _ in range(50):
+                    h = a * u * u * u - c * u - p_max
+                    step = h / (3.0 * a * u * u - c)
+                    u -= step
+                    if abs(step) <= 1e-13 * u:
+                        break
+                z1 = u * u
         if z1 > z0 + 2.0 * accel_max * ds[k]:
             z1 = z0 + 2.0 * accel_max * ds[k]
         if z1 > z_cap[k + 1]:

@@ -84,7 +84,7 @@ def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
     return t_min
 
 
-def initial_reference(grid: Grid, vehicle: Vehicle, bisection_steps: int = 40) -> np.ndarray:
+def initial_reference(grid: Grid, vehicle: Vehicle, bisection_steps: int = 30) -> np.ndarray:
     """A drivable node-speed profile that meets every budget: accelerate at the traction
     limit up to a cruise cap, brake gently before stops and speed-limit drops; the cap of each interval is the
     lowest that meets its budget (bisection, all intervals at once)."""
@@ -103,8 +103,8 @@ def initial_reference(grid: Grid, vehicle: Vehicle, bisection_steps: int = 40) -
     base_cap = caps[node_style, np.arange(grid.n_nodes)]
     def drive(cruise):
         v = np.zeros(grid.n_nodes)
-        for i, (a, _) in enumerate(styles):  # one pass per style, each kept on its intervals
-            vi, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, cruise[j_node] ** 2), a))
+        for i in np.unique(node_style):  # one pass per style in use, each kept on its intervals
+            vi, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, cruise[j_node] ** 2), styles[i][0]))
             v = np.where(node_style == i, vi, v)
         return v
 

@@ -15,7 +15,7 @@ import numpy as np
 from assemble import KN, build_scp_problem, relinearise
 from model import Grid, Vehicle
 
-from .conic import ConicSolver
+from .conic import FAST_SETTINGS, ConicSolver
 from .errors import InfeasibleError, SolverError
 from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
@@ -31,7 +31,7 @@ DEFAULT_MAX_ITERATIONS = 20
 # failed solve is retried once with Clarabel's defaults (conic.SAFE_SETTINGS).
 LOOSE_SETTINGS = {"iterative_refinement_enable": False, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
                   "tol_ktratio": 1e-5}
-FINAL_SETTINGS = {"iterative_refinement_enable": False}
+FINAL_SETTINGS = FAST_SETTINGS
 LOOSE_UNTIL = 10.0
 
 
