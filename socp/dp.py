@@ -3,53 +3,65 @@
 DESIGN.md Sec. 6 asks how good the convexification is: this module solves the same discrete
 problem as the SCP (same distance grid ``model.make_grid(route, ds)``, same vehicle, same
 schedule) by dynamic programming, with every limit and loss evaluated exactly at the true
-speed, so the two optima can be compared. Nothing here is convexified or linearised:
+speed, so the two optima can be compared. Nothing is convexified or linearised:
 
-* states at node k: the speed ``v_k`` on a grid of levels (uniform from 0 to the route's top
-  speed limit, plus each node's own limits ``v_max``/``v_min`` as extra levels, and 0 at
-  stops) and the battery energy relative to the start, ``Delta_k = E_B,k - E_B,0``, on a
-  uniform grid of ``n_battery`` points over ``[-W, W]`` (W = battery window width);
-* for a transition (v_k, v_k+1) everything except the battery force follows exactly:
-  ``F_t`` (Euler step, drag at the segment mean of v^2, as ``model.physics``), the (mean) EM
-  force ``F_M = max(F_t, EM lower bound)`` (the brakes take the rest) and its feasibility
-  ``F_t <= EM upper bound``, where the bounds are the torque and P/omega limits at both end
-  nodes at their exact omega, applied to the node force ``F_M +- D (z_1 - z_0) / 2`` (as
-  ``assemble.fixed_speed.em_force_bounds_n`` and ``socp.verify``), the deceleration limit, the electric
-  demand ``y = max(eta F_M, F_M / eta)``, the exact time ``2 ds / (v_k + v_k+1)``;
-* the battery force ``F_B`` is a continuous control: ``F_G = max(0, y + R vf F_B^2 / V^2 - F_B)``
-  (power balance as an inequality: surplus energy may be dumped), with the battery and EGU
-  power limits at ``vf``, the faster end node; fuel ``a0 dt + a1 F_G ds + a2 F_G^2 ds vbar`` with ``vbar`` the
-  distance-mean speed (``model.physics.distance_mean_speed``). Per state, F_B is optimised
-  exactly against the next value function, which is linearly interpolated in Delta
-  (convex per interpolation cell, so the minimum is found cell by cell);
-* charge balance ``E_B(end) = E_B(0)``: by an exact penalty, the value function at the last
+* Stages are the nodes; the states are the speed (kinetic energy z = v^2) and the battery
+  energy relative to the start, ``Delta = E_B - E_B(0)``. The value function is stored on
+  speed levels per node (``n_speed`` uniform levels from 0 to the route's top speed limit,
+  kept between the node's ``v_min`` and ``v_max``, plus ``v_max`` and ``v_min`` themselves;
+  0 at stops) times a uniform grid of ``n_battery`` points over
+  ``[-battery_range, +battery_range]``, and interpolated linearly in z and in Delta.
+* For a pair of node speeds (v_k, v_k+1) everything but the battery force follows exactly
+  (``dp_kernels.segment``): ``F_t`` (Euler step, drag at the segment mean of v^2, as
+  ``model.physics``); the mean EM force ``F_M = max(F_t, EM lower bound)`` (the brakes take
+  the rest; a larger F_M never helps since the power balance is an inequality) and its
+  feasibility ``F_t <= EM upper bound``, the bounds being the torque and P/omega limits at
+  both end nodes at their exact omega, on the node force ``F_M -+ D (z_k+1 - z_k) / 2``
+  (as ``assemble.fixed_speed.em_force_bounds_n`` and ``socp.verify``); the deceleration
+  limit; the demand ``y = max(eta F_M, F_M / eta)``; the time ``2 ds / (v_k + v_k+1)``.
+* Controls: the next speed and F_B. The next speed is any level of the next node or one of
+  the exact off-grid targets coasting (F_t = 0: the kink of the EM cost), traction limit,
+  deceleration limit and (forward pass) holding the speed; without them a speed grid can
+  only approximate coasting by alternating traction and regeneration, which costs fuel in
+  proportion to the level spacing. F_B is continuous: ``F_G = max(0, y + R vf F_B^2 / V^2 - F_B)``
+  (surplus may be dumped), battery and EGU power limits at ``vf``, the faster end node (the
+  pointwise limits at both nodes); fuel ``a0 dt + a1 F_G ds + a2 F_G^2 ds vbar`` with ``vbar``
+  the distance-mean speed (``model.physics.distance_mean_speed``). F_B is optimised per state
+  exactly against the next value function (convex inside each interpolation cell).
+* The result is produced by a forward pass from rest with Delta = 0 in which both states are
+  continuous (no rounding to the grid): each step re-optimises against the interpolated
+  value function from the exact current state. So the DP's profile and power split are an
+  exact, drivable solution of the original problem, checked by ``socp.verify``.
+* Charge balance ``E_B(end) = E_B(0)``: by an exact penalty. The value function at the last
   node is 0 for ``Delta_N >= 0`` (a surplus can be dumped: F_B raised within its limits,
   which never costs fuel) and ``charge_penalty(vehicle) * (-Delta_N)`` for a deficit, more
-  than any way of making the deficit up costs. (A hard wall, +inf for ``Delta_N < 0``, is
-  worse on a grid: linear interpolation next to +inf is +inf, which loses up to one cell
-  of the feasible battery range and biases the fuel by percents.) The forward pass ends
-  within a fraction of a battery cell of ``Delta_N = 0``; that gap is then closed exactly
-  (``_balance_charge``: surplus dumped, deficit charged where it costs least) and reported
-  as ``end_gap_j``. The grid keeps ``|Delta| <= W``, a relaxation of the battery window;
-  the window itself is checked on the result (its swing ``max Delta - min Delta`` must be
-  <= W) and by the exact verification;
-* time budgets: a Lagrange multiplier ``mu_j`` (W, i.e. J of fuel per s) per interval adds
+  than any way of making it up costs. (A hard wall, +inf for ``Delta_N < 0``, is worse on a
+  grid: interpolation next to +inf is +inf, which loses up to a cell of the battery range
+  and biased the fuel by percents.) The forward pass ends within a fraction of a cell of
+  ``Delta_N = 0``; the gap is closed exactly (``_balance_charge``: surplus dumped, deficit
+  charged where it costs least) and reported as ``end_gap_j``.
+* Battery window: ``|Delta| <= battery_range`` on the grid. The default range is half the
+  window width W, which makes every DP profile window-feasible (its swing is at most W)
+  and is a restriction of the problem; ``battery_range = W`` is a relaxation instead, and
+  the swing is then checked. ``range_touched`` says whether the result reaches the bound.
+* Time budgets: a Lagrange multiplier ``mu_j`` (W, i.e. J of fuel per s) per interval adds
   ``mu_j dt`` to every segment cost of interval j, so no time state is needed. The smallest
-  multipliers whose optimal profile meets every budget are found by bracketing (doubling
-  from 2 a0) and then bisection, all intervals at once (each interval's bracket is updated
-  from its own time); bisection stops when each bracket is narrower than ``mu_rtol`` times
-  its upper end, or that interval's time is within ``time_tol_s`` of its budget. Every
-  profile evaluated is an exact, drivable grid profile; the result is the one of least fuel
-  among those that meet all budgets. Its remaining slack (budget minus time) is reported:
-  a fuel-time trade-off at slope ``mu`` means it costs about ``mu * slack`` of fuel.
+  multipliers whose profile meets every budget are found by bracketing (doubling from
+  2 a0) and bisection, all intervals at once, each bracket updated from its own interval's
+  time; bisection stops when a bracket is narrower than ``mu_rtol`` times its upper end or
+  its interval's time is within ``time_tol_s`` of the budget. The battery couples the
+  intervals, so the upper ends are then checked together and raised where late. Every
+  profile evaluated is exact and drivable; the result is the one of least fuel among those
+  that meet all budgets. On a grid the time is a step function of mu: some slack (budget
+  minus time) remains; it is reported, with ``mu * slack`` as its first-order fuel cost.
 
 Two fuels are reported for the DP speed profile, both verified with ``socp.verify``: the
 DP's own power split (``fuel_own_split_mj``) and the optimal exact power split re-solved
 for the same speed profile by ``socp.evaluate.evaluate_profile`` (``fuel_mj``), which is
-exactly what the SCP result reports for its own profile (``Result.summary()["fuel_mj"]``).
+what the SCP result reports for its own profile (``Result.summary()["fuel_mj"]``).
 
-Cost: ``O(N * n_speed * reachable levels * n_battery * cells)`` per DP, times the number of
-multiplier evaluations (~10-25). Meant for short routes (one to three intervals).
+Cost: ``O(N * levels * reachable levels * n_battery)`` per DP pass, times the number of
+multiplier evaluations (~15). Meant for short routes (one to three intervals).
 """
 
 from __future__ import annotations
@@ -70,8 +82,8 @@ from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule
 from .verify import Verification, verify
 
-DEFAULT_N_SPEED = 61
-DEFAULT_N_BATTERY = 41
+DEFAULT_N_SPEED = 81
+DEFAULT_N_BATTERY = 81
 DEFAULT_MU_RTOL = 1e-3
 DEFAULT_TIME_TOL_S = 0.01
 
@@ -92,15 +104,18 @@ class DPResult:
     budget_s: np.ndarray = field(repr=False)
     mu_w: np.ndarray = field(repr=False)  # time multiplier per interval (J/s)
     n_speed: int  # uniform speed levels 0..top speed limit (nodes add their own limits)
-    n_battery: int  # relative battery-energy grid points over [-W, W]
+    n_battery: int  # relative battery-energy grid points over [-battery_range, battery_range]
     battery_step_j: float
+    battery_range_j: float
+    range_touched: bool  # the own split's Delta reaches +-battery_range somewhere
     max_levels: int  # largest number of speed levels at one node
     n_nodes: int
     ds_m: float  # mean segment length
     battery_swing_j: float  # max - min battery energy of the own split
     end_gap_j: float  # Delta_N of the forward pass before the charge was balanced exactly
     n_dp_solves: int  # DP passes (backward + forward) used by the multiplier search
-    run_time_s: float  # wall time of solve_dp, evaluation included
+    run_time_s: float  # wall time of solve_dp, exact evaluation included, numba compilation not
+    compile_time_s: float  # numba compilation (or loading it from the cache) before the run
     own_verification: Verification = field(repr=False)
     evaluation: Evaluation = field(repr=False)
     grid: Grid = field(repr=False)
@@ -115,6 +130,11 @@ class DPResult:
     def slack_s(self) -> np.ndarray:
         return self.budget_s - self.interval_times_s
 
+    @property
+    def slack_fuel_mj(self) -> float:
+        """First-order fuel cost of the unused time, sum_j mu_j slack_j (MJ)."""
+        return float(np.sum(self.mu_w * self.slack_s)) / 1e6
+
     def summary(self) -> dict:
         return {
             "fuel_mj": self.fuel_mj,
@@ -127,9 +147,12 @@ class DPResult:
             "budget_s": self.budget_s.tolist(),
             "slack_s": self.slack_s.tolist(),
             "mu_kw": (self.mu_w / 1e3).tolist(),
+            "slack_fuel_mj": self.slack_fuel_mj,
             "n_speed": self.n_speed,
             "n_battery": self.n_battery,
             "battery_step_kj": self.battery_step_j / 1e3,
+            "battery_range_kwh": self.battery_range_j / 3.6e6,
+            "range_touched": self.range_touched,
             "max_levels_per_node": self.max_levels,
             "nodes": self.n_nodes,
             "ds_m": self.ds_m,
@@ -138,6 +161,7 @@ class DPResult:
             "max_speed_kmh": float(np.max(self.v_mps)) * 3.6,
             "n_dp_solves": self.n_dp_solves,
             "run_time_s": self.run_time_s,
+            "compile_time_s": self.compile_time_s,
         }
 
 
@@ -191,7 +215,7 @@ def speed_levels(grid: Grid, n_speed: int) -> tuple[np.ndarray, np.ndarray]:
 @dataclass
 class _Path:
     mu: np.ndarray
-    idx: np.ndarray
+    v: np.ndarray  # node speeds
     f_m: np.ndarray
     f_b: np.ndarray
     f_g: np.ndarray
@@ -204,7 +228,7 @@ class _Dp:
     """Arrays of one DP problem; ``run(mu)`` does one backward and one forward pass."""
 
     def __init__(self, grid: Grid, vehicle: Vehicle, n_speed: int, n_battery: int, n_threads: int,
-                 battery_range_j: float | None = None):
+                 battery_range_j: float | None = None, targets: bool = True):
         self.grid, self.vehicle = grid, vehicle
         self.p = _params(vehicle)
         self.levels, self.nlev = speed_levels(grid, n_speed)
@@ -216,7 +240,7 @@ class _Dp:
         self.ne = n_battery
         width = vehicle.battery_energy_max_j - vehicle.battery_energy_min_j
         if battery_range_j is None:
-            battery_range_j = width
+            battery_range_j = 0.5 * width
         if not 0 < battery_range_j <= width:
             raise ValueError(f"battery range must be in (0, {width:g}] J (the window width), got {battery_range_j!r}")
         self.range_j = float(battery_range_j)
@@ -230,6 +254,7 @@ class _Dp:
         self.n_threads = max(1, int(n_threads))
         self._pool = ThreadPoolExecutor(self.n_threads) if self.n_threads > 1 else None
         self.n_solves = 0
+        self.targets = bool(targets)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -245,7 +270,8 @@ class _Dp:
         # charge balance by exact penalty: a deficit at the end costs more than any way of
         # making it up (a surplus is free: it can be dumped)
         value[-1, 0] = self.penalty * np.maximum(0.0, -deltas)
-        args = (self.levels, self.nlev, self.ds, self.froad, mu_seg, self.p, self.ne, self.d0, self.dd, value)
+        args = (self.levels, self.nlev, self.ds, self.froad, mu_seg, self.p, self.ne, self.d0, self.dd, value,
+                self.targets)
         for k in range(n - 1, -1, -1):
             if self._pool is None:
                 K.backward_stage(k, 0, 1, *args)
@@ -253,10 +279,10 @@ class _Dp:
                 jobs = [self._pool.submit(K.backward_stage, k, t, self.n_threads, *args) for t in range(self.n_threads)]
                 for job in jobs:
                     job.result()
-        idx = np.zeros(n + 1, dtype=np.int64)
+        v = np.zeros(n + 1)
         f_m, f_b, f_g = np.zeros(n), np.zeros(n), np.zeros(n)
         delta = np.zeros(n + 1)
-        bad = K.forward(*args, idx, f_m, f_b, f_g, delta)
+        bad = K.forward(*args, v, f_m, f_b, f_g, delta)
         self.n_solves += 1
         if bad >= 0:
             s = g.s_m[bad] + g.route.stop_positions_m[0]
@@ -264,10 +290,9 @@ class _Dp:
                 f"DP: no drivable profile on this speed/battery grid from {s:.0f} m on "
                 f"(refine n_speed / n_battery, or the budget is too tight for the grid)"
             )
-        v = self.levels[np.arange(g.n_nodes), idx]
         dt = segment_times_s(g, v)
         times = np.bincount(g.interval, weights=dt, minlength=g.n_intervals)
-        return _Path(np.asarray(mu, float).copy(), idx, f_m, f_b, f_g, delta, times, float(value[0, 0, self.b0]))
+        return _Path(np.asarray(mu, float).copy(), v, f_m, f_b, f_g, delta, times, float(value[0, 0, self.b0]))
 
 
 def charge_penalty(vehicle: Vehicle) -> float:
@@ -321,18 +346,26 @@ def _search_multipliers(dp: _Dp, budget: np.ndarray, mu_rtol: float, time_tol_s:
         slack = np.where(open_ & on_time, budget - path.times, slack)
         if np.all(on_time):
             feasible.append(path)
-    # each bracket's upper end was feasible for its own interval when it was set; together
-    # (the battery couples the intervals) they are checked once more
-    if not any(np.array_equal(path.mu, hi) for path in feasible) and dp.n_solves < max_solves + 4:
+    # Each bracket's upper end met its own interval's budget when it was set, but with the
+    # other multipliers of that moment: the battery couples the intervals. Check them
+    # together; raise the multipliers of late intervals step by step until all are on time.
+    step = 4.0 * mu_rtol
+    for _ in range(12):
+        if any(np.array_equal(path.mu, hi) for path in feasible):
+            break
         path = dp.run(hi)
-        if np.all(path.times <= budget):
+        late = path.times > budget
+        if not np.any(late):
             feasible.append(path)
+            break
+        hi = np.where(late, hi * (1.0 + step), hi)
+        step *= 2.0
     return min(feasible, key=fuel_of)
 
 
 def _own_fuel_j(dp: _Dp, path: _Path) -> float:
     g, veh = dp.grid, dp.vehicle
-    v = dp.levels[np.arange(g.n_nodes), path.idx]
+    v = path.v
     dt = segment_times_s(g, v)
     return float(np.sum(veh.fuel_a0_w * dt + g.ds_m * (veh.fuel_a1 * path.f_g + veh.fuel_a2_per_w * path.f_g**2
                                                         * distance_mean_speed(v))))
@@ -392,10 +425,32 @@ def _balance_charge(dp: _Dp, v: np.ndarray, path: _Path, step_j: float = 200.0) 
     return gap
 
 
+_WARM = False
+
+
+def warm_up() -> float:
+    """Compile the kernels (or load them from numba's cache) on a tiny problem, so that run
+    times measure the DP and not the compiler. Returns the time it took (0 once warm)."""
+    global _WARM
+    if _WARM:
+        return 0.0
+    start = time.perf_counter()
+    from model import route_from_mapping
+
+    tiny = route_from_mapping({"stops": [{"position_m": 0.0}, {"position_m": 60.0, "max_time_s": 30.0}],
+                               "speed_limit": {"position_m": [0.0], "kmh": [30.0]}})
+    dp = _Dp(make_grid(tiny, 20.0), Vehicle(), 5, 5, 1)
+    dp.run(np.zeros(1))
+    _balance_charge(dp, np.zeros(4), _Path(np.zeros(1), np.zeros(4), *(np.zeros(3) for _ in range(3)),
+                                             np.zeros(4), np.zeros(1), 0.0))
+    _WARM = True
+    return time.perf_counter() - start
+
+
 def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: float = 10.0, *,
              n_speed: int = DEFAULT_N_SPEED, n_battery: int = DEFAULT_N_BATTERY, battery_range_j: float | None = None,
              mu_rtol: float = DEFAULT_MU_RTOL, time_tol_s: float = DEFAULT_TIME_TOL_S,
-             max_solves: int = 60, n_threads: int | None = None) -> DPResult:
+             max_solves: int = 60, n_threads: int | None = None, targets: bool = True) -> DPResult:
     """Fuel-optimal profile of the original discrete problem by dynamic programming.
 
     Parameters
@@ -407,27 +462,34 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     n_speed : int
         Uniform speed levels from 0 to the top speed limit (each node adds its own limits).
     n_battery : int, odd
-        Points of the relative battery-energy grid over [-W, W], W the battery window.
+        Points of the relative battery-energy grid over [-battery_range_j, battery_range_j].
+    battery_range_j : float, optional
+        Half-width of that grid, at most the window width W; default W / 2 (a restriction
+        that makes every profile window-feasible; W is a relaxation, see the module doc).
     mu_rtol, time_tol_s, max_solves
         Stopping rule of the time-multiplier search (module docstring).
     n_threads : int, optional
         Threads for the backward pass (numba kernels release the GIL); default: all CPUs.
+    targets : bool
+        Also try the exact off-grid next speeds (coasting, traction and deceleration limits).
     """
+    compile_time = warm_up()
     start = time.perf_counter()
     vehicle = vehicle or Vehicle()
     grid = route_or_grid if isinstance(route_or_grid, Grid) else make_grid(route_or_grid, ds)
     check_schedule(grid, vehicle)
-    dp = _Dp(grid, vehicle, n_speed, n_battery, n_threads or os.cpu_count() or 1, battery_range_j)
+    dp = _Dp(grid, vehicle, n_speed, n_battery, n_threads or os.cpu_count() or 1, battery_range_j, targets)
     try:
         path = _search_multipliers(dp, grid.budget_s, mu_rtol, time_tol_s, max_solves)
     finally:
         dp.close()
-    v = dp.levels[np.arange(grid.n_nodes), path.idx]
+    v = path.v
     value_mj = (path.value - float(np.sum(path.mu * path.times))) / 1e6
     end_gap_j = _balance_charge(dp, v, path)
     swing = float(np.max(path.delta) - np.min(path.delta))
     width = vehicle.battery_energy_max_j - vehicle.battery_energy_min_j
     e_start = vehicle.battery_energy_min_j - float(np.min(path.delta)) + 0.5 * max(width - swing, 0.0)
+    touched = bool(np.max(np.abs(path.delta)) >= dp.range_j * (1 - 1e-9))
     own = verify(grid, vehicle, v, path.f_m, path.f_g, path.f_b, e_start)
     evaluation = evaluate_profile(grid, vehicle, v)
     fuel = evaluation.verification.fuel_j / 1e6 if evaluation.drivable else float("nan")
@@ -435,10 +497,10 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
         fuel_mj=fuel, fuel_own_split_mj=own.fuel_j / 1e6, value_mj=value_mj, v_mps=v,
         f_m_n=path.f_m, f_g_n=path.f_g, f_b_n=path.f_b, battery_j=e_start + path.delta,
         interval_times_s=path.times, budget_s=grid.budget_s.copy(), mu_w=path.mu, n_speed=int(n_speed),
-        n_battery=dp.ne, battery_step_j=dp.dd, max_levels=int(dp.nlev.max()), n_nodes=grid.n_nodes,
+        n_battery=dp.ne, battery_step_j=dp.dd, battery_range_j=dp.range_j, range_touched=touched, max_levels=int(dp.nlev.max()), n_nodes=grid.n_nodes,
         ds_m=float(np.mean(grid.ds_m)), battery_swing_j=swing, end_gap_j=end_gap_j, n_dp_solves=dp.n_solves,
-        run_time_s=time.perf_counter() - start, own_verification=own, evaluation=evaluation, grid=grid,
+        run_time_s=time.perf_counter() - start, compile_time_s=compile_time, own_verification=own, evaluation=evaluation, grid=grid,
     )
 
 
-__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "solve_dp", "speed_levels"]
+__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "charge_penalty", "solve_dp", "speed_levels", "warm_up"]

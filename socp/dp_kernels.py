@@ -1,14 +1,21 @@
 """Numba kernels of the dynamic-programming reference (``socp.dp``).
 
 The DP solves the *original* discrete problem of DESIGN.md Sec. 4 without convexification:
-stage = node, states = (node speed level i, relative battery energy Delta = E_B - E_B(0)).
-For a segment between speed levels (v0, v1) everything but the battery force follows
-exactly from the two speeds (``segment``); the battery force F_B is a continuous control,
-optimised per state against the next stage's value function, linearly interpolated on a
-uniform Delta grid (``inner``). SI units throughout (N, m, m/s, J, s).
+stage = node; state = (kinetic energy z = v^2, battery energy relative to the start
+Delta = E_B - E_B(0)). The value function is stored on a grid of speed levels per node times
+a uniform Delta grid and interpolated linearly in z and in Delta between grid points.
 
-Vehicle and cost parameters travel in one float64 array ``p`` indexed by the constants
-below, so the kernels have short signatures.
+Controls of a segment: the next node's speed and the battery force F_B. For a pair of node
+speeds (v0, v1) everything but F_B follows exactly (``segment``). The next speed is chosen
+among the next node's grid levels *and* a few exact off-grid targets (``targets``): coasting
+(F_t = 0, where the EM cost has its kink), the traction limit, the deceleration limit and,
+off the grid, holding the speed. Without them a speed grid can only approximate coasting by
+alternating traction and regeneration, which costs fuel in proportion to the level spacing.
+F_B is continuous: per state it is optimised exactly against the interpolated next value
+function (``inner``, convex inside each interpolation cell).
+
+SI units throughout (N, m, m/s, J, s). Vehicle and cost parameters travel in one float64
+array ``p`` indexed by the constants below.
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ _jit = njit(cache=True, nogil=True, error_model="numpy")
 # indices into the parameter array p
 M_EFF, DRAG, FM_MIN, FM_MAX, PM_MIN, PM_MAX, ETA, PB_MIN, PB_MAX, PG_MAX, CR, A0, A1, A2, DECEL = range(15)
 N_PARAMS = 15
+N_TARGETS = 4  # off-grid next-speed targets per state: coast, traction limit, deceleration limit, hold
 
 INF = np.inf
 
@@ -32,12 +40,12 @@ def segment(v0, v1, ds, froad, p):
     """Exact segment quantities for node speeds (v0, v1).
 
     Returns ``(ok, f_m, y, c, vbar, dt, lo_fb, hi_fb, r1)``:
-    ``f_m = max(F_t, EM lower bound)`` (mean EM force; brakes take the rest), ``y = max(eta F_M, F_M/eta)``
-    the electric demand, ``c = R vf / V^2`` the battery loss per F_B^2 at the faster node
-    vf, ``vbar`` the distance-mean speed, ``dt`` the exact time, ``[lo_fb, hi_fb]`` the
-    useful range of the battery force, and ``r1`` the smallest F_B at which the battery
-    alone covers the demand (F_G = 0 from there up to ``hi_fb``; +inf if it never does).
-    ``ok`` is False when no power split drives the segment (or it takes infinite time).
+    ``f_m = max(F_t, EM lower bound)`` (mean EM force; brakes take the rest),
+    ``y = max(eta F_M, F_M/eta)`` the electric demand, ``c = R vf / V^2`` the battery loss
+    per F_B^2 at the faster node vf, ``vbar`` the distance-mean speed, ``dt`` the exact time,
+    ``[lo_fb, hi_fb]`` the useful range of the battery force, and ``r1`` the smallest F_B at
+    which the battery alone covers the demand (F_G = 0 from there up to ``hi_fb``; +inf if
+    it never does). ``ok`` is False when no power split drives the segment.
     """
     tot = v0 + v1
     nan = np.nan
@@ -92,6 +100,12 @@ def egu_force(fb, y, c):
 
 
 @_jit
+def _fuel(fb, y, c, vbar, ds, a1, a2):
+    g = egu_force(fb, y, c)
+    return ds * (a1 * g + a2 * vbar * g * g)
+
+
+@_jit
 def _dpsi(f, y, c, vbar, s, a1, a2):
     """Derivative (per metre) of a1 G + a2 vbar G^2 - s F in F, on the part where G > 0."""
     g = y + c * f * f - f
@@ -134,15 +148,43 @@ def _argmin_smooth(fl, fr, y, c, vbar, s, a1, a2):
 
 
 @_jit
-def inner(da, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, a1, a2):
-    """Best battery force from relative battery energy ``da`` into a next state whose value
-    function over the Delta grid is ``vrow`` (linear interpolation, +inf = infeasible).
-
-    Minimises ``ds (a1 F_G + a2 vbar F_G^2) + V(da - ds F_B)`` over F_B in [lo, hi], exactly
-    cell by cell (convex in F_B inside a cell). Returns (cost, F_B); (inf, nan) if none.
-    """
+def _cell_min(b, da, plo, phi, vrow, d0, dd, ds, y, c, vbar, r1, a1, a2):
+    """Exact minimum over the part of interpolation cell [b, b+1] inside [plo, phi] (in
+    Delta' = da - ds F_B) of fuel(F_B) + V(Delta'). Returns (cost, F_B); inf if none."""
+    vb = vrow[b]
+    vb1 = vrow[b + 1]
+    if not (vb < INF and vb1 < INF):
+        return INF, np.nan
+    xb = d0 + b * dd
+    x0 = max(xb, plo)
+    x1 = min(xb + dd, phi)
+    if x0 > x1:
+        return INF, np.nan
+    s = (vb1 - vb) / dd
+    fl = (da - x1) / ds
+    fr = (da - x0) / ds
+    if fl > fr:
+        fl = fr
     best = INF
     best_f = np.nan
+    if fr >= r1:  # F_G = 0 part: only the value function matters
+        f = max(fl, r1) if s <= 0.0 else fr
+        cost = vb + s * (da - ds * f - xb)
+        if cost < best:
+            best = cost
+            best_f = f
+    if fl < r1:
+        f = _argmin_smooth(fl, min(fr, r1), y, c, vbar, s, a1, a2)
+        cost = _fuel(f, y, c, vbar, ds, a1, a2) + vb + s * (da - ds * f - xb)
+        if cost < best:
+            best = cost
+            best_f = f
+    return best, best_f
+
+
+@_jit
+def _range(da, ds, lo, hi, d0, dd, ne):
+    """Delta' range [plo, phi] reachable with F_B in [lo, hi], clipped to the grid."""
     plo = da - ds * hi
     phi = da - ds * lo
     gmax = d0 + (ne - 1) * dd
@@ -150,65 +192,196 @@ def inner(da, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, a1, a2):
         plo = d0
     if phi > gmax:
         phi = gmax
+    return plo, phi
+
+
+@_jit
+def inner(da, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, a1, a2):
+    """Best battery force from relative battery energy ``da`` into a next state whose value
+    function over the Delta grid is ``vrow`` (linear interpolation, +inf = infeasible).
+
+    Minimises ``ds (a1 F_G + a2 vbar F_G^2) + V(da - ds F_B)`` over F_B in [lo, hi], exactly,
+    cell by cell. Returns (cost, F_B); (inf, nan) if no F_B is feasible.
+    """
+    best = INF
+    best_f = np.nan
+    plo, phi = _range(da, ds, lo, hi, d0, dd, ne)
     if plo > phi:
         return best, best_f
-    bl = int(math.floor((plo - d0) / dd))
-    bh = int(math.floor((phi - d0) / dd))
-    if bl < 0:
-        bl = 0
-    if bh > ne - 2:
-        bh = ne - 2
+    bl = min(max(int(math.floor((plo - d0) / dd)), 0), ne - 2)
+    bh = min(max(int(math.floor((phi - d0) / dd)), 0), ne - 2)
     for b in range(bl, bh + 1):
-        vb = vrow[b]
-        vb1 = vrow[b + 1]
-        if not (vb < INF and vb1 < INF):
-            continue
-        xb = d0 + b * dd
-        x0 = max(xb, plo)
-        x1 = min(xb + dd, phi)
-        if x0 > x1:
-            continue
-        s = (vb1 - vb) / dd
-        fl = (da - x1) / ds
-        fr = (da - x0) / ds
-        if fl > fr:
-            fl = fr
-        if fr >= r1:  # F_G = 0 part: only the value function matters
-            f = max(fl, r1) if s <= 0.0 else fr
-            cost = vb + s * (da - ds * f - xb)
-            if cost < best:
-                best = cost
-                best_f = f
-        if fl < r1:
-            f = _argmin_smooth(fl, min(fr, r1), y, c, vbar, s, a1, a2)
-            g = egu_force(f, y, c)
-            cost = ds * (a1 * g + a2 * vbar * g * g) + vb + s * (da - ds * f - xb)
-            if cost < best:
-                best = cost
-                best_f = f
+        cost, f = _cell_min(b, da, plo, phi, vrow, d0, dd, ds, y, c, vbar, r1, a1, a2)
+        if cost < best:
+            best = cost
+            best_f = f
     return best, best_f
 
 
 @_jit
-def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value):
+def _inner_rows(vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, a1, a2, base, out, gbuf):
+    """``out[a] = min(out[a], base + inner(Delta_a, vrow, ...))`` for every grid point a.
+
+    Same minimum as ``inner`` for each a, found faster: on the grid, F_B from node a to
+    node b is (a - b) dd / ds, so the fuel at every node offset is tabulated once
+    (``gbuf``); the best node is found by a scan of additions, then only the two cells next
+    to it are minimised exactly. (If the cost is unimodal in F_B, which holds wherever V is
+    convex in Delta, this is the exact minimum; elsewhere a local one, still exact at every
+    node. The forward pass that produces the result uses the full scan of ``inner``.)
+    """
+    m_lo = int(math.ceil(lo * ds / dd - 1e-12))
+    m_hi = int(math.floor(hi * ds / dd + 1e-12))
+    nm = m_hi - m_lo + 1
+    for m in range(max(nm, 0)):
+        gbuf[m] = _fuel((m_lo + m) * dd / ds, y, c, vbar, ds, a1, a2)
+    for a in range(ne):
+        da = d0 + a * dd
+        plo, phi = _range(da, ds, lo, hi, d0, dd, ne)
+        if plo > phi:
+            continue
+        best = INF
+        best_b = -1
+        b_first = max(a - m_hi, 0)
+        b_last = min(a - m_lo, ne - 1)
+        for b in range(b_first, b_last + 1):
+            vb = vrow[b]
+            if vb < INF:
+                cost = gbuf[a - b - m_lo] + vb
+                if cost < best:
+                    best = cost
+                    best_b = b
+        if best_b < 0:  # no grid node inside the range: exact scan of its cells
+            cost, _ = inner(da, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, a1, a2)
+            if base + cost < out[a]:
+                out[a] = base + cost
+            continue
+        # the two cells next to the best node, clipped to the range (so they also cover the
+        # range ends beyond the outermost nodes) and split at the kink r1
+        for b in (best_b - 1, best_b):
+            if 0 <= b <= ne - 2:
+                cost, _ = _cell_min(b, da, plo, phi, vrow, d0, dd, ds, y, c, vbar, r1, a1, a2)
+                if cost < best:
+                    best = cost
+        if base + best < out[a]:
+            out[a] = base + best
+
+
+@_jit
+def targets(z0, ds, froad, p, zmin, zmax, hold, out):
+    """Off-grid next kinetic energies worth trying from z0 (written to ``out``; NaN = none):
+    coasting (F_t = 0), the traction limit, the deceleration limit and, if ``hold``, z0."""
+    for t in range(N_TARGETS):
+        out[t] = np.nan
+    a = p[M_EFF] / (2.0 * ds) + 0.5 * p[DRAG]
+    b = -p[M_EFF] * z0 / (2.0 * ds) + froad + 0.5 * p[DRAG] * z0  # F_t = a z1 + b
+    zc = -b / a
+    if zmin <= zc <= zmax:
+        out[0] = zc
+    # traction limit: largest z1 with F_t(z1) <= EM upper bound at both nodes (bisection)
+    v0 = math.sqrt(z0)
+    lo = max(z0, zmin)
+    hi = zmax
+    if lo < hi:
+        vh = math.sqrt(hi)
+        hd = 0.5 * p[DRAG] * (hi - z0)
+        cap = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / vh) - hd)
+        if a * hi + b > cap:  # the limit binds below zmax
+            vl = math.sqrt(lo)
+            hd = 0.5 * p[DRAG] * (lo - z0)
+            cap = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / vl) - hd)
+            if a * lo + b <= cap:
+                for _ in range(50):
+                    mid = 0.5 * (lo + hi)
+                    vm = math.sqrt(mid)
+                    hd = 0.5 * p[DRAG] * (mid - z0)
+                    cap = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / vm) - hd)
+                    if a * mid + b <= cap:
+                        lo = mid
+                    else:
+                        hi = mid
+                out[1] = lo
+    zd = z0 - 2.0 * ds * p[DECEL]
+    if zmin <= zd <= zmax:
+        out[2] = zd
+    if hold and zmin <= z0 <= zmax:
+        out[3] = z0
+
+
+@_jit
+def _bracket(z, lev, n):
+    """Index j with lev[j]^2 <= z <= lev[j+1]^2 and the weight of j+1; (-1, 0) if z is on a
+    level (then use that level itself)."""
+    for j in range(n):
+        zj = lev[j] * lev[j]
+        if abs(z - zj) <= 1e-12 * (1.0 + zj):
+            return -1, 0.0
+    for j in range(n - 1):
+        za = lev[j] * lev[j]
+        zb = lev[j + 1] * lev[j + 1]
+        if za < z < zb:
+            return j, (z - za) / (zb - za)
+    return -1, 0.0
+
+
+@_jit
+def _mix(row_a, row_b, w, out):
+    """Linear interpolation of two value rows (+inf if either is infeasible)."""
+    finite = False
+    for b in range(row_a.size):
+        va = row_a[b]
+        vb = row_b[b]
+        if va < INF and vb < INF:
+            out[b] = (1.0 - w) * va + w * vb
+            finite = True
+        else:
+            out[b] = INF
+    return finite
+
+
+@_jit
+def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targets):
     """Fill ``value[k, i, :]`` for speed levels i = i0, i0 + istep, ... from ``value[k + 1]``.
 
     ``value[k, i, a]`` = least fuel + mu * time from node k at speed ``levels[k, i]`` and
-    relative battery energy ``d0 + a dd`` to the end (charge balance at the end).
-    Returns the number of (i, j) transitions that are drivable.
+    relative battery energy ``d0 + a dd`` to the end. Returns the number of drivable moves.
     """
     ds = ds_arr[k]
     cost_rate = p[A0] + mu_seg[k]
+    n1 = nlev[k + 1]
+    lev1 = levels[k + 1]
+    zmin = lev1[0] * lev1[0]
+    zmax = lev1[n1 - 1] * lev1[n1 - 1]
+    gbuf = np.empty(256)  # fuel per node offset; grown when a move's F_B range needs more
+    mixed = np.empty(ne)
+    tz = np.empty(N_TARGETS)
     n_ok = 0
     for i in range(i0, nlev[k], istep):
+        out = value[k, i]
         for a in range(ne):
-            value[k, i, a] = INF
+            out[a] = INF
         v0 = levels[k, i]
-        for j in range(nlev[k + 1]):
-            ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(v0, levels[k + 1, j], ds, froad[k], p)
+        n_targets = 0
+        if use_targets and n1 > 1:
+            targets(v0 * v0, ds, froad[k], p, zmin, zmax, False, tz)
+            n_targets = N_TARGETS
+        for j in range(n1 + n_targets):
+            if j < n1:
+                v1 = lev1[j]
+                vrow = value[k + 1, j]
+            else:
+                z1 = tz[j - n1]
+                if not (z1 == z1):
+                    continue
+                jb, w = _bracket(z1, lev1, n1)
+                if jb < 0:
+                    continue  # on a level: already tried
+                if not _mix(value[k + 1, jb], value[k + 1, jb + 1], w, mixed):
+                    continue
+                v1 = math.sqrt(z1)
+                vrow = mixed
+            ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(v0, v1, ds, froad[k], p)
             if not ok:
                 continue
-            vrow = value[k + 1, j]
             finite = False
             for b in range(ne):
                 if vrow[b] < INF:
@@ -217,52 +390,74 @@ def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0,
             if not finite:
                 continue
             n_ok += 1
-            base = cost_rate * dt
-            for a in range(ne):
-                cst, _ = inner(d0 + a * dd, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, p[A1], p[A2])
-                tot = base + cst
-                if tot < value[k, i, a]:
-                    value[k, i, a] = tot
+            nm = int(math.floor(hi * ds / dd + 1e-12)) - int(math.ceil(lo * ds / dd - 1e-12)) + 1
+            if nm > gbuf.size:
+                gbuf = np.empty(2 * nm)
+            _inner_rows(vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, p[A1], p[A2], cost_rate * dt, out, gbuf)
     return n_ok
 
 
 @_jit
-def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, idx, f_m, f_b, f_g, delta):
-    """Follow the optimal policy from rest with Delta = 0, with Delta continuous (no
-    rounding to the grid: every step re-optimises F_B against the interpolated value).
+def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targets, v, f_m, f_b, f_g, delta):
+    """Follow the optimal policy from rest with Delta = 0, both states continuous: every step
+    re-optimises the next speed (grid levels and exact targets, value interpolated in z) and
+    F_B (value interpolated in Delta) from the exact current state.
 
-    Writes speed-level indices ``idx`` (N+1,), forces ``f_m, f_b, f_g`` (N,) and the
-    relative battery energy ``delta`` (N+1,). Returns the first segment with no feasible
-    move, or -1 on success.
+    Writes node speeds ``v`` (N+1,), forces ``f_m, f_b, f_g`` (N,) and the relative battery
+    energy ``delta`` (N+1,). Returns the first segment with no feasible move, or -1.
     """
     n = ds_arr.size
-    i = 0
+    mixed = np.empty(ne)
+    tz = np.empty(N_TARGETS)
+    v0 = 0.0
     da = 0.0
-    idx[0] = 0
+    v[0] = 0.0
     delta[0] = 0.0
     for k in range(n):
         ds = ds_arr[k]
+        n1 = nlev[k + 1]
+        lev1 = levels[k + 1]
+        zmin = lev1[0] * lev1[0]
+        zmax = lev1[n1 - 1] * lev1[n1 - 1]
+        n_targets = 0
+        if use_targets and n1 > 1:
+            targets(v0 * v0, ds, froad[k], p, zmin, zmax, True, tz)
+            n_targets = N_TARGETS
         best = INF
-        best_j = -1
+        best_v = -1.0
         best_f = 0.0
         best_fm = 0.0
         best_g = 0.0
-        for j in range(nlev[k + 1]):
-            ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(levels[k, i], levels[k + 1, j], ds, froad[k], p)
+        for j in range(n1 + n_targets):
+            if j < n1:
+                v1 = lev1[j]
+                vrow = value[k + 1, j]
+            else:
+                z1 = tz[j - n1]
+                if not (z1 == z1):
+                    continue
+                jb, w = _bracket(z1, lev1, n1)
+                if jb < 0:
+                    continue
+                if not _mix(value[k + 1, jb], value[k + 1, jb + 1], w, mixed):
+                    continue
+                v1 = math.sqrt(z1)
+                vrow = mixed
+            ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(v0, v1, ds, froad[k], p)
             if not ok:
                 continue
-            cst, f = inner(da, value[k + 1, j], ne, d0, dd, ds, y, c, vbar, lo, hi, r1, p[A1], p[A2])
+            cst, f = inner(da, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, p[A1], p[A2])
             tot = (p[A0] + mu_seg[k]) * dt + cst
             if tot < best:
                 best = tot
-                best_j = j
+                best_v = v1
                 best_f = f
                 best_fm = fm
                 best_g = egu_force(f, y, c)
-        if best_j < 0:
+        if best_v < 0.0:
             return k
-        i = best_j
-        idx[k + 1] = i
+        v0 = best_v
+        v[k + 1] = best_v
         f_m[k] = best_fm
         f_b[k] = best_f
         f_g[k] = best_g
