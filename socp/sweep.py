@@ -57,14 +57,14 @@ from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 
 RESULT_COLUMNS = [
     "status", "converged", "verified", "fuel_mj", "fuel_l_per_100km", "driving_time_s", "iterations",
-    "solve_time_s", "assembly_time_s", "reused", "error",
+    "solve_time_s", "assembly_time_s", "cpu_time_s", "reused", "error",
 ]
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 MANIFEST = "sweep.json"
 WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
 _ROUTES_PER_WORKER = 2  # assembled problems a worker thread keeps (least recently used dropped)
-_FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s"}
+_FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s", "cpu_time_s"}
 _BOOL_COLUMNS = {"converged", "verified", "reused"}
 
 
@@ -259,7 +259,8 @@ def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool) -> tuple[ScpSolver, bo
         except ValueError:  # the sparsity pattern changed: assemble afresh
             entry.solver = None
     solver = ScpSolver(entry.grid, vehicle, v_ref=entry.v_ref)
-    entry.solver = solver if reuse else None
+    if reuse:
+        entry.solver = solver
     return solver, False
 
 
@@ -273,7 +274,7 @@ def _blank_row(task: Task) -> dict:
 
 def run_case(task: Task) -> dict:
     """Solve one case; never raises for a failure of the case itself (it becomes the row)."""
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     row = _blank_row(task)
     entry = None
     try:
@@ -291,6 +292,7 @@ def run_case(task: Task) -> dict:
         )
         if not result.ok:
             row["error"] = "; ".join([f"result {result.status}"] + list(result.notes))
+        row["cpu_time_s"] = time.process_time() - cpu
         return row
     except Exception as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
         if entry is not None and not isinstance(exc, InfeasibleError):
@@ -298,7 +300,7 @@ def run_case(task: Task) -> dict:
         status = ("infeasible" if isinstance(exc, InfeasibleError) else "invalid" if isinstance(exc, InputError)
                   else "solver error" if isinstance(exc, SolverError) else "error")
         row.update(status=status, converged=False, verified=False, solve_time_s=time.perf_counter() - start,
-                   error=f"{type(exc).__name__}: {exc}")
+                   cpu_time_s=time.process_time() - cpu, error=f"{type(exc).__name__}: {exc}")
         return row
 
 
@@ -312,13 +314,16 @@ def failed_row(task: Task, message: str) -> dict:
 
 def _inline(tasks: list[Task], record, runner) -> None:
     for task in tasks:
-        for attempt in (1, 2):
+        first = None
+        for _ in (1, 2):
             try:
-                record(runner(task))
+                row = runner(task)
                 break
             except Exception as exc:  # noqa: BLE001 - outside the case: retry once, then a row
-                if attempt == 2:
-                    record(failed_row(task, f"task failed twice: {type(exc).__name__}: {exc}"))
+                if first is not None:
+                    row = failed_row(task, f"failed twice: {first}; retry: {type(exc).__name__}: {exc}")
+                first = f"{type(exc).__name__}: {exc}"
+        record(row)
 
 
 _started_queue = None
@@ -528,6 +533,13 @@ class ResultStore:
         except OSError:
             self._lock.close()
             raise SocpError(f"{self.dir}: another sweep is writing to this folder") from None
+        try:
+            self._open(param_keys, settings)
+        except BaseException:
+            self._lock.close()
+            raise
+
+    def _open(self, param_keys: list[str], settings: dict) -> None:
         self._check_manifest(settings)
         existing_cols, rows, clean = self._read()
         params = [k for k in existing_cols if k not in RESULT_COLUMNS and k not in ("case_id", "route")]
@@ -709,8 +721,10 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
     parameters (base values where a case leaves one out), ``status`` ("optimal", "not
     converged", "not verified", "infeasible", "invalid", "solver error", "error", "worker
     failed"), ``converged``, ``verified``, ``fuel_mj``, ``fuel_l_per_100km``,
-    ``driving_time_s``, ``iterations``, ``solve_time_s``, ``assembly_time_s``, ``reused``,
-    ``error``.
+    ``driving_time_s``, ``iterations``, ``solve_time_s`` (wall time of the case's assembly or
+    ``set_vehicle``, SCP and verification), ``assembly_time_s``, ``cpu_time_s`` (CPU time of
+    the whole case in its worker: well below ``solve_time_s`` means the cores are shared),
+    ``reused`` (the solver came from ``set_vehicle``), ``error``.
     """
     if not (isinstance(ds, (int, float)) and not isinstance(ds, bool) and ds > 0 and math.isfinite(ds)):
         raise InputError(f"sweep: ds must be a positive number of metres, got {ds!r}")

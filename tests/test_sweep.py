@@ -199,6 +199,34 @@ def test_dead_worker_is_retried_once_then_a_row(tmp_path):
     assert len(_csv_rows(tmp_path / "out" / "results.csv")) == len(egus)
 
 
+def test_task_that_raises_is_retried_once_in_process(tmp_path):
+    route = tmp_path / "line.toml"
+    shutil.copy(SHORT, route)
+    table = sweep({"egu_power_max_kw": [61.0, 62.0, 180.0]}, [str(route)], ds=20.0, workers=0, _runner=raising_runner)
+    _check_retried(table, 3)
+    assert "always fails" in table.set_index("egu_power_max_kw").loc[61.0, "error"]
+
+
+def test_one_writer_per_output_folder(tmp_path):
+    from socp.sweep import ResultStore
+
+    store = ResultStore(tmp_path, ["mass_kg"], {"format": 1})
+    try:
+        with pytest.raises(SocpError, match="another sweep is writing"):
+            ResultStore(tmp_path, ["mass_kg"], {"format": 1})
+    finally:
+        store.close()
+    ResultStore(tmp_path, ["mass_kg"], {"format": 1}).close()  # free again once closed
+
+
+def test_import_is_light():
+    code = "import sys, socp.sweep; print(sorted(m for m in ('dask', 'distributed', 'pandas') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
+                         env={**os.environ, "PYTHONPATH": str(REPO)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
 # ---------------------------------------------------------------------------- Dask
 
 def test_dask_local_cluster_matches_local_run(short_sweep, tmp_path):
@@ -315,7 +343,6 @@ def test_resume_after_kill(tmp_path):
     assert all(r["status"] == "optimal" for r in rows)
 
 
-@pytest.mark.slow
 def test_cli_local_cluster_from_file(tmp_path):
     pytest.importorskip("dask.distributed")
     toml = _write_sweep(tmp_path, "egu_power_max_kw = [180, 170, 160]", extra='scheduler = "local-cluster"\nworkers = 2')
