@@ -4,7 +4,8 @@ Run (not part of the test suite; about 3-5 minutes on 2 cores):
 
     cd /work/main && PYTHONPATH=. /work/venv/bin/python bench/bench_sweep.py
 
-Options: --ds (default 10), --workers (default "1,2"), --out (default bench/results/sweep.json).
+Options: --ds (default 10), --workers (default "1,2"), --out (default bench/results/sweep.json),
+--wait-idle S (wait up to S seconds for other processes to leave the cores free first).
 
 1. Throughput: a 48-case sweep (battery_energy_max_kwh x egu_power_max_kw, every case
    feasible) on the bundled Braunschweig cycle at ds = 10 m, run by ``socp.sweep`` with a
@@ -76,6 +77,25 @@ class Phase:
         return max(0.0, self.busy_s - worker_cpu_s - self.own_parent_s) / self.wall_s
 
 
+def other_load(window_s: float = 3.0) -> float | None:
+    """Cores busy with other processes over a short window (this process sleeps)."""
+    b0 = _busy_s()
+    if b0 is None:
+        return None
+    time.sleep(window_s)
+    return (_busy_s() - b0) / window_s
+
+
+def wait_idle(max_s: float, below: float = 0.25) -> tuple[float | None, float]:
+    start = time.monotonic()
+    load = other_load()
+    while load is not None and load > below and time.monotonic() - start < max_s:
+        print(f"  other processes use {load:.2f} cores; waiting", flush=True)
+        time.sleep(20)
+        load = other_load()
+    return load, time.monotonic() - start
+
+
 def throughput(workers: int, ds: float) -> dict:
     stamps: list[float] = []
     with Phase() as ph:
@@ -129,10 +149,13 @@ def main() -> int:
     ap.add_argument("--ds", type=float, default=10.0)
     ap.add_argument("--workers", default="1,2")
     ap.add_argument("--out", default=str(REPO / "bench" / "results" / "sweep.json"))
+    ap.add_argument("--wait-idle", type=float, default=0.0, metavar="S")
     args = ap.parse_args()
+    idle_load, waited = wait_idle(args.wait_idle) if args.wait_idle > 0 else (other_load(), 0.0)
     n_cases = len(GRID["battery_energy_max_kwh"]) * len(GRID["egu_power_max_kw"])
     print(f"Sweep benchmark: {n_cases} cases on '{ROUTE}', ds = {args.ds:g} m, {os.cpu_count()} CPUs, "
-          f"load average {os.getloadavg()[0]:.2f}", flush=True)
+          f"load average {os.getloadavg()[0]:.2f}; other processes use {idle_load or 0:.2f} cores "
+          f"(waited {waited:.0f} s)", flush=True)
 
     print("Throughput:", flush=True)
     counts = [int(w) for w in args.workers.split(",")]
@@ -193,6 +216,7 @@ def main() -> int:
         "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
                     "processor": platform.processor()},
         "route": ROUTE, "ds_m": args.ds, "grid": GRID,
+        "other_processes_cores_at_start": idle_load, "waited_for_idle_s": waited,
         "throughput_runs": runs, "throughput_mean": {str(k): v for k, v in summary.items()}, "ratios": ratios,
         "max_rel_fuel_difference_between_runs": fuel_spread, "reuse": reuse,
     }

@@ -182,7 +182,7 @@ def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
     for ax in list(axes.flat)[n:]:
         ax.set_visible(False)
     axes.flat[0].legend(fontsize=8)
-    fig.suptitle(f"Sweep: {len(rows)} cases, {len(ok)} optimal" + (f", {failed} not (not plotted)" if failed else ""),
+    fig.suptitle(f"Sweep: {len(rows)} cases, {len(ok)} optimal" + (f", {failed} not optimal (not plotted)" if failed else ""),
                  fontsize=10)
     fig.tight_layout()
     path = out_dir / "fuel.png"
@@ -209,9 +209,11 @@ def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
             im = ax.imshow(np.ma.masked_invalid(z), origin="lower", cmap=cmap, aspect="auto")
             for j in range(len(ys)):
                 for i in range(len(xs)):
-                    text = f"{z[j, i]:.2f}" if np.isfinite(z[j, i]) else status.get((j, i), "-")
-                    ax.text(i, j, text, ha="center", va="center", fontsize=7,
-                            color="w" if np.isfinite(z[j, i]) else "0.2")
+                    if np.isfinite(z[j, i]):
+                        text, color = f"{z[j, i]:.2f}", "k" if im.norm(z[j, i]) > 0.6 else "w"
+                    else:
+                        text, color = status.get((j, i), "-"), "0.2"
+                    ax.text(i, j, text, ha="center", va="center", fontsize=7, color=color)
             ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
             ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
             ax.set_xlabel(kx)
