@@ -68,11 +68,13 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
 def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_max, accel_max):
     """Fastest kinetic-energy profile under the traction limit, capped by ``z_cap``.
 
-    Units are SI (N, W, m). Per segment, the largest z_k+1 with
-    ``mass_half (z_k+1 - z_k)/ds + drag (z_k + z_k+1)/2 + f_road <= min(f_max, p_max / v)``
-    where v is the faster node of the segment; brakes are unlimited, so z may drop to the
-    cap at once; it accelerates at most at ``accel_max`` (m/s^2, inf for none). Stops restart from rest. Returns -1 at a node the vehicle cannot reach
-    (it cannot move off, e.g. a grade too steep), and everything after it in the interval.
+    Units are SI (N, W, m). Per segment, the largest z_k+1 whose EM force at the faster node
+    j, ``mass_half (z_k+1 - z_k)/ds + drag z_j + f_road`` (the segment mean plus half the drag
+    change, as the SCP limits it), stays within ``min(f_max, p_max / v_j)``. Brakes are
+    unlimited, so z may drop to the cap at once; it accelerates at most at ``accel_max``
+    (m/s^2, inf for none). Stops restart from rest. Returns -1 at a node the vehicle cannot
+    reach (it cannot move off, e.g. a grade too steep), and everything after it in the
+    interval.
     """
     n = z_cap.size
     z = np.zeros(n)
@@ -87,12 +89,13 @@ def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_
             stalled = True
             continue
         z0 = z[k]
-        a = mass_half / ds[k] + 0.5 * drag
-        c = (mass_half / ds[k] - 0.5 * drag) * z0 - f_road[k]
-        # accelerating branch: force cap evaluated at the new (faster) node
+        m = mass_half / ds[k]
+        # decelerating (force cap at the start node): m (z1 - z0) + drag z0 + road = cap0
         v0 = math.sqrt(z0)
         cap0 = f_max if v0 <= 0.0 else min(f_max, p_max / v0)
-        z1 = (c + cap0) / a
+        z1 = z0 + (cap0 - drag * z0 - f_road[k]) / m
+        a = m + drag  # accelerating: m (z1 - z0) + drag z1 + road <= cap(v1), i.e. a z1 - c
+        c = m * z0 - f_road[k]
         if z1 > z0:
             # accelerating: the cap holds at the new node. Torque-limited if f_max fits there;
             # otherwise power-limited: a u^3 - c u - p = 0 with u = v1, solved by Newton from

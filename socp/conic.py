@@ -51,7 +51,9 @@ class ConicSolution:
 
     @property
     def solved(self) -> bool:
-        return self.status == "Solved"
+        """Solved, or AlmostSolved after the retry (reduced accuracy, kept in the status):
+        every result is judged by the exact verification, never by this flag alone."""
+        return self.status in ("Solved", "AlmostSolved")
 
 
 class ConicSolver:
@@ -111,6 +113,6 @@ def solve_once(problem: ConicProblem, what: str, **settings) -> ConicSolution:
     solver = ConicSolver(problem, **settings)
     solver.set_settings(FAST_SETTINGS)
     sol = solver.solve()
-    if sol.status not in ("Solved", "PrimalInfeasible", "AlmostPrimalInfeasible"):
+    if sol.status not in ("Solved", "AlmostSolved", "PrimalInfeasible", "AlmostPrimalInfeasible"):
         raise SolverError(f"{what}: Clarabel stopped with status {sol.status}", sol.status)
     return sol

@@ -5,7 +5,7 @@ import os
 import numpy as np
 import pytest
 from conftest import DATA
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import socp
@@ -14,6 +14,7 @@ from socp.conic import ConicSolver
 from socp.errors import InfeasibleError, ScheduleError, SocpError, SolverError
 from socp.reference import initial_reference, minimum_time_profile
 from socp.scp import ScpSolver
+from socp.verify import REL_TOL
 
 KMH = 1 / 3.6
 
@@ -33,9 +34,11 @@ def routes(draw):
         gp = np.unique(np.sort(draw(st.lists(st.floats(0, stops[-1]), min_size=n_gr, max_size=n_gr))))
         gv = np.array(draw(st.lists(st.floats(-8, 8), min_size=gp.size, max_size=gp.size)))
         grade = (gp, gv)
-    # budgets from impossible to generous: a factor on the time at the limits' mean speed
-    factor = np.array(draw(st.lists(st.floats(0.3, 4.0), min_size=n, max_size=n)))
-    budget = factor * np.array(lengths) / (0.6 * np.mean(kmh) * KMH)
+    # budgets from impossible to generous: a factor on the minimum time (set in _check_case)
+    factor = np.array(draw(st.lists(st.floats(1.0, 3.0), min_size=n, max_size=n)))
+    if draw(st.booleans()):  # one interval with a budget below its minimum time
+        factor[draw(st.integers(0, n - 1))] = draw(st.floats(0.5, 0.99))
+    budget = factor * 1e3
     dwell = np.array(draw(st.lists(st.floats(0, 30), min_size=n + 1, max_size=n + 1)))
     return Route(stop_positions_m=stops, budget_s=budget, dwell_s=dwell, speed_limit_positions_m=lim_pos,
                  speed_limit_mps=kmh * KMH, grade_positions_m=None if grade is None else grade[0],
@@ -59,11 +62,17 @@ def vehicles(draw):
 
 def _check_case(route, vehicle):
     ds = max(10.0, route.length_m / 1500)
+    _, t_min = minimum_time_profile(make_grid(route, ds), vehicle)
+    factor = route.budget_s / 1e3
+    route = route.with_budgets(np.where(np.isfinite(t_min), factor * t_min, route.budget_s))
     try:
         result = socp.solve(route, vehicle, ds=ds)
     except (InputError, SocpError) as exc:
         assert str(exc)  # a message, never an empty error
-        return "error"
+        if os.environ.get("SOCP_PROPERTY_LOG"):
+            with open(os.environ["SOCP_PROPERTY_LOG"], "a") as f:
+                f.write(f"{type(exc).__name__}: {exc}\n")
+        return type(exc).__name__
     ver = result.optimum.verification
     assert result.verified == (result.optimum.drivable and ver is not None and ver.ok)
     if result.converged or result.status == "optimal":
@@ -71,8 +80,9 @@ def _check_case(route, vehicle):
     if result.status == "optimal":
         assert result.converged and result.verified and result.ok
         s = result.summary()
-        assert np.all(np.array(s["interval_times_s"]) <= route.budget_s + 1e-3)
-        assert np.all(result.speed_mps <= result.grid.v_max_mps + 1e-4)
+        # within the verification's own tolerances (socp.verify.REL_TOL of the largest value)
+        assert np.all(np.array(s["interval_times_s"]) <= route.budget_s + REL_TOL * route.budget_s.max())
+        assert np.all(result.speed_mps <= result.grid.v_max_mps + REL_TOL * result.grid.v_max_mps.max())
     else:
         assert not result.ok
     return result.status
@@ -86,14 +96,14 @@ def _property(examples):
 @_property(int(os.environ.get("SOCP_PROPERTY_EXAMPLES", "6")))
 @given(routes(), vehicles())
 def test_random_routes_and_vehicles(route, vehicle):
-    _check_case(route, vehicle)
+    event(_check_case(route, vehicle))
 
 
 @pytest.mark.slow
 @_property(300)
 @given(routes(), vehicles())
 def test_random_routes_and_vehicles_many(route, vehicle):
-    _check_case(route, vehicle)
+    event(_check_case(route, vehicle))
 
 
 # -- edge cases -------------------------------------------------------------------------
