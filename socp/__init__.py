@@ -12,9 +12,10 @@ from .errors import InfeasibleError, ScheduleError, SocpError, SolverError
 from .evaluate import Evaluation, evaluate_profile
 from .result import Result, time_cycle
 from .scp import ScpSolver
+from .sweep import sweep
 
 __all__ = [
     "DEFAULT_DS_M", "Evaluation", "InfeasibleError", "InputError", "Result", "Route", "ScheduleError",
     "ScpSolver", "SocpError", "SolverError", "Vehicle", "builtin_route", "evaluate_profile", "load_route",
-    "load_vehicle", "make_grid", "solve", "time_cycle",
+    "load_vehicle", "make_grid", "solve", "sweep", "time_cycle",
 ]

@@ -45,6 +45,11 @@ def _parser() -> argparse.ArgumentParser:
     flt.add_argument("--no-plot", action="store_true", help="do not write the figures")
 
     sub.add_parser("cycles", help="list the bundled driving cycles")
+
+    from . import cli_dp, cli_sweep  # their options live with them
+
+    cli_sweep.add_parser(sub)
+    cli_dp.add_parser(sub)
     return p
 
 
@@ -124,6 +129,14 @@ def main(argv: list[str] | None = None) -> int:
             return _filter(args)
         if args.command == "cycles":
             return _cycles()
+        if args.command == "sweep":
+            from . import cli_sweep
+
+            return cli_sweep.run(args)
+        if args.command == "validate-dp":
+            from . import cli_dp
+
+            return cli_dp.run(args)
     except (InputError, SocpError) as exc:
         print(f"socp: error: {exc}", file=sys.stderr)
         return 1

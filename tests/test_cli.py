@@ -68,3 +68,22 @@ def test_vehicle_file_is_used(tmp_path, capsys):
     main(["run", str(DATA / "short_line.toml"), "--json", "--no-plot", "--out", str(tmp_path)])
     heavy = json.loads(capsys.readouterr().out)["fuel_mj"]
     assert light < heavy
+
+
+def test_import_and_help_compile_nothing():
+    """`import socp` and `socp --help` must not JIT-compile (numba compiles lazily, cached)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numba\n"
+        "from socp.cli import main\n"
+        "import socp, assemble.kernels as k\n"
+        "try:\n    main(['run', '--help'])\nexcept SystemExit:\n    pass\n"
+        "from numba.core.registry import CPUDispatcher\n"
+        "import gc\n"
+        "compiled = [d.py_func.__name__ for d in gc.get_objects() if isinstance(d, CPUDispatcher) and d.signatures]\n"
+        "print('COMPILED', compiled)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert "COMPILED []" in out.stdout, out.stdout
