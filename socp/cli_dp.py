@@ -42,7 +42,9 @@ def compare(route, vehicle, ds: float, n_speed: int, n_battery: int) -> dict:
 
     from .dp import solve_dp, warm_up
 
-    warm_up()  # numba compilation is not part of the DP's run time
+    # both solvers are timed warm: numba compilation (or its cache load) is not run time
+    warm_up()
+    socp.solve(route, vehicle, ds=ds)
     scp = socp.solve(route, vehicle, ds=ds)
     scp_summary = scp.summary()
     dp = solve_dp(route, vehicle, ds, n_speed=n_speed, n_battery=n_battery)
@@ -59,8 +61,9 @@ def compare(route, vehicle, ds: float, n_speed: int, n_battery: int) -> dict:
         "dp": dps,
         "gap_percent": 100.0 * (dp.fuel_mj - scp_fuel) / scp_fuel,
         "gap_own_split_percent": 100.0 * (dp.fuel_own_split_mj - scp_fuel) / scp_fuel,
+        "gap_stretched_percent": 100.0 * (dp.fuel_stretched_mj - scp_fuel) / scp_fuel,
         "run_time_ratio_dp_over_scp": dp.run_time_s / scp.solve_time_s,
-        "ok": bool(scp.ok and dp.verified),
+        "ok": bool(scp.ok and dp.verified and dp.stretched_verified),
     }
 
 
@@ -74,8 +77,10 @@ def text(out: dict) -> str:
         f"{'SCP, convexified (exact re-eval.)':34s}{scp['fuel_mj']:11.4f}{scp['run_time_s']:14.2f}{yes(scp['verified']):>10s}",
         f"{'DP, original model (exact split)':34s}{dp['fuel_mj']:11.4f}{dp['run_time_s']:14.2f}{yes(dp['verified']):>10s}",
         f"{'DP, its own power split':34s}{dp['fuel_own_split_mj']:11.4f}{'':14s}{yes(dp['own_split_verified']):>10s}",
+        f"{'DP profile stretched to budgets':34s}{dp['fuel_stretched_mj']:11.4f}{'':14s}{yes(dp['stretched_verified']):>10s}",
         "",
-        f"gap DP - SCP: {out['gap_percent']:+.3f} % of the SCP fuel (own split: {out['gap_own_split_percent']:+.3f} %)",
+        f"gap DP - SCP: {out['gap_percent']:+.3f} % of the SCP fuel (own split {out['gap_own_split_percent']:+.3f} %, "
+        f"stretched {out['gap_stretched_percent']:+.3f} %)",
         f"DP grid: {dp['n_speed']} speed levels (up to {dp['max_levels_per_node']} per node), "
         f"{dp['n_battery']} battery points ({dp['battery_step_kj']:.1f} kJ apart over +-{dp['battery_range_kwh']:.2f} kWh), "
         f"{dp['n_dp_solves']} DP passes",

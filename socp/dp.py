@@ -58,7 +58,10 @@ speed, so the two optima can be compared. Nothing is convexified or linearised:
 Two fuels are reported for the DP speed profile, both verified with ``socp.verify``: the
 DP's own power split (``fuel_own_split_mj``) and the optimal exact power split re-solved
 for the same speed profile by ``socp.evaluate.evaluate_profile`` (``fuel_mj``), which is
-what the SCP result reports for its own profile (``Result.summary()["fuel_mj"]``).
+what the SCP result reports for its own profile (``Result.summary()["fuel_mj"]``). A third,
+``fuel_stretched_mj``, drives the DP profile slowed per interval to use its budget exactly
+(``stretch_to_budgets``): a post-processing, not the DP, that shows how much of the gap
+is the multipliers' slack.
 
 Cost: ``O(N * levels * reachable levels * n_battery)`` per DP pass, times the number of
 multiplier evaluations (~15). Meant for short routes (one to three intervals).
@@ -95,6 +98,7 @@ class DPResult:
     fuel_mj: float  # exact optimal power split for the DP speed profile (evaluate_profile)
     fuel_own_split_mj: float  # the DP's own power split, exactly recomputed by verify
     value_mj: float  # the DP's backward value at the start, less sum mu_j t_j (interpolated estimate)
+    fuel_stretched_mj: float  # DP profile slowed uniformly per interval to use each budget exactly (exact split)
     v_mps: np.ndarray = field(repr=False)  # (N+1,) node speeds
     f_m_n: np.ndarray = field(repr=False)  # (N,) DP's own split
     f_g_n: np.ndarray = field(repr=False)
@@ -118,13 +122,17 @@ class DPResult:
     compile_time_s: float  # numba compilation (or loading it from the cache) before the run
     own_verification: Verification = field(repr=False)
     evaluation: Evaluation = field(repr=False)
+    stretched: Evaluation = field(repr=False)  # the stretched profile, driven exactly
     grid: Grid = field(repr=False)
 
     @property
     def verified(self) -> bool:
         """Both the own split and the re-solved split pass the exact verification."""
-        ev = self.evaluation
-        return bool(self.own_verification.ok and ev.drivable and ev.verification is not None and ev.verification.ok)
+        return bool(self.own_verification.ok and _ok(self.evaluation))
+
+    @property
+    def stretched_verified(self) -> bool:
+        return _ok(self.stretched)
 
     @property
     def slack_s(self) -> np.ndarray:
@@ -140,7 +148,9 @@ class DPResult:
             "fuel_mj": self.fuel_mj,
             "fuel_own_split_mj": self.fuel_own_split_mj,
             "value_mj": self.value_mj,
+            "fuel_stretched_mj": self.fuel_stretched_mj,
             "verified": self.verified,
+            "stretched_verified": self.stretched_verified,
             "own_split_verified": bool(self.own_verification.ok),
             "own_split_check": self.own_verification.describe(),
             "interval_times_s": self.interval_times_s.tolist(),
@@ -163,6 +173,27 @@ class DPResult:
             "run_time_s": self.run_time_s,
             "compile_time_s": self.compile_time_s,
         }
+
+
+def _ok(ev: Evaluation) -> bool:
+    return bool(ev.drivable and ev.verification is not None and ev.verification.ok)
+
+
+def stretch_to_budgets(grid: Grid, v: np.ndarray) -> np.ndarray:
+    """Node speeds slowed by the factor t_j / T_j on each interval j, so that every interval
+    takes exactly its budget (times scale as 1/speed). Slower is always drivable here: forces
+    and powers shrink, the deceleration shrinks by the square; only a minimum speed could be
+    violated, and intervals with one are left alone. A post-processing of the DP profile
+    that removes the slack the time multipliers leave on a grid (module docstring)."""
+    times = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
+    factor = np.minimum(times / grid.budget_s, 1.0)
+    node_interval = np.concatenate([grid.interval, [grid.n_intervals - 1]])
+    out = v * factor[node_interval]
+    for j in range(grid.n_intervals):  # nodes of interval j (a stop between two has v = 0 anyway)
+        nodes = node_interval == j
+        if np.any(out[nodes] < grid.v_min_mps[nodes] - 1e-12):
+            out[nodes] = v[nodes]
+    return out
 
 
 def _params(vehicle: Vehicle) -> np.ndarray:
@@ -493,14 +524,19 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     own = verify(grid, vehicle, v, path.f_m, path.f_g, path.f_b, e_start)
     evaluation = evaluate_profile(grid, vehicle, v)
     fuel = evaluation.verification.fuel_j / 1e6 if evaluation.drivable else float("nan")
+    stretched = evaluate_profile(grid, vehicle, stretch_to_budgets(grid, v))
+    fuel_stretched = stretched.verification.fuel_j / 1e6 if stretched.drivable else float("nan")
     return DPResult(
-        fuel_mj=fuel, fuel_own_split_mj=own.fuel_j / 1e6, value_mj=value_mj, v_mps=v,
+        fuel_mj=fuel, fuel_own_split_mj=own.fuel_j / 1e6, value_mj=value_mj, fuel_stretched_mj=fuel_stretched, v_mps=v,
         f_m_n=path.f_m, f_g_n=path.f_g, f_b_n=path.f_b, battery_j=e_start + path.delta,
         interval_times_s=path.times, budget_s=grid.budget_s.copy(), mu_w=path.mu, n_speed=int(n_speed),
-        n_battery=dp.ne, battery_step_j=dp.dd, battery_range_j=dp.range_j, range_touched=touched, max_levels=int(dp.nlev.max()), n_nodes=grid.n_nodes,
+        n_battery=dp.ne, battery_step_j=dp.dd, battery_range_j=dp.range_j, range_touched=touched,
+        max_levels=int(dp.nlev.max()), n_nodes=grid.n_nodes,
         ds_m=float(np.mean(grid.ds_m)), battery_swing_j=swing, end_gap_j=end_gap_j, n_dp_solves=dp.n_solves,
-        run_time_s=time.perf_counter() - start, compile_time_s=compile_time, own_verification=own, evaluation=evaluation, grid=grid,
+        run_time_s=time.perf_counter() - start, compile_time_s=compile_time, own_verification=own, evaluation=evaluation,
+        stretched=stretched, grid=grid,
     )
 
 
-__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "charge_penalty", "solve_dp", "speed_levels", "warm_up"]
+__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "charge_penalty", "solve_dp", "speed_levels",
+           "stretch_to_budgets", "warm_up"]

@@ -21,7 +21,7 @@ from model import Vehicle, load_route, make_grid
 from model.physics import distance_mean_speed, road_force_n, segment_times_s, traction_force_n
 from socp import cli_dp
 from socp import dp_kernels as K
-from socp.dp import _params, charge_penalty, solve_dp
+from socp.dp import _params, charge_penalty, solve_dp, stretch_to_budgets
 from socp.verify import verify
 
 DS = 20.0
@@ -68,6 +68,16 @@ def test_dp_solution_passes_exact_verification(dp_route, dp_fine):
     assert res.fuel_mj <= res.fuel_own_split_mj + 1e-9
 
 
+def test_stretched_profile_uses_the_budgets_exactly(dp_route, dp_fine):
+    grid = make_grid(dp_route, DS)
+    v = stretch_to_budgets(grid, dp_fine.v_mps)
+    times = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
+    assert times == pytest.approx(grid.budget_s, rel=1e-12)
+    assert np.all(v <= dp_fine.v_mps) and np.all(v[~grid.is_stop] > 0)
+    assert dp_fine.stretched_verified, dp_fine.stretched.verification.describe()
+    assert dp_fine.fuel_stretched_mj == pytest.approx(dp_fine.stretched.verification.fuel_j / 1e6)
+
+
 def test_dp_and_scp_agree(scp_fuel, dp_fine, dp_coarse):
     gap = (dp_fine.fuel_mj - scp_fuel) / scp_fuel
     assert abs(gap) < GAP_BOUND
@@ -76,6 +86,8 @@ def test_dp_and_scp_agree(scp_fuel, dp_fine, dp_coarse):
     grid_error = abs(dp_coarse.fuel_mj - dp_fine.fuel_mj)
     assert dp_fine.fuel_mj >= scp_fuel - grid_error
     assert dp_fine.fuel_own_split_mj >= scp_fuel - grid_error
+    assert dp_fine.fuel_stretched_mj >= scp_fuel - grid_error
+    assert abs(dp_fine.fuel_stretched_mj - scp_fuel) < GAP_BOUND * scp_fuel
     # the SCP profile is no better than what the DP's own multipliers price it at: the
     # first-order cost of the DP's unused time is smaller than the gap it would have to explain
     assert dp_fine.slack_fuel_mj < 0.5 * GAP_BOUND * scp_fuel
@@ -217,7 +229,7 @@ def test_bad_battery_grid_is_rejected(dp_route):
 
 @pytest.mark.slow
 def test_default_grid_agrees_with_scp(dp_route):
-    """ds = 10 m, the DP's default grid (81 x 81, +-0.5 kWh); measured gap +0.4 %."""
+    """ds = 10 m, the DP's default grid (81 x 81, +-0.5 kWh); measured gap +0.48 %."""
     scp = socp.solve(dp_route, ds=10.0)
     res = solve_dp(dp_route, ds=10.0)
     assert scp.ok and res.verified

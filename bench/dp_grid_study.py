@@ -1,0 +1,112 @@
+"""Grid study of the dynamic-programming reference: is the DP-SCP gap a grid artefact?
+
+Run (about 20 min on 2 cores; --quick: the ds = 20 m table only, about 1 min):
+
+    cd /work/main && PYTHONPATH=. /work/venv/bin/python bench/dp_grid_study.py
+
+It solves the built-in two-interval line ``model/lines/dp_line.toml`` (1.2 km) by SCP
+(``socp.solve``) and by dynamic programming on the original problem (``socp.dp.solve_dp``)
+on the same distance grid, refining the DP's speed grid and battery grid separately and
+together, and the battery range. "DP MJ" is the exact re-evaluation of the DP speed
+profile (optimal exact power split, as the SCP reports its own); gap = (DP - SCP) / SCP.
+"own gap": the DP's own power split, also exactly verified. "str. gap": the DP profile
+slowed per interval to use its budget exactly (socp.dp.stretch_to_budgets), driven exactly.
+Slack: budget minus the DP's time per interval; mu*slack its first-order fuel cost. Writes the table to
+``bench/results/dp_grid_study.txt`` (and prints it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+import socp
+from model import Vehicle, load_route
+from model.vehicle import KWH_J
+from socp.dp import solve_dp, warm_up
+
+ROOT = Path(__file__).resolve().parents[1]
+ROUTE = ROOT / "model" / "lines" / "dp_line.toml"
+OUT = ROOT / "bench" / "results" / "dp_grid_study.txt"
+
+W_KWH = (Vehicle().battery_energy_max_j - Vehicle().battery_energy_min_j) / KWH_J
+
+# (title, ds, [(n_speed, n_battery, battery range in kWh), ...])
+STUDY = [
+    ("speed grid refined (battery 45 kJ steps)", 10.0, [(21, 81, 0.5), (41, 81, 0.5), (81, 81, 0.5), (161, 81, 0.5),
+                                                        (321, 81, 0.5)]),
+    ("battery grid refined (81 speed levels)", 10.0, [(81, 41, 0.5), (81, 161, 0.5), (81, 321, 0.5)]),
+    ("battery range at 22.5 kJ steps (1.0 kWh = the whole window, a relaxation)", 10.0,
+     [(81, 81, 0.25), (81, 321, 1.0)]),
+    ("both refined", 10.0, [(41, 41, 0.5), (161, 161, 0.5)]),
+    ("ds = 20 m (the grid of tests/test_dp.py)", 20.0, [(21, 21, 0.25), (41, 41, 0.25), (41, 81, 0.25), (81, 81, 0.25),
+                                                        (161, 161, 0.25)]),
+]
+QUICK = [STUDY[-1][:2] + ([(21, 21, 0.25), (41, 41, 0.25), (41, 81, 0.25)],)]
+
+HEADER = (f"{'n_speed':>7s} {'n_batt':>6s} {'step kJ':>7s} {'range kWh':>9s} {'DP MJ':>9s} {'gap %':>7s} "
+          f"{'own gap %':>9s} {'str. gap %':>10s} {'slack s':>11s} {'mu*slack MJ':>11s} {'passes':>6s} {'DP s':>7s} {'ok':>3s}")
+
+
+def row(res, scp_fuel: float, range_kwh: float) -> str:
+    s = res.summary()
+    gap = 100 * (res.fuel_mj - scp_fuel) / scp_fuel
+    own = 100 * (res.fuel_own_split_mj - scp_fuel) / scp_fuel
+    stretched = 100 * (res.fuel_stretched_mj - scp_fuel) / scp_fuel
+    slack = ",".join(f"{x:.2f}" for x in s["slack_s"])
+    verified = res.verified and res.stretched_verified
+    ok = "yes" if verified and not res.range_touched else ("rng" if verified else "NO")
+    return (f"{res.n_speed:7d} {res.n_battery:6d} {res.battery_step_j / 1e3:7.2f} {range_kwh:9.2f} {res.fuel_mj:9.4f} "
+            f"{gap:+7.3f} {own:+9.3f} {stretched:+10.3f} {slack:>11s} {res.slack_fuel_mj:11.4f} "
+            f"{res.n_dp_solves:6d} {res.run_time_s:7.1f} {ok:>3s}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="only the ds = 20 m table, coarse grids")
+    ap.add_argument("--out", type=Path, default=OUT, help=f"result file (default {OUT.relative_to(ROOT)})")
+    args = ap.parse_args()
+    route = load_route(ROUTE)
+    compile_s = warm_up()
+    lines = [
+        "DP grid study: " + route.name + f" ({route.length_m:.0f} m, {route.n_intervals} intervals), default bus",
+        f"command: PYTHONPATH=. python bench/dp_grid_study.py{' --quick' if args.quick else ''}",
+        f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average "
+        f"{', '.join(f'{x:.1f}' for x in os.getloadavg())} at start; numba compile/cache load {compile_s:.1f} s (not in DP s)",
+        f"battery window W = {W_KWH:.2f} kWh; ranges <= W/2 restrict (every profile window-feasible), W relaxes",
+        "ok: the DP's own split, its exact split and the stretched profile pass socp.verify, and the battery "
+        "range is not reached ('rng': reached)",
+        "",
+    ]
+    print("\n".join(lines), flush=True)
+    scp_cache: dict[float, tuple[float, float]] = {}
+    for title, ds, cases in (QUICK if args.quick else STUDY):
+        if ds not in scp_cache:
+            socp.solve(route, ds=ds)  # warm (numba cache, imports); the timed solve follows
+            t = time.perf_counter()
+            result = socp.solve(route, ds=ds)
+            wall = time.perf_counter() - t
+            assert result.ok, result.status
+            scp_cache[ds] = (result.summary()["fuel_mj"], wall)
+        scp_fuel, scp_s = scp_cache[ds]
+        block = [f"== {title}; ds = {ds:g} m; SCP fuel {scp_fuel:.4f} MJ (verified), SCP run time {scp_s:.2f} s", HEADER]
+        print("\n".join(block), flush=True)
+        for n_speed, n_battery, range_kwh in cases:
+            res = solve_dp(route, ds=ds, n_speed=n_speed, n_battery=n_battery, battery_range_j=range_kwh * KWH_J)
+            block.append(row(res, scp_fuel, range_kwh))
+            print(block[-1], flush=True)
+        block.append("")
+        lines.extend(block)
+        print(flush=True)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
