@@ -2,7 +2,7 @@
 
 The file::
 
-    routes = ["braunschweig", "lines/example.toml"]   # bundled cycles, cycle CSVs, route TOMLs
+    routes = ["braunschweig", "lines/example.toml"]   # bundled cycles/lines, cycle CSVs, route TOMLs
     ds = 10.0                                          # node spacing, m (default 10)
     vehicle = "bus.toml"                               # optional base vehicle (or a [vehicle] table)
     scheduler = "local-cluster"                        # optional: Dask (or an address)

@@ -2,8 +2,9 @@
 
 ``sweep(params, routes)`` crosses a grid (``{"battery_energy_max_kwh": [0.6, 1.2], ...}``,
 keys of the vehicle file in its engineering units) or an explicit list of parameter dicts
-with one or more routes (bundled cycle names, cycle CSV files, route TOML files, or
-:class:`model.Route` objects) and returns one row per case.
+with one or more routes (bundled cycle names, bundled line names such as
+``example_line``, cycle CSV files, route TOML files, or :class:`model.Route` objects) and
+returns one row per case.
 
 Execution
     ``workers=0`` runs in this process; otherwise a process pool (``forkserver`` where the
@@ -22,7 +23,8 @@ Nothing lost
     already there (a case is identified by a hash of its route label and parameters) and
     refuses to mix in results of other settings (ds, base vehicle, SCP tolerances: kept in
     ``out/sweep.json``). A task whose worker dies or that raises outside the case (e.g.
-    ``BrokenProcessPool``) is retried once, alone, and then recorded as a failed row.
+    ``BrokenProcessPool``) is retried once, alone, and then recorded as a failed row. Pool
+    workers exit by themselves within a second when the sweep's process is killed.
 
 Scripts that call :func:`sweep` with process workers need the usual
 ``if __name__ == "__main__":`` guard (the workers re-import the main module).
@@ -143,8 +145,16 @@ def expand_cases(params, where: str = "sweep") -> list[dict[str, float]]:
     return cases
 
 
+def bundled_lines() -> dict[str, Path]:
+    """Name -> path of the route files shipped with the package (``model/lines``)."""
+    import model
+
+    return {p.stem: p for p in sorted((Path(model.__file__).parent / "lines").glob("*.toml"))}
+
+
 def route_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
-    """Classify a route argument; relative paths resolve against ``base_dir`` (default: cwd)."""
+    """Classify a route argument: a bundled cycle or line name, a cycle CSV or route TOML
+    path (relative paths resolve against ``base_dir``, default: cwd), or a Route."""
     if isinstance(item, RouteSpec):
         return item
     if isinstance(item, Route):
@@ -156,14 +166,18 @@ def route_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
     label = str(item)
     if isinstance(item, str) and item in bundled_cycles():
         return RouteSpec(label, "cycle", item, item)
+    if isinstance(item, str) and item in bundled_lines():
+        path = str(bundled_lines()[item])
+        return RouteSpec(label, "route", path, path)
     path = Path(item).expanduser()
     if not path.is_absolute() and base_dir is not None:
         path = Path(base_dir) / path
     if not path.exists():
         if path.suffix == "":
-            close = difflib.get_close_matches(label, list(bundled_cycles()), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; bundled cycles: {', '.join(bundled_cycles())}"
-            raise InputError(f"route '{label}' is neither a file nor a bundled cycle{hint}")
+            names = list(bundled_cycles()) + list(bundled_lines())
+            close = difflib.get_close_matches(label, names, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else f"; bundled cycles and lines: {', '.join(names)}"
+            raise InputError(f"route '{label}' is neither a file nor a bundled cycle or line{hint}")
         raise InputError(f"route '{label}': file {path} not found")
     suffix = path.suffix.lower()
     if suffix == ".toml":
@@ -329,12 +343,26 @@ def _inline(tasks: list[Task], record, runner) -> None:
 _started_queue = None
 
 
-def _worker_init(queue) -> None:
+def _watch_parent(pid: int, interval_s: float = 1.0) -> None:
+    """Exit when the sweep's process is gone (e.g. SIGKILL): a pool worker would otherwise
+    wait for work forever (its parent is the forkserver, so no parent-death signal)."""
+    while True:
+        time.sleep(interval_s)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:  # a different process now has this pid: ours is gone
+            os._exit(1)
+
+
+def _worker_init(queue, parent_pid: int) -> None:
     import signal
 
     global _started_queue
     _started_queue = queue
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C is the parent's to handle
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True, name="socp-parent-watch").start()
 
 
 def _pool_call(runner, task: Task):
@@ -382,7 +410,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
             started.add(queue.get())
 
     executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(tasks))), mp_context=ctx,
-                                   initializer=_worker_init, initargs=(queue,))
+                                   initializer=_worker_init, initargs=(queue, os.getpid()))
     try:
         futures = {executor.submit(_pool_call, runner, t): t for t in tasks}
         pending = set(futures)
@@ -689,7 +717,8 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
         or ``[{"mass_kg": 14000}, {"mass_kg": 16000}]``. Unknown keys raise
         :class:`InputError` naming the closest key.
     routes : str, Path, Route, or a list of them
-        Bundled cycle names (``socp cycles``), cycle CSV files, route TOML files. Cycles
+        Bundled cycle names (``socp cycles``) or line names (``example_line``), cycle CSV
+        files, route TOML files. Cycles
         become routes with :func:`model.cycles_to_route` and start SCP from their mean speed.
     ds : float
         Node spacing in metres.

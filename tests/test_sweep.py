@@ -109,6 +109,17 @@ def test_cycle_route_uses_cycle_mean_speed_like_filter_cycles(tmp_path):
     assert row["iterations"] == fr.result.iterations
 
 
+def test_route_names_and_paths_resolve():
+    from socp.sweep import route_spec
+
+    line = route_spec("example_line")
+    assert line.kind == "route" and Path(line.source).name == "example_line.toml"
+    assert route_spec("braunschweig").kind == "cycle"
+    rel_path = route_spec("short_line.toml", base_dir=DATA)
+    assert rel_path.kind == "route" and rel_path.label == "short_line.toml" and Path(rel_path.source) == SHORT
+    assert route_spec(load_route(SHORT)).kind == "object"
+
+
 @pytest.mark.parametrize("params, routes, message", [
     ({"battery_energy_max_kw": [1.0]}, [str(SHORT)], "did you mean 'battery_energy_max_kwh'"),
     ({"egu_power_max_kw": ["a lot"]}, [str(SHORT)], "finite numbers"),
@@ -303,6 +314,21 @@ def test_progress_bar_shown_and_silent_with_quiet(tmp_path, capsys):
     assert len(_csv_rows(tmp_path / "b" / "results.csv")) == 2
 
 
+def _live_in_group(pgid: int) -> list[int]:
+    """Processes of this process group that are still running (not zombies); Linux /proc."""
+    live = []
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                fields = (d / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[2]) == pgid and fields[0] != "Z":
+                live.append(int(d.name))
+    return live
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_resume_after_kill(tmp_path):
     masses = [14000, 14500, 15000, 15500, 16000, 16500]
     egus = [150, 160, 170, 180, 190, 200]
@@ -322,9 +348,16 @@ def test_resume_after_kill(tmp_path):
                 break
             time.sleep(0.02)
         assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.communicate()}"
-        os.killpg(proc.pid, signal.SIGKILL)  # the process, its forkserver and workers: a hard crash
+        proc.kill()  # SIGKILL to the sweep's process only: its pool workers must not linger
+        proc.wait(timeout=30)
+        deadline = time.monotonic() + 15
+        while _live_in_group(proc.pid) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _live_in_group(proc.pid), "worker processes outlived the killed sweep"
     finally:
         if proc.poll() is None:
+            proc.kill()
+        if _live_in_group(proc.pid):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait(timeout=30)
     first = csv_path.read_text()
