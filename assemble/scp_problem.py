@@ -27,7 +27,7 @@ from .power_split import battery_rows, demand_rows, fuel_coefficients, loss_coef
 from .problem import KN, V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
 
 
-def _columns(grid: Grid) -> dict:
+def _columns(grid: Grid, elastic: bool = False) -> dict:
     n = grid.n_segments
     free = np.flatnonzero(~grid.is_stop)
     nf = free.size
@@ -40,13 +40,20 @@ def _columns(grid: Grid) -> dict:
     for name in ("E", "FM", "Y", "FG", "FB", "dt"):
         col[name] = start + np.arange(n)
         start += n
+    if elastic:  # extra time per interval, for diagnosing an infeasible schedule
+        col["extra_s"] = start + np.arange(grid.n_intervals)
+        start += grid.n_intervals
     col["n"] = start
     return col
 
 
-def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True) -> ConicProblem:
-    """Assemble the convex problem linearised at node speeds ``v_ref`` (m/s, shape (N+1,))."""
-    col = _columns(grid)
+def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True,
+                      elastic: bool = False) -> ConicProblem:
+    """Assemble the convex problem linearised at node speeds ``v_ref`` (m/s, shape (N+1,)).
+
+    ``elastic``: each interval may take ``extra_s >= 0`` more than its budget, at a cost that
+    dominates the fuel; the solution then says how much time each interval lacks."""
+    col = _columns(grid, elastic)
     n_seg = grid.n_segments
     k = np.arange(n_seg)
     zc, wc = col["z_of_node"], col["w_of_node"]
@@ -122,6 +129,11 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     rows["schedule"] = (t.n_rows, grid.n_intervals)
     r = t.rows(grid.budget_s)
     t.add(r + grid.interval, col["dt"], 1.0)
+    if elastic:
+        j = np.arange(grid.n_intervals)
+        t.add(r + j, col["extra_s"], -1.0)
+        r = t.rows(np.zeros(grid.n_intervals))
+        t.add(r + j, col["extra_s"], -1.0)
     n_nonneg = t.n_rows - n_zero
 
     # -- second-order cones
@@ -148,6 +160,8 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     q = np.zeros(col["n"])
     q[col["dt"]] = a0
     q[col["FG"]] = lin
+    if elastic:
+        q[col["extra_s"]] = 1e3 * max(a0, 1.0)  # a second of lateness costs more than any fuel
     P, f_pos = diagonal_p(col["n"], col["FG"], np.zeros(n_seg))
 
     spec = UpdateSpec(

@@ -165,10 +165,27 @@ class ScpSolver:
             eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes,
         )
 
+    def _lacking_time(self) -> str:
+        """Which intervals lack time, from the same problem with elastic budgets."""
+        elastic = build_scp_problem(self.grid, self.vehicle, self.v_ref, use_numba=self.use_numba, elastic=True)
+        sol = ConicSolver(elastic, **FAST_SETTINGS).solve()
+        if not sol.solved:
+            return "; it stays infeasible with unlimited time, so a limit other than the schedule decides"
+        extra = sol.x[elastic.columns["extra_s"]]
+        short = np.flatnonzero(extra > 1e-3 * np.maximum(self.grid.budget_s, 1.0))
+        if not short.size:
+            return ""
+        stops = self.grid.route.stop_positions_m
+        parts = [f"interval {j} ({stops[j]:g} m -> {stops[j + 1]:g} m) needs about {self.grid.budget_s[j] + extra[j]:.1f} s "
+                 f"(budget {self.grid.budget_s[j]:g} s)" for j in short[:5]]
+        more = f" and {short.size - 5} more" if short.size > 5 else ""
+        return ("; with this vehicle's battery window and power limits (at this linearisation) "
+                + ", ".join(parts) + more)
+
     def _fail(self, sol, it: int, history) -> None:
         if sol.status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
             where = "the first convex problem" if it == 1 else f"SCP iteration {it}"
             ref = evaluate_profile(self.grid, self.vehicle, self.v_ref)
             why = f"; the reference itself is not drivable: {ref.reason}" if not ref.drivable else ""
-            raise InfeasibleError(f"{where} is infeasible at this reference speed{why}")
+            raise InfeasibleError(f"{where} is infeasible at this reference speed{why}{self._lacking_time()}")
         raise SolverError(f"SCP iteration {it}: Clarabel stopped with status {sol.status}", sol.status)

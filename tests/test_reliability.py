@@ -244,3 +244,17 @@ def test_settings_are_checked():
     with pytest.raises(ValueError, match="unknown Clarabel setting"):
         ConicSolver(socp.scp.build_scp_problem(make_grid(route, 10.0), Vehicle(),
                                                 initial_reference(make_grid(route, 10.0), Vehicle())), bogus=1)
+
+
+def test_battery_limited_schedule_names_the_interval():
+    """Budget above the (battery-blind) minimum time, but a small battery on a long climb
+    cannot sustain it: the error says which interval lacks time, and about how much."""
+    r = _one(length=4000.0, budget=1.0, kmh=60.0, grade=7.0)
+    veh = Vehicle(battery_energy_min_j=0.1 * 3.6e6, battery_energy_max_j=0.3 * 3.6e6, egu_power_max_w=100e3)
+    _, t_min = minimum_time_profile(make_grid(r, 10.0), veh)
+    with pytest.raises(InfeasibleError, match=r"interval 0 \(0 m -> 4000 m\) needs about \d+\.\d s") as exc:
+        socp.solve(r.with_budgets(t_min * 1.01), veh, ds=10.0)
+    needed = float(str(exc.value).split("needs about ")[1].split(" s")[0])
+    assert needed > t_min[0] * 1.01
+    # and with that much time it is feasible
+    assert socp.solve(r.with_budgets([needed * 1.05]), veh, ds=10.0).ok
