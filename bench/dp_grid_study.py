@@ -23,8 +23,6 @@ import platform
 import time
 from pathlib import Path
 
-import numpy as np
-
 import socp
 from model import Vehicle, load_route
 from model.vehicle import KWH_J

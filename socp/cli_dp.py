@@ -92,10 +92,17 @@ def text(out: dict) -> str:
 
 
 def run(args) -> int:
-    from model import Vehicle, load_route, load_vehicle
+    from model import InputError, Vehicle, load_route, load_vehicle
 
+    if args.n_speed < 3:
+        raise InputError(f"--n-speed must be >= 3, got {args.n_speed}")
+    if args.n_battery < 3 or args.n_battery % 2 == 0:
+        raise InputError(f"--n-battery must be odd and >= 3 (0 must be a grid point), got {args.n_battery}")
     route = load_route(args.route) if args.route else load_route(DP_LINE)
     vehicle = load_vehicle(args.vehicle) if getattr(args, "vehicle", None) else Vehicle()
+    if route.n_intervals > 3:
+        print(f"socp: validate-dp: {route.n_intervals} intervals; the DP is meant for 1-3 and may take long",
+              file=sys.stderr)
     out = compare(route, vehicle, args.ds, args.n_speed, args.n_battery)
     print(json.dumps(out, indent=2) if args.json else text(out))
     if not out["ok"]:

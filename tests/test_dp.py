@@ -1,11 +1,13 @@
 """Dynamic-programming reference on the original problem (issue 4): how good is the
 convexification?
 
-Measured on tests/data/dp_line.toml at ds = 20 m (bench/dp_grid_study.py has the full
-study): SCP 13.106 MJ; DP (exact split) 13.249 / 13.192 / 13.146 / 13.134 MJ at
-(speed levels, battery points) = (21, 21) / (41, 41) / (41, 81) / (81, 81), i.e. +1.09,
-+0.66, +0.30, +0.21 % above the SCP, moving toward it as the grid is refined. The bounds
-below carry a factor of about 2 on those figures.
+Measured on tests/data/dp_line.toml at ds = 20 m, battery range +-0.25 kWh
+(bench/results/dp_grid_study.txt has the full study): SCP 13.106 MJ; DP (exact split)
+13.249 / 13.192 / 13.146 / 13.134 MJ at (speed levels, battery points) = (21, 21) /
+(41, 41) / (41, 81) / (81, 81), i.e. +1.09, +0.66, +0.30, +0.21 % above the SCP, moving
+toward it as the grid is refined (stretched to the budgets: +0.83, +0.37, +0.24, +0.13 %).
+The bounds below carry a factor of about 2 on those figures. At ds = 10 m the DP comes to
++0.06 % at 321 speed levels; it is never below the SCP.
 """
 
 import argparse
@@ -227,11 +229,40 @@ def test_bad_battery_grid_is_rejected(dp_route):
         solve_dp(dp_route, ds=DS, n_speed=11, n_battery=20)
 
 
+@pytest.fixture(scope="module")
+def scp_fuel_10(dp_route):
+    result = socp.solve(dp_route, ds=10.0)
+    assert result.ok
+    return result.summary()["fuel_mj"]
+
+
+@pytest.fixture(scope="module")
+def dp_default_10(dp_route):
+    return solve_dp(dp_route, ds=10.0)
+
+
+def test_default_grid_agrees_with_scp(scp_fuel_10, dp_default_10):
+    """ds = 10 m (the default of both), the DP's default grid (81 x 81, +-0.5 kWh): measured
+    gap +0.48 % (+0.28 % stretched to the budgets), about 10 s."""
+    res = dp_default_10
+    assert res.verified and res.stretched_verified and not res.range_touched
+    gap = (res.fuel_mj - scp_fuel_10) / scp_fuel_10
+    assert 0.0 < gap < 1.0e-2
+    assert 0.0 < (res.fuel_stretched_mj - scp_fuel_10) / scp_fuel_10 < 0.6e-2
+
+
 @pytest.mark.slow
-def test_default_grid_agrees_with_scp(dp_route):
-    """ds = 10 m, the DP's default grid (81 x 81, +-0.5 kWh); measured gap +0.48 %."""
-    scp = socp.solve(dp_route, ds=10.0)
-    res = solve_dp(dp_route, ds=10.0)
-    assert scp.ok and res.verified
-    gap = (res.fuel_mj - scp.summary()["fuel_mj"]) / scp.summary()["fuel_mj"]
-    assert -0.2e-2 < gap < 1.0e-2
+def test_finer_speed_grid_closes_the_gap(dp_route, scp_fuel_10, dp_default_10):
+    """161 speed levels at ds = 10 m: measured gap +0.19 % (from +0.48 % at 81), ~1 min."""
+    res = solve_dp(dp_route, ds=10.0, n_speed=161)
+    assert res.verified
+    assert res.fuel_mj < dp_default_10.fuel_mj
+    assert -0.1e-2 < (res.fuel_mj - scp_fuel_10) / scp_fuel_10 < 0.4e-2
+
+
+def test_validate_dp_bad_grid_is_one_line_error(capsys):
+    from socp.cli import main
+
+    code = main(["validate-dp", "--n-battery", "20"])
+    err = capsys.readouterr().err
+    assert code == 1 and "--n-battery must be odd" in err and len(err.strip().splitlines()) == 1
