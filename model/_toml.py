@@ -1,8 +1,43 @@
-"""tomllib from the standard library (3.11+) or its backport tomli (3.10)."""
+"""Reading TOML input files and checking their keys, shared by routes, vehicles, sweeps."""
+
+from __future__ import annotations
+
+import difflib
+from pathlib import Path
 
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-__all__ = ["tomllib"]
+from .errors import InputError
+
+
+def read_toml(path: str | Path, what: str) -> dict:
+    """Parse ``path``; a missing file or bad TOML is an InputError naming the file."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise InputError(f"{path}: {what} file not found") from None
+    except UnicodeDecodeError:
+        raise InputError(f"{path}: not a text file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: not valid TOML: {exc}") from None
+
+
+def unknown_key_error(key: str, known, where: str) -> InputError:
+    """The error for an unknown key, suggesting the closest known one."""
+    known = sorted(known)
+    close = difflib.get_close_matches(str(key), known, n=1)
+    hint = f"; did you mean '{close[0]}'?" if close else f"; known keys: {', '.join(known)}"
+    return InputError(f"{where}: unknown key '{key}'{hint}")
+
+
+def check_keys(data: dict, known, where: str) -> None:
+    for key in data:
+        if key not in known:
+            raise unknown_key_error(key, known, where)
+
+
+__all__ = ["check_keys", "read_toml", "tomllib", "unknown_key_error"]

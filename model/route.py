@@ -5,13 +5,12 @@ Distances in metres, speeds in m/s inside (km/h in files), grades in percent, ti
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ._toml import tomllib
+from ._toml import check_keys, read_toml
 from .errors import InputError
 
 KMH = 1 / 3.6
@@ -145,17 +144,9 @@ _STOP_KEYS = {"position_m", "dwell_s", "max_time_s", "name"}
 _TABLE_KEYS = {"speed_limit": {"position_m", "kmh"}, "speed_min": {"position_m", "kmh"}, "grade": {"position_m", "percent"}}
 
 
-def _check_keys(data: dict, known: set[str], where: str) -> None:
-    for key in data:
-        if key not in known:
-            close = difflib.get_close_matches(key, sorted(known), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; expected one of {', '.join(sorted(known))}"
-            raise InputError(f"{where}: unknown key '{key}'{hint}")
-
-
 def route_from_mapping(data: dict, where: str = "route") -> Route:
     """Build a route from the TOML schema documented in the README."""
-    _check_keys(data, _TOP_KEYS, where)
+    check_keys(data, _TOP_KEYS, where)
     stops = data.get("stops")
     if not isinstance(stops, list) or len(stops) < 2:
         raise InputError(f"{where}: needs at least two [[stops]] tables")
@@ -164,7 +155,7 @@ def route_from_mapping(data: dict, where: str = "route") -> Route:
         w = f"{where}: stops[{i}]"
         if not isinstance(stop, dict):
             raise InputError(f"{w}: must be a table")
-        _check_keys(stop, _STOP_KEYS, w)
+        check_keys(stop, _STOP_KEYS, w)
         if "position_m" not in stop:
             raise InputError(f"{w}: position_m is missing")
         for key in ("position_m", "dwell_s", "max_time_s"):
@@ -188,7 +179,7 @@ def route_from_mapping(data: dict, where: str = "route") -> Route:
             continue
         if not isinstance(table, dict):
             raise InputError(f"{where}: [{name}] must be a table")
-        _check_keys(table, keys, f"{where}: [{name}]")
+        check_keys(table, keys, f"{where}: [{name}]")
         for key in keys:
             if key not in table:
                 raise InputError(f"{where}: [{name}] {key} is missing")
@@ -214,16 +205,7 @@ def route_from_mapping(data: dict, where: str = "route") -> Route:
 
 def load_route(path: str | Path) -> Route:
     """Read a TOML route file (schema in the README)."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise InputError(f"{path}: route file not found") from None
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
-    return route_from_mapping(data, where=str(path))
+    return route_from_mapping(read_toml(path, "route"), where=str(path))
 
 
 def builtin_route() -> Route:

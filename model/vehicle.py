@@ -8,12 +8,11 @@ the field comments are not printed in the paper (its Fig. 2 shows them only as c
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from ._toml import tomllib
+from ._toml import read_toml, unknown_key_error
 from .errors import InputError
 
 KWH_J = 3.6e6
@@ -141,9 +140,7 @@ def vehicle_from_mapping(data: dict, where: str = "vehicle") -> Vehicle:
     values = {}
     for key, value in data.items():
         if key not in keys:
-            close = difflib.get_close_matches(key, list(keys), n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; known keys: {', '.join(sorted(keys))}"
-            raise InputError(f"{where}: unknown key '{key}'{hint}")
+            raise unknown_key_error(key, keys, where)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"{where}: {key} must be a number, got {value!r}")
         name, factor = keys[key]
@@ -153,12 +150,6 @@ def vehicle_from_mapping(data: dict, where: str = "vehicle") -> Vehicle:
 
 def load_vehicle(path: str | Path) -> Vehicle:
     """Read a TOML vehicle file: any subset of the keys of ``VEHICLE_FILE_KEYS``."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: vehicle file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "vehicle")
     data = data.get("vehicle", data) if isinstance(data.get("vehicle"), dict) else data
     return vehicle_from_mapping(data, where=str(path))

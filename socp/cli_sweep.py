@@ -24,10 +24,10 @@ some case is not (its row says why), 1 on bad input.
 from __future__ import annotations
 
 import argparse
-import difflib
-import os
 import sys
 from pathlib import Path
+
+from .plot import save_figure
 
 SWEEP_FILE_KEYS = ("routes", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations")
 PLOT_METRIC = ("fuel_l_per_100km", "fuel (l/100 km)")
@@ -36,20 +36,11 @@ PLOT_METRIC = ("fuel_l_per_100km", "fuel (l/100 km)")
 def load_sweep_file(path: str | Path) -> dict:
     """Read and check a sweep TOML; returns keyword arguments for :func:`socp.sweep.sweep`."""
     from model import InputError, vehicle_from_mapping
-    from model._toml import tomllib
+    from model._toml import check_keys, read_toml
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise InputError(f"{path}: sweep file not found") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML: {exc}") from None
-    for key in data:
-        if key not in SWEEP_FILE_KEYS:
-            close = difflib.get_close_matches(key, SWEEP_FILE_KEYS, n=1)
-            hint = f"; did you mean '{close[0]}'?" if close else f"; known keys: {', '.join(SWEEP_FILE_KEYS)}"
-            raise InputError(f"{path}: unknown key '{key}'{hint}")
+    data = read_toml(path, "sweep")
+    check_keys(data, SWEEP_FILE_KEYS, str(path))
     base = path.resolve().parent
     if "routes" not in data:
         raise InputError(f"{path}: 'routes' is missing (bundled cycle names, cycle CSV or route TOML paths)")
@@ -122,19 +113,6 @@ def swept_parameters(rows: list[dict], keys: list[str]) -> list[str]:
     return [k for k in keys if len({r.get(k) for r in rows}) > 1]
 
 
-def _save(fig, path: Path) -> None:
-    from .report import atomic_path
-
-    fd, tmp = atomic_path(path)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=120)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
     """``fuel.png``: fuel against each swept parameter, one line per route (mean over the
     other parameters, band from their minimum to maximum); ``fuel_heatmap.png`` for two
@@ -186,7 +164,7 @@ def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
                  fontsize=10)
     fig.tight_layout()
     path = out_dir / "fuel.png"
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
     written.append(path)
 
@@ -222,7 +200,7 @@ def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
             fig.colorbar(im, ax=ax, label=label)
         fig.tight_layout()
         path = out_dir / "fuel_heatmap.png"
-        _save(fig, path)
+        save_figure(fig, path)
         plt.close(fig)
         written.append(path)
     return written

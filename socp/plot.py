@@ -13,6 +13,25 @@ from model.vehicle import KWH_J
 from .result import Result
 
 
+def save_figure(fig, path, dpi: int = 110) -> None:
+    """Write ``fig`` as PNG atomically (temporary file, then rename) and close it."""
+    import matplotlib.pyplot as plt
+
+    from .report import atomic_path
+
+    path = Path(path)
+    fd, tmp = atomic_path(path, suffix=".png")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, format="png", dpi=dpi)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+
+
 def plot_result(result: Result, path: Path) -> None:
     import matplotlib
 
@@ -56,16 +75,7 @@ def plot_result(result: Result, path: Path) -> None:
     for a in axes:
         a.grid(alpha=0.3)
     fig.tight_layout()
-    from .report import atomic_path
-
-    fd, tmp = atomic_path(Path(path), suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-        plt.close(fig)
+    save_figure(fig, path)
 
 
 def plot_filter(fr, path: Path) -> None:
@@ -74,8 +84,6 @@ def plot_filter(fr, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from .report import atomic_path
 
     cr, res = fr.cycle_route, fr.result
     fig, (ax_t, ax_s) = plt.subplots(2, 1, figsize=(12, 7.5))
@@ -106,11 +114,4 @@ def plot_filter(fr, path: Path) -> None:
         a.grid(alpha=0.3)
         a.set_ylim(bottom=0)
     fig.tight_layout()
-    fd, tmp = atomic_path(Path(path), suffix=".png")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=110)
-        os.replace(tmp, path)
-    finally:
-        Path(tmp).unlink(missing_ok=True)
-        plt.close(fig)
+    save_figure(fig, path)

@@ -48,6 +48,7 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+from model._toml import unknown_key_error
 from model import (
     VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, cycles_to_route, load_route, load_vehicle,
     make_grid, read_cycle, vehicle_from_mapping,
@@ -103,9 +104,7 @@ def case_key(route_label: str, params: Mapping[str, float]) -> str:
 
 def _check_key(key: str, where: str) -> None:
     if key not in VEHICLE_FILE_KEYS:
-        close = difflib.get_close_matches(str(key), list(VEHICLE_FILE_KEYS), n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else f"; known keys: {', '.join(sorted(VEHICLE_FILE_KEYS))}"
-        raise InputError(f"{where}: unknown vehicle parameter '{key}'{hint}")
+        raise unknown_key_error(key, VEHICLE_FILE_KEYS, where)
 
 
 def _check_value(key: str, value, where: str) -> float:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from conftest import DATA, rel
 
-from model import InputError, Vehicle, cycle_from_arrays, load_route, vehicle_from_mapping
+from model import InputError, cycle_from_arrays, load_route, vehicle_from_mapping
 from socp.api import solve
 from socp.cli_sweep import main
 from socp.errors import SocpError
