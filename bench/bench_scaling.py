@@ -5,6 +5,7 @@ peak memory is its own):
 
     python bench/bench_scaling.py                       # writes bench/results/scaling.json + .png
     python bench/bench_scaling.py --quick               # ds = 10, 5 only
+    python bench/bench_scaling.py --ds 10 5 2 1 0.5     # the sizes of the committed results
 
 Per size: node count, Clarabel n and m, assembly time, mean per-iteration update time,
 Clarabel solve time, interior-point and SCP iterations, total wall time, peak memory, fuel,
@@ -50,10 +51,9 @@ def _peak_mib() -> float:
 
 def case_project(route_name: str, ds: float) -> dict:
     import socp
-    from assemble import build_scp_problem  # noqa: F401  (imported before timing: startup is not measured)
 
     route = _route(route_name)
-    socp.solve(route, ds=40.0)  # warm: numba cache load, imports
+    socp.solve(route, ds=10.0)  # warm: numba cache load, imports
     start = time.perf_counter()
     res = socp.solve(route, ds=ds)
     wall = time.perf_counter() - start
@@ -69,7 +69,8 @@ def case_project(route_name: str, ds: float) -> dict:
         "n": None, "m": None, "ok": res.ok, "fuel_mj": s["fuel_mj"],
         "assembly_s": float(sum(lv.assembly_time_s for lv in levels)),
         "update_per_iteration_s": float(np.mean([it.update_time_s for it in hist if it.iteration > 1] or [0.0])),
-        "clarabel_s": float(sum(it.solve_time_s for it in hist)),
+        # every Clarabel solve(): SCP iterations of all levels and the exact re-drives
+        "clarabel_s": float(s["clarabel_time_s"] + sum(it.solve_time_s for lv in levels[1:] for it in lv.history)),
         "ipm_iterations": int(sum(it.ipm_iterations for it in hist)),
         "scp_iterations": res.iterations, "scp_iterations_all_levels": [lv.iterations for lv in levels],
         "total_s": wall, "solve_time_s": s["solve_time_s"], "peak_mib": _peak_mib(),
@@ -139,6 +140,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--case", nargs=3)
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--ds", type=float, nargs="+", help=f"node spacings (default {DS})")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "scaling.json"))
     args = ap.parse_args(argv)
     if args.case:
@@ -148,7 +150,7 @@ def main(argv=None) -> int:
             rec["n"], rec["m"] = _problem_size(route, float(ds))
         print(json.dumps(rec))
         return 0
-    ds_list = DS[:2] if args.quick else DS
+    ds_list = DS[:2] if args.quick else tuple(args.ds or DS)
     records = []
     for route in ROUTES:
         for ds in ds_list:
@@ -177,7 +179,8 @@ def main(argv=None) -> int:
         "machine": {"platform": platform.platform(), "python": platform.python_version(), "cores": __import__("os").cpu_count(),
                     "processor": platform.processor()},
         "date": time.strftime("%Y-%m-%d %H:%M"),
-        "command": "python bench/bench_scaling.py" + (" --quick" if args.quick else ""),
+        "command": "python bench/bench_scaling.py" + (" --quick" if args.quick else "")
+        + (" --ds " + " ".join(f"{d:g}" for d in args.ds) if args.ds else ""),
         "records": records, "fitted_exponent_total_time_vs_nodes": fit,
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -7,6 +7,7 @@ import numpy as np
 
 from model import Route, Vehicle, make_grid
 
+from .errors import SocpError
 from .result import Result
 from .reference import initial_reference
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
@@ -16,6 +17,28 @@ DEFAULT_DS_M = 10.0
 # coarser (recursively) and start from its optimum, so the fine grid needs fewer iterations.
 CONTINUATION_MIN_NODES = 4000
 CONTINUATION_FACTOR = 4.0
+
+
+def _coarse_level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings) -> Result:
+    """The speed of a continuation level: SCP only, no exact evaluation (recursively)."""
+    grid = make_grid(route, ds)
+    if grid.n_nodes < CONTINUATION_MIN_NODES:
+        return ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps, max_iterations, evaluate=False)
+    coarser = _coarse_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations, clarabel_settings)
+    solver = ScpSolver(grid, vehicle, v_ref=_interpolate(coarser, grid), table_reference=np.zeros(grid.n_nodes),
+                       **clarabel_settings)
+    result = solver.run(eps_mps, max_iterations, evaluate=False)
+    result.coarse = coarser
+    result.solve_time_s += coarser.solve_time_s
+    return result
+
+
+def _interpolate(coarse: Result, grid) -> np.ndarray:
+    """v^2 is linear in distance under constant acceleration: interpolate it, not v (which
+    goes like sqrt(s) off a stop and would start the fine grid far too slow there)."""
+    v = np.sqrt(np.interp(grid.s_m, coarse.grid.s_m, coarse.speed_mps**2))
+    v[grid.is_stop] = 0.0
+    return v
 
 
 def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
@@ -52,12 +75,16 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
         return solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
     # continuation: the coarse optimum (itself solved the same way) is the fine reference;
     # the stopping rule and the tight tolerance are then met on the fine grid
-    coarse = solve(route, vehicle, CONTINUATION_FACTOR * float(np.mean(grid.ds_m)), eps_mps=eps_mps,
-                   max_iterations=max_iterations, **clarabel_settings)
-    # v^2 is linear in distance under constant acceleration: interpolate it, not v (which
-    # goes like sqrt(s) off a stop and would start the fine grid far too slow there)
-    v_coarse = np.sqrt(np.interp(grid.s_m, coarse.grid.s_m, coarse.speed_mps**2))
-    v_coarse[grid.is_stop] = 0.0
+    try:
+        coarse = _coarse_level(route, vehicle, CONTINUATION_FACTOR * float(np.mean(grid.ds_m)), eps_mps,
+                               max_iterations, clarabel_settings)
+    except SocpError as exc:
+        # a coarse grid can be infeasible where the fine one is not (a short interval on
+        # too few nodes): solve the requested grid directly
+        result = ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps=eps_mps, max_iterations=max_iterations)
+        result.notes.append(f"continuation skipped: the coarser grid failed ({exc})")
+        return result
+    v_coarse = _interpolate(coarse, grid)
     solver = ScpSolver(grid, vehicle, v_ref=v_coarse, table_reference=initial_reference(grid, vehicle),
                        **clarabel_settings)
     result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations)

@@ -88,7 +88,10 @@ class Result:
             ds_m=float(np.mean(self.grid.ds_m)),
             solve_time_s=self.solve_time_s,
             assembly_time_s=self.assembly_time_s,
-            clarabel_time_s=float(sum(it.solve_time_s for it in self.history)),
+            # every Clarabel solve() of this grid: SCP iterations and the two exact re-drives
+            clarabel_time_s=float(sum(it.solve_time_s for it in self.history)
+                                  + self.optimum.clarabel_time_s + self.reference.clarabel_time_s),
+            evaluation_time_s=float(self.optimum.solve_time_s + self.reference.solve_time_s),
             update_time_s=float(sum(it.update_time_s for it in self.history)),
             eps_mps=self.eps_mps,
             notes=self.notes,

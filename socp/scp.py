@@ -113,7 +113,11 @@ class ScpSolver:
         f_m, f_g, f_b = (sol.x[col[name]] * KN for name in ("FM", "FG", "FB"))
         return verify(self.grid, self.vehicle, v, f_m, f_g, f_b, float(sol.x[col["E"][0]]) * 1e3), (f_m, f_g, f_b)
 
-    def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
+    def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+            evaluate: bool = True) -> Result:
+        """SCP to eq. (25); then the optimum and the reference are driven exactly and verified.
+        ``evaluate=False`` (a continuation level, only its speed is used) skips that step and
+        the result is never ``ok``."""
         if not eps_mps > 0:
             raise ValueError(f"eps must be > 0 m/s, got {eps_mps!r}")
         if int(max_iterations) < 1:
@@ -149,6 +153,16 @@ class ScpSolver:
             if not final and delta <= LOOSE_UNTIL * eps_mps:
                 final = True  # the stopping rule is only ever met by a tight solve
                 self.solver.set_settings(FINAL_SETTINGS)
+        if not evaluate:
+            skipped = "not evaluated (a continuation level: only its speed is used)"
+            optimum = Evaluation(v_mps=v, drivable=False, reason=skipped)
+            return Result(
+                grid=self.grid, vehicle=self.vehicle, optimum=optimum,
+                reference=Evaluation(v_mps=self.v_table, drivable=False, reason=skipped), converged=converged,
+                history=history, status="not verified", assembly_time_s=self.assembly_time_s,
+                solve_time_s=self.assembly_time_s + (time.perf_counter() - start), eps_mps=eps_mps,
+                max_iterations=int(max_iterations), notes=notes,
+            )
         optimum = evaluate_profile(self.grid, self.vehicle, v)
         if not optimum.drivable:
             # keep the SCP's own power split so the failure is visible in the verification

@@ -143,3 +143,29 @@ def test_set_vehicle_reuses_solver_and_equals_fresh_solve(short_route, short_gri
     assert reused.ok and fresh.ok
     assert rel(reused.summary()["fuel_mj"], fresh.summary()["fuel_mj"]) < 1e-6
     assert rel(reused.summary()["fuel_mj"], first.summary()["fuel_mj"]) > 1e-3  # it did change
+
+
+def test_continuation_same_optimum_and_falls_back(short_route):
+    """Continuation (coarse grid first) reaches the same fine-grid optimum; where the coarse
+    grid is infeasible and the fine one is not, it solves the fine grid directly."""
+    import socp.api as api
+
+    fine = 2.0
+    direct = socp.solve(short_route, ds=fine, continuation=False)
+    old = api.CONTINUATION_MIN_NODES
+    try:
+        api.CONTINUATION_MIN_NODES = 200  # the short line at 2 m has 701 nodes
+        cont = socp.solve(short_route, ds=fine)
+        assert cont.coarse is not None and cont.summary()["continuation"]
+        assert cont.ok and direct.ok
+        assert rel(cont.summary()["fuel_mj"], direct.summary()["fuel_mj"]) < 1e-4
+        # a budget the 8 m grid cannot meet but the 2 m grid can
+        g2 = make_grid(short_route, fine)
+        _, t2 = minimum_time_profile(g2, Vehicle())
+        _, t8 = minimum_time_profile(make_grid(short_route, 4 * fine), Vehicle())
+        assert t8[0] > t2[0]
+        tight = short_route.with_budgets([0.5 * (t2[0] + t8[0]), short_route.budget_s[1]])
+        res = socp.solve(tight, ds=fine)
+        assert res.ok and any("continuation skipped" in n for n in res.notes)
+    finally:
+        api.CONTINUATION_MIN_NODES = old
