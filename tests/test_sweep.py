@@ -43,6 +43,14 @@ def short_sweep():
     return sweep(GRID, [str(SHORT)], ds=20.0, workers=0)
 
 
+def test_without_pandas_the_table_is_a_list_of_records(short_sweep):
+    records = sweep(GRID, [str(SHORT)], ds=20.0, workers=0, frame=False)
+    assert isinstance(records, list) and all(isinstance(r, dict) for r in records)
+    assert sorted(r["case_id"] for r in records) == sorted(short_sweep["case_id"])
+    assert [r["status"] for r in sorted(records, key=lambda r: r["case_id"])] == \
+        short_sweep.sort_values("case_id")["status"].tolist()
+
+
 def test_api_grid_rows_and_infeasible_case(short_sweep):
     table = short_sweep
     assert len(table) == 4
