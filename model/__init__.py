@@ -1,21 +1,16 @@
-"""What a vehicle, a route and the grid are: frozen dataclasses, validation, file I/O."""
+"""What a vehicle, a route, a cycle and the grid are: frozen dataclasses, validation, file I/O."""
 
+from .cycle import (
+    Cycle, CycleOptions, CycleRoute, bundled_cycles, cycle_from_arrays, cycles_to_route, read_cycle, read_stops,
+    resolve_cycle,
+)
 from .errors import InputError
 from .grid import Grid, make_grid
 from .route import Route, builtin_route, load_route, route_from_mapping
 from .vehicle import VEHICLE_FILE_KEYS, Vehicle, load_vehicle, vehicle_from_mapping
 
 __all__ = [
-    "Grid", "InputError", "Route", "VEHICLE_FILE_KEYS", "Vehicle", "builtin_route", "load_route",
-    "load_vehicle", "make_grid", "route_from_mapping", "vehicle_from_mapping",
-]
-
-from .cycle import (  # noqa: E402
-    Cycle, CycleOptions, CycleRoute, bundled_cycles, cycle_from_arrays, cycles_to_route, read_cycle, read_stops,
-    resolve_cycle,
-)
-
-__all__ += [
-    "Cycle", "CycleOptions", "CycleRoute", "bundled_cycles", "cycle_from_arrays", "cycles_to_route", "read_cycle",
-    "read_stops", "resolve_cycle",
+    "Cycle", "CycleOptions", "CycleRoute", "Grid", "InputError", "Route", "VEHICLE_FILE_KEYS", "Vehicle",
+    "builtin_route", "bundled_cycles", "cycle_from_arrays", "cycles_to_route", "load_route", "load_vehicle",
+    "make_grid", "read_cycle", "read_stops", "resolve_cycle", "route_from_mapping", "vehicle_from_mapping",
 ]
