@@ -15,9 +15,15 @@ from .errors import SolverError
 # Settings that keep in-place data updates possible (presolve would drop rows).
 BASE_SETTINGS = {"verbose": False, "presolve_enable": False, "input_sparse_dropzeros": False}
 # Iterative refinement off: measured ~2x faster per solve on these problems, whose cones
-# never sit at their apex (stops are eliminated); a failure is retried with SAFE_SETTINGS.
-FAST_SETTINGS = {"iterative_refinement_enable": False}
-# Retry of a failed solve: Clarabel's own defaults (iterative refinement on, 1e-8).
+# never sit at their apex (stops are eliminated). Equilibration off: the assembly already
+# scales the problem (kN, kJ, m/s); Clarabel's equilibration then costs interior-point
+# iterations, more so on fine grids (measured at ds = 1 m on the built-in line: 77 -> 37
+# iterations, 15.1 s -> 7.2 s per solve). A failure is retried with SAFE_SETTINGS.
+FAST_SETTINGS = {"iterative_refinement_enable": False, "equilibrate_enable": False}
+# Settings Clarabel only takes when a solver is built (an update must not change them).
+IMMUTABLE_SETTINGS = ("equilibrate_enable", "presolve_enable", "direct_solve_method", "max_threads")
+# Retry of a failed solve: Clarabel's own defaults (iterative refinement on, 1e-8), except
+# the settings fixed when the solver was built.
 SAFE_SETTINGS: dict = {}
 RETRY_STATUSES = ("NumericalError", "MaxIterations", "InsufficientProgress", "AlmostSolved", "MaxTime")
 
@@ -62,16 +68,21 @@ class ConicSolver:
     def __init__(self, problem: ConicProblem, **settings):
         self.problem = problem
         self.user_settings = settings
-        self.settings = dict(settings)
+        self.settings = {**FAST_SETTINGS, **settings}
+        # Clarabel fixes these when the solver is built; later updates must repeat them
+        self._fixed = {k: self.settings[k] for k in IMMUTABLE_SETTINGS if k in self.settings}
         self.retries = 0
         self._solver = clarabel.DefaultSolver(
-            problem.P, problem.q, problem.A, problem.b, cones(problem), make_settings(**settings)
+            problem.P, problem.q, problem.A, problem.b, cones(problem), make_settings(**self.settings)
         )
+
+    def _apply(self, settings: dict) -> None:
+        self._solver.update(settings=make_settings(**{**settings, **self._fixed}))
 
     def set_settings(self, settings: dict) -> None:
         """Interior-point settings for the next solves (user settings take precedence)."""
         self.settings = {**settings, **self.user_settings}
-        self._solver.update(settings=make_settings(**self.settings))
+        self._apply(self.settings)
 
     def update(self, problem: ConicProblem | None = None) -> None:
         """Push new values into the solver in place (same sparsity pattern).
@@ -97,10 +108,16 @@ class ConicSolver:
         sol = self._solver.solve()
         if str(sol.status) in RETRY_STATUSES:
             self.retries += 1
+            # a fresh solver with Clarabel's defaults (equilibration and refinement on) for
+            # the retry; it stays in place for later solves, with the current settings
             current = self.settings
-            self._solver.update(settings=make_settings(**{**SAFE_SETTINGS, **self.user_settings}))
+            p = self.problem
+            safe = {**SAFE_SETTINGS, **self.user_settings}
+            built = make_settings(**safe)
+            self._fixed = {k: getattr(built, k) for k in IMMUTABLE_SETTINGS}
+            self._solver = clarabel.DefaultSolver(p.P, p.q, p.A, p.b, cones(p), built)
             sol = self._solver.solve()
-            self._solver.update(settings=make_settings(**current))
+            self._apply(current)
         wall = time.perf_counter() - start
         return ConicSolution(
             x=np.asarray(sol.x), status=str(sol.status), objective=float(sol.obj_val) + self.problem.constant_kj,
@@ -110,9 +127,7 @@ class ConicSolver:
 
 def solve_once(problem: ConicProblem, what: str, **settings) -> ConicSolution:
     """Solve a one-off problem; statuses other than Solved/PrimalInfeasible raise SolverError."""
-    solver = ConicSolver(problem, **settings)
-    solver.set_settings(FAST_SETTINGS)
-    sol = solver.solve()
+    sol = ConicSolver(problem, **settings).solve()
     if sol.status not in ("Solved", "AlmostSolved", "PrimalInfeasible", "AlmostPrimalInfeasible"):
         raise SolverError(f"{what}: Clarabel stopped with status {sol.status}", sol.status)
     return sol

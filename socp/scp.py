@@ -26,11 +26,9 @@ DEFAULT_EPS_MPS = 1e-3
 DEFAULT_MAX_ITERATIONS = 20
 # Interior-point settings: early SCP iterations only steer the reference, so they stop at
 # 1e-6; once eq. (25) is within LOOSE_UNTIL * eps, the remaining solves use Clarabel's
-# default 1e-8 tolerances. Iterative refinement is off in both (measured ~2x faster per
-# solve on this problem, whose cones never sit at their apex: stops are eliminated); a
-# failed solve is retried once with Clarabel's defaults (conic.SAFE_SETTINGS).
-LOOSE_SETTINGS = {"iterative_refinement_enable": False, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6,
-                  "tol_ktratio": 1e-5}
+# default 1e-8 tolerances. Both use conic.FAST_SETTINGS (no iterative refinement, no
+# equilibration); a failed solve is retried once with Clarabel's defaults (SAFE_SETTINGS).
+LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
 FINAL_SETTINGS = FAST_SETTINGS
 LOOSE_UNTIL = 10.0
 
