@@ -2,7 +2,7 @@
 
 Run (not part of the test suite; about 3-5 minutes on 2 cores):
 
-    cd /work/main && PYTHONPATH=. /work/venv/bin/python bench/bench_sweep.py
+    python bench/bench_sweep.py
 
 Options: --ds (default 10), --workers (default "1,2"), --out (default bench/results/sweep.json),
 --wait-idle S (wait up to S seconds for other processes to leave the cores free first).
