@@ -83,15 +83,14 @@ def case_peer(route_name: str, ds: float) -> dict:
     import peer_cvxpy
     from model import Vehicle, make_grid
     from socp.reference import initial_reference
+    from socp.scp import node_weights
 
     warnings.simplefilter("ignore")
     route = _route(route_name)
     grid, veh = make_grid(route, ds), Vehicle()
     start = time.perf_counter()
     v_ref = initial_reference(grid, veh)  # the same first reference as the project's
-    w = np.zeros(grid.n_nodes)
-    w[:-1] += 0.5 * grid.ds_m
-    w[1:] += 0.5 * grid.ds_m
+    w = node_weights(grid)  # the project's eq. (25) weights, the same stopping rule
     compile_s = solve_s = 0.0
     ipm = 0
     for it in range(1, 21):

@@ -9,12 +9,10 @@ import numpy as np
 
 from model import Cycle, CycleOptions, CycleRoute, Vehicle, cycle_from_arrays, cycles_to_route, make_grid
 
-from model.physics import segment_times_s
-
 from .backward import BackwardReport, backward_simulate
 from .errors import ScheduleError
 from .reference import check_schedule
-from .result import Result, time_cycle
+from .result import Result, node_times_s, schedule_dwell_s, time_cycle
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 
 # --stretch relaxes an infeasible budget to the minimum achievable time plus this share,
@@ -33,13 +31,8 @@ class FilterResult:
 
     def filtered_arrivals_s(self) -> np.ndarray:
         """Arrival time at each stop in the filtered cycle (timetable kept: waits included)."""
-        from .result import node_times_s
-
         g, v = self.result.grid, self.result.speed_mps
-        used = np.bincount(g.interval, weights=segment_times_s(g, v), minlength=g.n_intervals)
-        dwell = g.dwell_s.astype(float).copy()
-        dwell[1:] += np.maximum(g.budget_s - used, 0.0)
-        return node_times_s(g, v, dwell)[g.stop_nodes]
+        return node_times_s(g, v, schedule_dwell_s(g, v))[g.stop_nodes]
 
     def summary(self) -> dict:
         s = self.result.summary()

@@ -61,8 +61,6 @@ def _json_default(value):
         return value.item()
     if isinstance(value, np.ndarray):
         return value.tolist()
-    if isinstance(value, float):
-        return None
     raise TypeError(f"not JSON serialisable: {type(value)}")
 
 

@@ -155,6 +155,15 @@ def node_times_s(grid: Grid, v: np.ndarray, dwell_s: np.ndarray | None = None) -
     return t
 
 
+def schedule_dwell_s(grid: Grid, v: np.ndarray) -> np.ndarray:
+    """Dwell at each stop plus the time the interval arriving there leaves unused of its
+    budget: waiting there keeps every departure on the timetable."""
+    used = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
+    dwell = grid.dwell_s.astype(float).copy()
+    dwell[1:] += np.maximum(grid.budget_s - used, 0.0)
+    return dwell
+
+
 def time_cycle(grid: Grid, v: np.ndarray, step_s: float = 1.0, keep_schedule: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """The profile as a time-domain cycle ``(time_s, speed_mps)`` sampled every ``step_s``.
 
@@ -163,10 +172,7 @@ def time_cycle(grid: Grid, v: np.ndarray, step_s: float = 1.0, keep_schedule: bo
     ``keep_schedule``, time an interval leaves unused of its budget is spent waiting at the
     stop it arrives at, so departures keep the timetable (budgets plus dwell).
     """
-    stop_dwell = grid.dwell_s.astype(float).copy()
-    if keep_schedule:
-        used = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
-        stop_dwell[1:] += np.maximum(grid.budget_s - used, 0.0)
+    stop_dwell = schedule_dwell_s(grid, v) if keep_schedule else grid.dwell_s.astype(float)
     t_arr = node_times_s(grid, v, stop_dwell)
     dwell = np.zeros(grid.n_nodes)
     dwell[grid.stop_nodes] = stop_dwell
