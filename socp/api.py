@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from model import Route, Vehicle, make_grid
 
-from .errors import SocpError
+from .errors import ScheduleError, SocpError
 from .result import Result
-from .reference import initial_reference
+from .reference import initial_reference, minimum_time_profile
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 
 DEFAULT_DS_M = 10.0
@@ -18,15 +20,29 @@ CONTINUATION_MIN_NODES = 4000
 CONTINUATION_FACTOR = 4.0
 
 
+# A coarse grid is slower than the fine one (its speed limits are conservative over longer
+# segments, its accelerations coarser): a budget it cannot meet is relaxed to this factor
+# times its own minimum time. It only shapes the fine grid's first reference.
+COARSE_BUDGET_SLACK = 1.02
+
+
+def _coarse_grid(route, vehicle, ds):
+    grid = make_grid(route, ds)
+    _, t_min = minimum_time_profile(grid, vehicle)
+    if not np.all(np.isfinite(t_min)):
+        raise ScheduleError("continuation: a coarse interval cannot be driven", [])
+    budget = np.maximum(grid.budget_s, COARSE_BUDGET_SLACK * t_min)
+    return dataclasses.replace(grid, budget_s=budget)
+
+
 def _coarse_level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings) -> Result:
     """The speed of a continuation level: SCP only, no exact evaluation (recursively)."""
-    grid = make_grid(route, ds)
+    grid = _coarse_grid(route, vehicle, ds)
     if grid.n_nodes < CONTINUATION_MIN_NODES:
-        return ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps, max_iterations, evaluate=False)
+        return ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps, max_iterations, evaluate=False, release=True)
     coarser = _coarse_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations, clarabel_settings)
-    solver = ScpSolver(grid, vehicle, v_ref=_interpolate(coarser, grid), table_reference=np.zeros(grid.n_nodes),
-                       **clarabel_settings)
-    result = solver.run(eps_mps, max_iterations, evaluate=False)
+    solver = ScpSolver(grid, vehicle, v_ref=_interpolate(coarser, grid), **clarabel_settings)
+    result = solver.run(eps_mps, max_iterations, evaluate=False, release=True)
     result.coarse = coarser
     result.solve_time_s += coarser.solve_time_s
     return result
@@ -71,7 +87,7 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
     grid = make_grid(route, ds)
     if v_ref is not None or not continuation or grid.n_nodes < CONTINUATION_MIN_NODES:
         solver = ScpSolver(grid, vehicle, v_ref=v_ref, **clarabel_settings)
-        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
+        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True)
     # continuation: the coarse optimum (itself solved the same way) is the fine reference;
     # the stopping rule and the tight tolerance are then met on the fine grid
     try:
@@ -80,13 +96,14 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
     except SocpError as exc:
         # a coarse grid can be infeasible where the fine one is not (a short interval on
         # too few nodes): solve the requested grid directly
-        result = ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps=eps_mps, max_iterations=max_iterations)
+        result = ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps=eps_mps, max_iterations=max_iterations,
+                                                                  release=True)
         result.notes.append(f"continuation skipped: the coarser grid failed ({exc})")
         return result
     v_coarse = _interpolate(coarse, grid)
     solver = ScpSolver(grid, vehicle, v_ref=v_coarse, table_reference=initial_reference(grid, vehicle),
                        **clarabel_settings)
-    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
+    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True)
     result.coarse = coarse
     result.solve_time_s += coarse.solve_time_s
     return result

@@ -10,7 +10,7 @@ from model import Grid, Vehicle
 from model.physics import segment_times_s
 from model.vehicle import KWH_J
 
-from .evaluate import Evaluation, figures
+from .evaluate import Evaluation, evaluate_profile, figures
 
 
 @dataclass
@@ -32,7 +32,7 @@ class Result:
     grid: Grid = field(repr=False)
     vehicle: Vehicle = field(repr=False)
     optimum: Evaluation = field(repr=False)
-    reference: Evaluation = field(repr=False)
+    reference_v_mps: np.ndarray = field(repr=False)  # the profile of the table's reference column
     converged: bool
     history: list[Iteration]
     status: str  # "optimal", "not converged", "not verified"
@@ -42,6 +42,21 @@ class Result:
     max_iterations: int
     notes: list[str] = field(default_factory=list)
     coarse: "Result | None" = field(default=None, repr=False)  # continuation: the coarser solve
+    evaluate_reference: bool = field(default=True, repr=False)  # False: a level whose reference is not driven
+    _reference: Evaluation | None = field(default=None, repr=False, init=False)
+
+    @property
+    def reference(self) -> Evaluation:
+        """The reference profile driven exactly, for the comparison columns. Computed on
+        first use (it costs one more exact re-drive), so a caller that only needs the
+        optimum, e.g. a sizing loop, does not pay for it; ``solve_time_s`` excludes it."""
+        if self._reference is None:
+            if self.evaluate_reference:
+                self._reference = evaluate_profile(self.grid, self.vehicle, self.reference_v_mps)
+            else:
+                self._reference = Evaluation(v_mps=self.reference_v_mps, drivable=False,
+                                             reason="not evaluated (a continuation level: only its speed is used)")
+        return self._reference
 
     @property
     def iterations(self) -> int:
@@ -88,10 +103,11 @@ class Result:
             ds_m=float(np.mean(self.grid.ds_m)),
             solve_time_s=self.solve_time_s,
             assembly_time_s=self.assembly_time_s,
-            # every Clarabel solve() of this grid: SCP iterations and the two exact re-drives
-            clarabel_time_s=float(sum(it.solve_time_s for it in self.history)
-                                  + self.optimum.clarabel_time_s + self.reference.clarabel_time_s),
-            evaluation_time_s=float(self.optimum.solve_time_s + self.reference.solve_time_s),
+            # every Clarabel solve() of this grid in solve_time_s: SCP iterations and the
+            # optimum's exact re-drive (the reference's re-drive is timed on its own)
+            clarabel_time_s=float(sum(it.solve_time_s for it in self.history) + self.optimum.clarabel_time_s),
+            evaluation_time_s=float(self.optimum.solve_time_s),
+            reference_evaluation_time_s=float(self.reference.solve_time_s),
             update_time_s=float(sum(it.update_time_s for it in self.history)),
             eps_mps=self.eps_mps,
             notes=self.notes,

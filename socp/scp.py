@@ -82,7 +82,7 @@ class ScpSolver:
         self.user_reference = v_ref is not None
         v0 = initial_reference(self.grid, vehicle) if v_ref is None else self._checked(v_ref)
         problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
-        self.solver.update(problem)
+        self._live_solver().update(problem)
         self.problem, self.vehicle, self.v_initial, self.v_ref = problem, vehicle, v0, v0.copy()
         self.v_table = v0
         self.assembly_time_s = time.perf_counter() - start
@@ -93,7 +93,7 @@ class ScpSolver:
         start = time.perf_counter()
         self.v_ref = self._checked(v_ref)
         relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
-        self.solver.update()
+        self._live_solver().update()
         return time.perf_counter() - start
 
     def solve_convex(self):
@@ -112,10 +112,12 @@ class ScpSolver:
         return verify(self.grid, self.vehicle, v, f_m, f_g, f_b, float(sol.x[col["E"][0]]) * 1e3), (f_m, f_g, f_b)
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
-            evaluate: bool = True) -> Result:
-        """SCP to eq. (25); then the optimum and the reference are driven exactly and verified.
-        ``evaluate=False`` (a continuation level, only its speed is used) skips that step and
-        the result is never ``ok``."""
+            evaluate: bool = True, release: bool = False) -> Result:
+        """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
+        when ``result.reference`` is first read). ``evaluate=False`` (a continuation level,
+        only its speed is used) skips that step and the result is never ``ok``.
+        ``release=True`` (one-shot solves) frees the Clarabel solver before the exact
+        re-drive, so the two never hold memory at once; this solver cannot run again."""
         if not eps_mps > 0:
             raise ValueError(f"eps must be > 0 m/s, got {eps_mps!r}")
         if int(max_iterations) < 1:
@@ -127,7 +129,7 @@ class ScpSolver:
         sol = v = None
         notes: list[str] = []
         final = not self.loose_start  # loose interior-point tolerances until the SCP is close
-        self.solver.set_settings(FINAL_SETTINGS if final else LOOSE_SETTINGS)
+        self._live_solver().set_settings(FINAL_SETTINGS if final else LOOSE_SETTINGS)
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v)
@@ -151,12 +153,14 @@ class ScpSolver:
             if not final and delta <= LOOSE_UNTIL * eps_mps:
                 final = True  # the stopping rule is only ever met by a tight solve
                 self.solver.set_settings(FINAL_SETTINGS)
+        if release:
+            self.release()
         if not evaluate:
             skipped = "not evaluated (a continuation level: only its speed is used)"
             optimum = Evaluation(v_mps=v, drivable=False, reason=skipped)
             return Result(
                 grid=self.grid, vehicle=self.vehicle, optimum=optimum,
-                reference=Evaluation(v_mps=self.v_table, drivable=False, reason=skipped), converged=converged,
+                reference_v_mps=self.v_table, evaluate_reference=False, converged=converged,
                 history=history, status="not verified", assembly_time_s=self.assembly_time_s,
                 solve_time_s=self.assembly_time_s + (time.perf_counter() - start), eps_mps=eps_mps,
                 max_iterations=int(max_iterations), notes=notes,
@@ -167,15 +171,23 @@ class ScpSolver:
             check, (f_m, f_g, f_b) = self._iterate_forces(sol, v)
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, verification=check)
-        reference = evaluate_profile(self.grid, self.vehicle, self.v_table)
         total = self.assembly_time_s + (time.perf_counter() - start)
         status = "optimal" if converged and optimum.drivable and optimum.verification.ok else (
             "not converged" if not converged else "not verified")
         return Result(
-            grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference=reference, converged=converged,
+            grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference_v_mps=self.v_table, converged=converged,
             history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,
             eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes,
         )
+
+    def release(self) -> None:
+        """Free the Clarabel solver (its KKT system and factors dominate the memory)."""
+        self.solver = None
+
+    def _live_solver(self) -> ConicSolver:
+        if self.solver is None:
+            raise RuntimeError("this ScpSolver was released (run(release=True)); build a new one")
+        return self.solver
 
     def _lacking_time(self) -> str:
         """Which intervals lack time, from the same problem with elastic budgets."""

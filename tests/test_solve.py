@@ -10,6 +10,7 @@ import socp
 from assemble import build_scp_problem
 from model import Vehicle, make_grid, route_from_mapping
 from socp.conic import ConicSolver
+from socp.errors import ScheduleError
 from socp.reference import initial_reference, minimum_time_profile
 from socp.scp import ScpSolver
 
@@ -145,9 +146,11 @@ def test_set_vehicle_reuses_solver_and_equals_fresh_solve(short_route, short_gri
     assert rel(reused.summary()["fuel_mj"], first.summary()["fuel_mj"]) > 1e-3  # it did change
 
 
-def test_continuation_same_optimum_and_falls_back(short_route):
-    """Continuation (coarse grid first) reaches the same fine-grid optimum; where the coarse
-    grid is infeasible and the fine one is not, it solves the fine grid directly."""
+def test_continuation_same_optimum_and_falls_back(short_route, monkeypatch):
+    """Continuation (coarse grid first) reaches the same fine-grid optimum, also where the
+    coarse grid cannot meet a budget the fine grid meets (the coarse level, only a
+    reference, gets that budget relaxed); if a coarse level fails all the same, the fine
+    grid is solved directly."""
     import socp.api as api
 
     fine = 2.0
@@ -166,6 +169,35 @@ def test_continuation_same_optimum_and_falls_back(short_route):
         assert t8[0] > t2[0]
         tight = short_route.with_budgets([0.5 * (t2[0] + t8[0]), short_route.budget_s[1]])
         res = socp.solve(tight, ds=fine)
-        assert res.ok and any("continuation skipped" in n for n in res.notes)
+        tight_direct = socp.solve(tight, ds=fine, continuation=False)
+        assert res.ok and res.coarse is not None and not res.notes
+        assert res.coarse.grid.budget_s[0] > tight.budget_s[0]  # relaxed on the coarse level only
+        assert rel(res.summary()["fuel_mj"], tight_direct.summary()["fuel_mj"]) < 1e-4
+        assert res.summary()["interval_times_s"][0] <= tight.budget_s[0] * (1 + 1e-6)
+
+        def failing(*args):
+            raise ScheduleError("coarse level failed", [])
+
+        monkeypatch.setattr(api, "_coarse_grid", failing)
+        res = socp.solve(tight, ds=fine)
+        assert res.ok and res.coarse is None and any("continuation skipped" in n for n in res.notes)
     finally:
         api.CONTINUATION_MIN_NODES = old
+
+
+def test_reference_evaluated_on_first_use_and_release(short_grid):
+    """The reference column is driven only when read (a sizing loop does not pay for it) and
+    equals an eager exact re-drive; a released solver refuses to run again."""
+    from socp.evaluate import evaluate_profile
+
+    solver = ScpSolver(short_grid, Vehicle())
+    res = solver.run(release=True)
+    assert res.ok and res._reference is None
+    eager = evaluate_profile(short_grid, Vehicle(), solver.v_table)
+    assert res.reference.drivable and res._reference is not None
+    assert rel(res.reference.verification.fuel_j, eager.verification.fuel_j) < 1e-9
+    assert res.summary()["reference"]["fuel_mj"] == pytest.approx(eager.verification.fuel_j / 1e6, rel=1e-9)
+    with pytest.raises(RuntimeError, match="released"):
+        solver.run()
+    with pytest.raises(RuntimeError, match="released"):
+        solver.set_reference(res.speed_mps)
