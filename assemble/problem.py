@@ -49,6 +49,7 @@ class ConicProblem:
     rows: dict  # name -> (first, count), for diagnosis
     constant_kj: float  # objective terms that do not depend on x (kJ)
     update: UpdateSpec | None = None
+    screenable: np.ndarray | None = None  # bool per row: a limit row that may be left out (screening)
 
     @property
     def n(self) -> int:
@@ -69,3 +70,26 @@ def diagonal_p(n: int, cols: np.ndarray, vals: np.ndarray) -> tuple[sp.csc_matri
     pos = np.empty(cols.size, dtype=np.int64)
     pos[order] = np.arange(cols.size)
     return P, pos
+
+
+def row_subset(problem: ConicProblem, keep: np.ndarray) -> tuple[ConicProblem, np.ndarray]:
+    """The same problem with only the rows where ``keep`` is True (zero-cone and cone rows
+    must be kept: only nonnegative rows may go). Columns are unchanged.
+
+    Returns ``(sub, entries)``: ``sub.A.data`` is ``problem.A.data[entries]`` and ``sub.b``
+    is ``problem.b[keep]``, so values rewritten in ``problem`` are carried over by a gather.
+    ``sub`` shares ``P`` and ``q`` with ``problem``."""
+    keep = np.asarray(keep, dtype=bool)
+    nz, nn = problem.n_zero, problem.n_nonneg
+    if keep.shape != (problem.m,) or not (keep[:nz].all() and keep[nz + nn:].all()):
+        raise ValueError("row_subset keeps every zero-cone and second-order-cone row")
+    A = problem.A
+    new_row = np.cumsum(keep) - 1
+    entries = keep[A.indices]
+    counts = np.concatenate(([0], np.cumsum(entries)))
+    sub_A = sp.csc_matrix((A.data[entries], new_row[A.indices[entries]].astype(np.int64),
+                           counts[A.indptr].astype(np.int64)), shape=(int(keep.sum()), A.shape[1]))
+    sub = ConicProblem(P=problem.P, q=problem.q, A=sub_A, b=problem.b[keep], n_zero=nz,
+                       n_nonneg=int(keep[nz:nz + nn].sum()), n_soc=problem.n_soc, columns=problem.columns,
+                       rows={}, constant_kj=problem.constant_kj)
+    return sub, entries

@@ -27,6 +27,12 @@ from .power_split import battery_rows, demand_rows, fuel_coefficients, loss_coef
 from .problem import KN, V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
 
 
+# Limit rows that bind at few nodes (a fraction of a percent on the built-in line): a solver
+# may leave out those far from binding, provided it checks them on every solution
+# (socp/screening.py). The power split, dynamics, schedule and cones always stay.
+SCREENABLE_ROWS = ("em_torque", "power_limits", "deceleration", "speed_max", "speed_min")
+
+
 def _columns(grid: Grid, elastic: bool = False) -> dict:
     n = grid.n_segments
     free = np.flatnonzero(~grid.is_stop)
@@ -74,7 +80,8 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     t.add(r, zc[k + 1], m_half / grid.ds_m + 0.5 * drag)
     t.add(r, col["FM"], -1.0)
 
-    rows["demand"] = (t.n_rows, 5 * n_seg)
+    rows["demand"] = (t.n_rows, 3 * n_seg)  # y >= eta F_M, y >= F_M / eta, F_G >= 0
+    rows["battery_window"] = (t.n_rows + 3 * n_seg, 2 * n_seg)
     demand_rows(t, vehicle, grid, col)
     # The EM force varies on a segment with the drag: F_M is its mean, and at end node j it
     # is F_M + D (z_j - z_other) / 2. EM limits hold for that node force at both nodes.
@@ -178,8 +185,12 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         f_coef=quad,
         f_pos=f_pos,
     )
+    screenable = np.zeros(A.shape[0], dtype=bool)
+    for name in SCREENABLE_ROWS:
+        first, count = rows[name]
+        screenable[first:first + count] = True
     problem = ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n_soc,
-                           columns=col, rows=rows, constant_kj=0.0, update=spec)
+                           columns=col, rows=rows, constant_kj=0.0, update=spec, screenable=screenable)
     relinearise(problem, v_ref, use_numba=use_numba)
     return problem
 

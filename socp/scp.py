@@ -20,6 +20,7 @@ from .errors import InfeasibleError, SolverError
 from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result
+from .screening import RowScreen
 from .verify import verify
 
 DEFAULT_EPS_MPS = 1e-3
@@ -31,6 +32,9 @@ DEFAULT_MAX_ITERATIONS = 20
 LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
 FINAL_SETTINGS = FAST_SETTINGS
 LOOSE_UNTIL = 10.0
+# Row screening (socp/screening.py) starts once eq. (25) is below this: the solution then
+# moves little, so rows far from binding stay so (each violation costs one more solve).
+SCREEN_BELOW_MPS = 0.2
 
 
 def node_weights(grid: Grid) -> np.ndarray:
@@ -50,7 +54,7 @@ class ScpSolver:
 
     def __init__(self, grid: Grid, vehicle: Vehicle, v_ref: np.ndarray | None = None,
                  use_numba: bool = True, loose_start: bool = True, table_reference: np.ndarray | None = None,
-                 **clarabel_settings):
+                 screen: bool = True, **clarabel_settings):
         start = time.perf_counter()
         self.grid, self.vehicle, self.use_numba, self.loose_start = grid, vehicle, use_numba, loose_start
         check_schedule(grid, vehicle)
@@ -58,8 +62,12 @@ class ScpSolver:
         self.v_initial = initial_reference(grid, vehicle) if v_ref is None else self._checked(v_ref)
         # the profile of the table's reference column (default: the initial reference)
         self.v_table = self.v_initial if table_reference is None else self._checked(table_reference)
-        self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)
+        self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)  # the full problem
+        self.columns = self.problem.columns
+        # after the first solution, the solver sees only the limit rows near binding
+        self.screen = RowScreen(self.problem) if screen else None
         self.solver = ConicSolver(self.problem, **clarabel_settings)
+        self._screen_s = 0.0  # rebuilding the solver for a new row set, not yet in the history
         self.v_ref = self.v_initial.copy()
         self.assembly_time_s = time.perf_counter() - start
         self._weights = node_weights(grid)
@@ -78,11 +86,14 @@ class ScpSolver:
         Returns the time taken. Raises ValueError if the pattern would change (e.g. the
         deceleration limit switched between finite and none)."""
         start = time.perf_counter()
+        self._live_solver()
         check_schedule(self.grid, vehicle)
         self.user_reference = v_ref is not None
         v0 = initial_reference(self.grid, vehicle) if v_ref is None else self._checked(v_ref)
         problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
-        self._live_solver().update(problem)
+        if self.screen is not None:  # the same rows kept (checked on every solution as always)
+            self.screen.use_full(problem)
+        self._live_solver().update(problem if self.screen is None else self.screen.problem)
         self.problem, self.vehicle, self.v_initial, self.v_ref = problem, vehicle, v0, v0.copy()
         self.v_table = v0
         self.assembly_time_s = time.perf_counter() - start
@@ -91,23 +102,49 @@ class ScpSolver:
     def set_reference(self, v_ref: np.ndarray) -> float:
         """Re-linearise at ``v_ref`` and update the solver in place; returns the time taken."""
         start = time.perf_counter()
+        self._live_solver()
         self.v_ref = self._checked(v_ref)
         relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
+        if self.screen is not None:
+            self.screen.refresh()
         self._live_solver().update()
         return time.perf_counter() - start
 
     def solve_convex(self):
-        """One convex solve at the current reference; returns (solution, node speeds)."""
-        sol = self.solver.solve()
+        """One convex solve at the current reference; returns (solution, node speeds).
+
+        With screening, the solution is checked against every row of the full problem; if a
+        left-out row is violated it is put back and the reference solved again (the
+        returned solution counts the interior-point iterations and time of all solves)."""
+        sol = self._live_solver().solve()
+        while sol.solved and self.screen is not None:
+            start = time.perf_counter()
+            violated = self.screen.put_back(sol.x)
+            if violated:
+                self._new_solver()
+            self._screen_s += time.perf_counter() - start
+            if not violated:
+                break
+            again = self.solver.solve()  # a left-out row was violated: the same reference again
+            again.ipm_iterations += sol.ipm_iterations
+            again.solve_time_s += sol.solve_time_s
+            sol = again
         if not sol.solved:
             return sol, None
         z = np.zeros(self.grid.n_nodes)
-        col = self.problem.columns
+        col = self.columns
         z[col["free_nodes"]] = sol.x[col["z"]]
         return sol, np.sqrt(np.maximum(z, 0.0))
 
+    def _new_solver(self) -> None:
+        """A Clarabel solver for the screen's new row set, in the current settings."""
+        old = self.solver
+        self.solver = ConicSolver(self.screen.problem, **old.user_settings)
+        self.solver.set_settings(old.settings)
+        self.solver.retries = old.retries
+
     def _iterate_forces(self, sol, v):
-        col = self.problem.columns
+        col = self.columns
         f_m, f_g, f_b = (sol.x[col[name]] * KN for name in ("FM", "FG", "FB"))
         return verify(self.grid, self.vehicle, v, f_m, f_g, f_b, float(sol.x[col["E"][0]]) * 1e3), (f_m, f_g, f_b)
 
@@ -145,8 +182,15 @@ class ScpSolver:
                 self._fail(sol, it, history)
             delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
             history.append(Iteration(it, delta, sol.objective / 1e3, sol.status, sol.ipm_iterations,
-                                     sol.solve_time_s, update_s, "final" if final else "loose"))
+                                     sol.solve_time_s, update_s + self._screen_s, "final" if final else "loose"))
+            self._screen_s = 0.0
             v = v_new
+            if self.screen is not None and delta <= SCREEN_BELOW_MPS and not (delta <= eps_mps and final):
+                # the SCP has settled: later solves see only the limit rows near binding
+                start_screen = time.perf_counter()
+                if self.screen.screen(sol.x):
+                    self._new_solver()
+                self._screen_s += time.perf_counter() - start_screen  # counted with the next solve
             if delta <= eps_mps and final:
                 converged = True
                 break
@@ -181,8 +225,9 @@ class ScpSolver:
         )
 
     def release(self) -> None:
-        """Free the Clarabel solver (its KKT system and factors dominate the memory)."""
-        self.solver = None
+        """Free the Clarabel solver (its KKT system and factors dominate the memory) and
+        the assembled problems."""
+        self.solver = self.screen = self.problem = None
 
     def _live_solver(self) -> ConicSolver:
         if self.solver is None:

@@ -1,0 +1,68 @@
+"""Row screening: the solver sees only limit rows near binding, and the answer is the same."""
+
+import numpy as np
+import pytest
+from conftest import TOL, rel
+
+import socp
+from assemble import build_scp_problem, relinearise, row_subset
+from model import Vehicle, make_grid
+from socp.reference import initial_reference
+from socp.scp import ScpSolver
+from socp.screening import RowScreen
+
+
+def test_row_subset_is_the_rows_kept_and_follows_relinearisation(short_grid):
+    veh = Vehicle()
+    v0 = initial_reference(short_grid, veh)
+    full = build_scp_problem(short_grid, veh, v0)
+    rng = np.random.default_rng(1)
+    keep = ~full.screenable | (rng.random(full.m) < 0.3)
+    sub, entries = row_subset(full, keep)
+    assert sub.m == keep.sum() and sub.n == full.n
+    assert sub.n_nonneg == full.n_nonneg - int((~keep).sum())
+    assert (sub.A != full.A[np.flatnonzero(keep)]).nnz == 0
+    assert np.array_equal(sub.b, full.b[keep])
+    # values rewritten in the full problem reach the reduced one by the gather
+    screen = RowScreen(full)
+    screen._use(keep)
+    relinearise(full, 0.8 * v0 + 1.0)
+    screen.refresh()
+    assert (screen.problem.A != full.A[np.flatnonzero(keep)]).nnz == 0
+    assert np.array_equal(screen.problem.b, full.b[keep])
+    with pytest.raises(ValueError, match="zero-cone"):
+        row_subset(full, np.zeros(full.m, dtype=bool))
+
+
+def test_screened_scp_same_optimum_with_fewer_rows(builtin_result):
+    grid = builtin_result.grid
+    plain = ScpSolver(grid, Vehicle(), screen=False).run()
+    solver = ScpSolver(grid, Vehicle())
+    res = solver.run()
+    assert res.ok and plain.ok and res.iterations == plain.iterations
+    assert solver.screen.screened and solver.screen.problem.m < 0.7 * solver.problem.m
+    assert solver.solver.problem.m == solver.screen.problem.m  # Clarabel holds the reduced rows
+    assert rel(res.summary()["fuel_mj"], plain.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
+    assert np.max(np.abs(res.speed_mps - plain.speed_mps)) < 1e-3
+    # the one-call API screens too, and agrees
+    assert rel(builtin_result.summary()["fuel_mj"], plain.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
+
+
+def test_violated_rows_are_put_back(short_route):
+    """A left-out row that binds later (here: another vehicle with a much weaker EGU, pushed into
+    the same screened solver) is put back and solved again: the answer is the fresh one."""
+    grid = make_grid(short_route, 5.0)
+    solver = ScpSolver(grid, Vehicle())
+    assert solver.run().ok and solver.screen.screened
+    weak = Vehicle(egu_power_max_w=70e3)
+    solver.set_vehicle(weak)
+    res = solver.run()
+    fresh = socp.solve(short_route, weak, ds=5.0)
+    assert solver.screen.rebuilds >= 1
+    assert res.ok and fresh.ok
+    assert rel(res.summary()["fuel_mj"], fresh.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
+    # every row of the full problem holds at the reduced problem's final solution
+    x = solver.solver._solver.solve().x
+    slack = solver.problem.b - solver.problem.A @ np.asarray(x)
+    nz, nn = solver.problem.n_zero, solver.problem.n_nonneg
+    assert np.min(slack[nz:nz + nn] / np.maximum(np.abs(solver.problem.b[nz:nz + nn]), 1.0)) > -1e-6
