@@ -41,7 +41,8 @@ def _coarse_level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings
     if grid.n_nodes < CONTINUATION_MIN_NODES:
         return ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps, max_iterations, evaluate=False, release=True)
     coarser = _coarse_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations, clarabel_settings)
-    solver = ScpSolver(grid, vehicle, v_ref=_interpolate(coarser, grid), **clarabel_settings)
+    solver = ScpSolver(grid, vehicle, v_ref=_interpolate(coarser, grid), force_guess_n=_forces_on(coarser, grid),
+                       **clarabel_settings)
     result = solver.run(eps_mps, max_iterations, evaluate=False, release=True)
     result.coarse = coarser
     result.solve_time_s += coarser.solve_time_s
@@ -54,6 +55,15 @@ def _interpolate(coarse: Result, grid) -> np.ndarray:
     v = np.sqrt(np.interp(grid.s_m, coarse.grid.s_m, coarse.speed_mps**2))
     v[grid.is_stop] = 0.0
     return v
+
+
+def _forces_on(coarse: Result, grid) -> tuple:
+    """The coarse level's segment forces on the fine segments (the coarse segment holding
+    each fine midpoint): where they are far from a limit, the fine optimum is too."""
+    mid = 0.5 * (grid.s_m[:-1] + grid.s_m[1:])
+    k = np.clip(np.searchsorted(coarse.grid.s_m, mid) - 1, 0, coarse.grid.n_segments - 1)
+    ev = coarse.optimum
+    return ev.f_m_n[k], ev.f_g_n[k], ev.f_b_n[k]
 
 
 def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
@@ -102,7 +112,7 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
         return result
     v_coarse = _interpolate(coarse, grid)
     solver = ScpSolver(grid, vehicle, v_ref=v_coarse, table_reference=initial_reference(grid, vehicle),
-                       **clarabel_settings)
+                       force_guess_n=_forces_on(coarse, grid), **clarabel_settings)
     result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True)
     result.coarse = coarse
     result.solve_time_s += coarse.solve_time_s

@@ -54,7 +54,7 @@ class ScpSolver:
 
     def __init__(self, grid: Grid, vehicle: Vehicle, v_ref: np.ndarray | None = None,
                  use_numba: bool = True, loose_start: bool = True, table_reference: np.ndarray | None = None,
-                 screen: bool = True, **clarabel_settings):
+                 screen: bool = True, force_guess_n: tuple | None = None, **clarabel_settings):
         start = time.perf_counter()
         self.grid, self.vehicle, self.use_numba, self.loose_start = grid, vehicle, use_numba, loose_start
         check_schedule(grid, vehicle)
@@ -64,11 +64,19 @@ class ScpSolver:
         self.v_table = self.v_initial if table_reference is None else self._checked(table_reference)
         self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)  # the full problem
         self.columns = self.problem.columns
-        # after the first solution, the solver sees only the limit rows near binding
-        self.screen = RowScreen(self.problem) if screen else None
-        self.solver = ConicSolver(self.problem, **clarabel_settings)
-        self._screen_s = 0.0  # rebuilding the solver for a new row set, not yet in the history
         self.v_ref = self.v_initial.copy()
+        # once the SCP settles (from the start given forces expected near the optimum, e.g. a
+        # coarser grid's), the solver sees only the limit rows near binding
+        self.screen = RowScreen(self.problem) if screen else None
+        if self.screen is not None and force_guess_n is not None:
+            # the first solve already reduced: force limits only (a coarse grid's speeds say
+            # little about the deceleration and speed rows of single fine segments)
+            self.screen.screen(self._guess(force_guess_n), families=("em_torque", "power_limits"))
+        # screened at a settled SCP solution (kept by later runs and set_vehicle: left-out
+        # rows that bind for another vehicle are put back, the solver otherwise reused)
+        self._settled = False
+        self.solver = ConicSolver(self.problem if self.screen is None else self.screen.problem, **clarabel_settings)
+        self._screen_s = 0.0  # rebuilding the solver for a new row set, not yet in the history
         self.assembly_time_s = time.perf_counter() - start
         self._weights = node_weights(grid)
 
@@ -138,10 +146,24 @@ class ScpSolver:
 
     def _new_solver(self) -> None:
         """A Clarabel solver for the screen's new row set, in the current settings."""
-        old = self.solver
-        self.solver = ConicSolver(self.screen.problem, **old.user_settings)
-        self.solver.set_settings(old.settings)
-        self.solver.retries = old.retries
+        user, settings, retries = self.solver.user_settings, self.solver.settings, self.solver.retries
+        self.solver = None  # free the old KKT system before the new one is built
+        self.solver = ConicSolver(self.screen.problem, **user)
+        self.solver.set_settings(settings)
+        self.solver.retries = retries
+
+    def _guess(self, forces_n) -> np.ndarray:
+        """A point near the expected optimum for screening: speeds of the reference, the
+        given segment forces (F_M, F_G, F_B in N); the screened rows involve nothing else."""
+        x = np.zeros(self.problem.n)
+        col = self.columns
+        x[col["z"]] = self.v_ref[col["free_nodes"]] ** 2
+        for name, f in zip(("FM", "FG", "FB"), forces_n):
+            f = np.asarray(f, dtype=float)
+            if f.shape != (self.grid.n_segments,):
+                raise ValueError(f"force guess must have one value per segment ({self.grid.n_segments}), got {f.shape}")
+            x[col[name]] = f / KN
+        return x
 
     def _iterate_forces(self, sol, v):
         col = self.columns
@@ -185,8 +207,10 @@ class ScpSolver:
                                      sol.solve_time_s, update_s + self._screen_s, "final" if final else "loose"))
             self._screen_s = 0.0
             v = v_new
-            if self.screen is not None and delta <= SCREEN_BELOW_MPS and not (delta <= eps_mps and final):
-                # the SCP has settled: later solves see only the limit rows near binding
+            if self.screen is not None and delta <= SCREEN_BELOW_MPS and not self._settled \
+                    and not (delta <= eps_mps and final):
+                # the SCP has settled: later solves see only the limit rows near binding here
+                self._settled = True
                 start_screen = time.perf_counter()
                 if self.screen.screen(sol.x):
                     self._new_solver()
@@ -201,7 +225,8 @@ class ScpSolver:
             self.release()
         if not evaluate:
             skipped = "not evaluated (a continuation level: only its speed is used)"
-            optimum = Evaluation(v_mps=v, drivable=False, reason=skipped)
+            f_m, f_g, f_b = (sol.x[self.columns[name]] * KN for name in ("FM", "FG", "FB"))  # the SCP's own
+            optimum = Evaluation(v_mps=v, drivable=False, reason=skipped, f_m_n=f_m, f_g_n=f_g, f_b_n=f_b)
             return Result(
                 grid=self.grid, vehicle=self.vehicle, optimum=optimum,
                 reference_v_mps=self.v_table, evaluate_reference=False, converged=converged,

@@ -59,14 +59,21 @@ class RowScreen:
         f = self.full
         return (f.b - f.A @ x) / np.maximum(np.abs(f.b), 1.0)
 
-    def screen(self, x: np.ndarray) -> bool:
-        """Leave out the limit rows far from binding at ``x`` (a solution of the full
-        problem, so it needs no new solve). False if too few would go to be worth it."""
-        if self.keep is not None:
+    def screen(self, x: np.ndarray, families: tuple[str, ...] | None = None) -> bool:
+        """Leave out the limit rows (of ``families``, default all) far from binding at ``x``,
+        starting afresh from the full problem. ``x`` may be a solution of the current
+        problem (a solution of the full one then: no new solve needed) or a guess (left-out
+        rows are checked on every solution anyway). False if nothing changed, or too few
+        rows would go to pay for a new solver."""
+        may_go = self.full.screenable.copy()
+        if families is not None:
+            may_go[:] = False
+            for name in families:
+                first, count = self.full.rows[name]
+                may_go[first:first + count] = True
+        keep = ~may_go | (self._scaled_slack(x) < NEAR_FRACTION)
+        if keep.sum() > WORTH_IT * keep.size or (self.keep is not None and np.array_equal(keep, self.keep)):
             return False
-        keep = ~self.full.screenable | (self.full.screenable & (self._scaled_slack(x) < NEAR_FRACTION))
-        if keep.sum() > WORTH_IT * keep.size:
-            return False  # too little to leave out to pay for a new solver
         self._use(keep)
         return True
 

@@ -66,3 +66,21 @@ def test_violated_rows_are_put_back(short_route):
     slack = solver.problem.b - solver.problem.A @ np.asarray(x)
     nz, nn = solver.problem.n_zero, solver.problem.n_nonneg
     assert np.min(slack[nz:nz + nn] / np.maximum(np.abs(solver.problem.b[nz:nz + nn]), 1.0)) > -1e-6
+
+
+def test_coarse_forces_screen_the_first_fine_solve(short_route):
+    """Continuation hands the coarse level's forces down: the fine grid's first solve is
+    already reduced, and the optimum is that of the unscreened fine problem."""
+    from socp.api import _forces_on, _interpolate
+
+    coarse = ScpSolver(make_grid(short_route, 8.0), Vehicle()).run(evaluate=False)
+    grid = make_grid(short_route, 2.0)
+    v0, forces = _interpolate(coarse, grid), _forces_on(coarse, grid)
+    solver = ScpSolver(grid, Vehicle(), v_ref=v0, force_guess_n=forces)
+    assert solver.screen.screened and solver.solver.problem.m < solver.problem.m
+    res = solver.run()
+    plain = ScpSolver(grid, Vehicle(), v_ref=v0, screen=False).run()
+    assert res.ok and plain.ok
+    assert rel(res.summary()["fuel_mj"], plain.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
+    with pytest.raises(ValueError, match="one value per segment"):
+        ScpSolver(grid, Vehicle(), v_ref=v0, force_guess_n=(forces[0][:-1], forces[1], forces[2]))
