@@ -29,7 +29,9 @@ from .problem import KN, V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
 
 # Limit rows that bind at few nodes (a fraction of a percent on the built-in line): a solver
 # may leave out those far from binding, provided it checks them on every solution
-# (socp/screening.py). The power split, dynamics, schedule and cones always stay.
+# (socp/screening.py). The power split, dynamics, schedule and cones always stay, and so
+# does the battery window: without it (even keeping node 0's) the interior-point method
+# needs twice the iterations (measured on the built-in line at 10 m and 2 m).
 SCREENABLE_ROWS = ("em_torque", "power_limits", "deceleration", "speed_max", "speed_min")
 
 

@@ -71,7 +71,7 @@ class ScpSolver:
         if self.screen is not None and force_guess_n is not None:
             # the first solve already reduced: force limits only (a coarse grid's speeds say
             # little about the deceleration and speed rows of single fine segments)
-            self.screen.screen(self._guess(force_guess_n), families=("em_torque", "power_limits"))
+            self.screen.screen(self._guess(force_guess_n), families=("em_torque", "power_limits", "speed_max", "speed_min"))
         # screened at a settled SCP solution (kept by later runs and set_vehicle: left-out
         # rows that bind for another vehicle are put back, the solver otherwise reused)
         self._settled = False
