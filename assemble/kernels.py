@@ -5,7 +5,8 @@ tests compare against. Inputs: ``v_ref`` node speeds (m/s, >= 0); index arrays a
 Outputs are written in place into ``a_data`` (``A.data``), ``b`` and ``p_data`` (``P.data``).
 
 - tangent rows  ``+-F + (P/(2 v^3) + offset) z_j <= 3 P / (2 v)``, ``v = max(v_ref[j], v_floor)``
-- loss cone     entry ``-2 sqrt(c v)`` on ``F_B``, ``v`` the faster node of the segment
+- loss cone     entry ``-2 sqrt(c v)`` on ``F_B`` (times ``l_scale``: F_B is a difference of E),
+                ``v`` the faster node of the segment
 - fuel          ``P`` diagonal ``2 a2 ds vbar``, ``vbar`` the distance-mean segment speed
 """
 
@@ -20,7 +21,8 @@ _jit = njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_pos_a, t_pos_b, l_seg, l_coef, l_pos, f_seg, f_coef, f_pos, a_data, b, p_data):
+def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_pos_a, t_pos_b, l_seg, l_coef, l_scale, l_pos, f_seg, f_coef,
+                   f_pos, a_data, b, p_data):
     for i in range(t_node.size):
         v = max(v_ref[t_node[i]], v_floor)
         a_data[t_pos_a[i]] = t_power[i] / (2.0 * v * v * v) + t_offset[i]
@@ -28,7 +30,7 @@ def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_pos_a, t_pos_b, 
     for i in range(l_seg.size):
         k = l_seg[i]
         v = max(v_ref[k], v_ref[k + 1])
-        a_data[l_pos[i]] = -2.0 * math.sqrt(l_coef[i] * v)
+        a_data[l_pos[i]] = -2.0 * l_scale[i] * math.sqrt(l_coef[i] * v)
     for i in range(f_seg.size):
         k = f_seg[i]
         v0 = v_ref[k]
@@ -44,7 +46,7 @@ def update_numba(spec, v_ref, a_data, b, p_data) -> None:
     _update_kernel(
         np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor,
         spec.t_node, spec.t_power, spec.t_offset, spec.t_pos_a, spec.t_pos_b,
-        spec.l_seg, spec.l_coef, spec.l_pos,
+        spec.l_seg, spec.l_coef, spec.l_scale, spec.l_pos,
         spec.f_seg, spec.f_coef, spec.f_pos,
         a_data, b, p_data,
     )
@@ -56,7 +58,7 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
     a_data[spec.t_pos_a] = spec.t_power / (2.0 * v**3) + spec.t_offset
     b[spec.t_pos_b] = 1.5 * spec.t_power / v
     vm = np.maximum(v_ref[spec.l_seg], v_ref[spec.l_seg + 1])
-    a_data[spec.l_pos] = -2.0 * np.sqrt(spec.l_coef * vm)
+    a_data[spec.l_pos] = -2.0 * spec.l_scale * np.sqrt(spec.l_coef * vm)
     v0, v1 = v_ref[spec.f_seg], v_ref[spec.f_seg + 1]
     tot = v0 + v1
     with np.errstate(invalid="ignore", divide="ignore"):

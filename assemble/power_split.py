@@ -3,6 +3,8 @@
 Per segment k: EM wheel force F_M, its electric demand y >= max(eta F_M, F_M / eta), EGU
 force F_G >= 0, battery force F_B (chemical power over speed); per node: battery energy
 E_B, with the last node identified with the first (charge balance E_B(0) = E_B(s_f)).
+F_B is a column of its own with the battery dynamics as equalities, or (``"FB"`` absent
+from the columns) eliminated: F_B,k = (E_B,k - E_B,k+1) / ds, one column and row fewer.
 Power balance with battery loss: F_G + F_B - y >= c(v) F_B^2, a rotated cone written as
 the 3-d second-order cone (u + 1, u - 1, 2 sqrt(c) F_B), u = F_G + F_B - y.
 """
@@ -27,6 +29,27 @@ def battery_rows(t: Triplets, grid: Grid, col: dict) -> None:
     t.add(r + k, col["FB"][k], grid.ds_m)
 
 
+def add_battery_force(t: Triplets, rows: np.ndarray, seg: np.ndarray, vals, grid: Grid, col: dict) -> np.ndarray:
+    """Add ``vals * F_B[seg]`` to ``rows``; returns the entry numbers (two per row, E_B,k
+    first then E_B,k+1, where F_B is eliminated)."""
+    if "FB" in col:
+        return t.add(rows, col["FB"][seg], vals)
+    n = grid.n_segments
+    vals = np.broadcast_to(np.asarray(vals, float), np.shape(rows))
+    ds = grid.ds_m[seg]
+    here = t.add(rows, col["E"][seg], vals / ds)
+    there = t.add(rows, col["E"][(seg + 1) % n], -vals / ds)
+    return np.concatenate([here, there])
+
+
+def battery_force(x: np.ndarray, col: dict, grid: Grid) -> np.ndarray:
+    """F_B per segment (kN) of a solution ``x``: its column, or the battery-energy difference."""
+    if "FB" in col:
+        return x[col["FB"]]
+    e = x[col["E"]]
+    return (e - np.roll(e, -1)) / grid.ds_m
+
+
 def demand_rows(t: Triplets, vehicle: Vehicle, grid: Grid, col: dict) -> None:
     """Nonnegative cone: y >= eta F_M, y >= F_M / eta, F_G >= 0, battery window."""
     n = grid.n_segments
@@ -46,15 +69,15 @@ def demand_rows(t: Triplets, vehicle: Vehicle, grid: Grid, col: dict) -> None:
 
 def loss_cone_rows(t: Triplets, grid: Grid, col: dict, fb_coef: np.ndarray) -> np.ndarray:
     """Second-order cones (u + 1, u - 1, -fb_coef F_B); returns the entry numbers of the
-    F_B coefficients (they depend on the speed). ``fb_coef`` = -2 sqrt(c)."""
+    F_B coefficients (they depend on the speed; see ``add_battery_force``). ``fb_coef`` = -2 sqrt(c)."""
     n = grid.n_segments
     k = np.arange(n)
     r = t.rows(np.tile([1.0, -1.0, 0.0], n)) + 3 * k
     for off in (0, 1):
         t.add(r + off, col["FG"], -1.0)
-        t.add(r + off, col["FB"], -1.0)
+        add_battery_force(t, r + off, k, -1.0, grid, col)
         t.add(r + off, col["Y"], 1.0)
-    return t.add(r + 2, col["FB"], fb_coef)
+    return add_battery_force(t, r + 2, k, fb_coef, grid, col)
 
 
 def loss_coefficient(vehicle: Vehicle) -> float:

@@ -29,7 +29,8 @@ class UpdateSpec:
     t_pos_a: np.ndarray  # position in A.data of the z coefficient
     t_pos_b: np.ndarray  # row in b
     l_seg: np.ndarray  # loss cones: segment
-    l_coef: np.ndarray  # c such that entry = -2 sqrt(c v): 1e3 R / V^2 (1/(kN m/s))
+    l_coef: np.ndarray  # c such that the F_B coefficient is -2 sqrt(c v): 1e3 R / V^2 (1/(kN m/s))
+    l_scale: np.ndarray  # the entry is l_scale * (-2 sqrt(c v)) (F_B eliminated: +-1/ds on E)
     l_pos: np.ndarray  # position in A.data
     f_seg: np.ndarray  # fuel quadratic: segment
     f_coef: np.ndarray  # 2 a2' ds (P holds 2 a2' ds vbar)

@@ -3,9 +3,11 @@
 Variables (scaled units of ``problem.py``), in this column order:
 ``z`` kinetic-energy state v^2 at every node that is not a stop (z = 0 at stops is
 eliminated), ``w <= sqrt(z)`` at the same nodes, ``E`` battery energy at nodes 0..N-1,
-then per segment ``F_M, y, F_G, F_B, dt``.
+then per segment ``F_M, y, F_G, dt``. The battery force is eliminated by the battery
+dynamics, ``F_B,k = (E_k - E_k+1) / ds`` (E cyclic: node N is node 0), so there is no
+zero cone.
 
-Rows: zero cone (battery dynamics), nonnegative cone (force balance with brakes
+Rows: nonnegative cone (force balance with brakes
 F_M >= F_t, electric demand, EM torque limits, tangent power limits at both end nodes of
 every segment, F_G >= 0, battery window, deceleration limit, speed limits, schedule), then second-order cones
 (battery loss; ``w^2 <= z``; ``dt (w_k + w_k+1) >= 2 ds``).
@@ -23,7 +25,7 @@ from model.physics import drag_coefficient_n_per_m2s2, road_force_n
 
 from . import kernels
 from .csc import Triplets
-from .power_split import battery_rows, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows
+from .power_split import add_battery_force, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows
 from .problem import KN, V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
 
 
@@ -45,7 +47,7 @@ def _columns(grid: Grid, elastic: bool = False) -> dict:
     col["z"] = np.arange(nf)
     col["w"] = nf + np.arange(nf)
     start = 2 * nf
-    for name in ("E", "FM", "Y", "FG", "FB", "dt"):
+    for name in ("E", "FM", "Y", "FG", "dt"):
         col[name] = start + np.arange(n)
         start += n
     if elastic:  # extra time per interval, for diagnosing an infeasible schedule
@@ -68,10 +70,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     t = Triplets(col["n"])
     rows = {}
 
-    # -- zero cone
-    rows["battery"] = (t.n_rows, n_seg)
-    battery_rows(t, grid, col)
-    n_zero = t.n_rows
+    n_zero = 0  # the battery dynamics are eliminated with F_B
 
     # -- nonnegative cone
     rows["force_balance"] = (t.n_rows, n_seg)
@@ -111,7 +110,10 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     rows["power_limits"] = (t.n_rows, len(limits) * seg.size)
     for name, sign, power_w, node_force in limits:
         r = t.rows(np.zeros(seg.size)) + np.arange(seg.size)
-        t.add(r, col[name][seg], sign)
+        if name == "FB":
+            add_battery_force(t, r, seg, sign, grid, col)
+        else:
+            t.add(r, col[name][seg], sign)
         offset = sign * 0.5 * drag if node_force else 0.0
         t_entry.append(t.add(r, zc[node], 0.0))
         if node_force:
@@ -180,8 +182,9 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         t_offset=np.concatenate(t_offset),
         t_pos_a=position[np.concatenate(t_entry)],
         t_pos_b=np.concatenate(t_row).astype(np.int64),
-        l_seg=k.astype(np.int64),
-        l_coef=np.full(n_seg, loss_coefficient(vehicle)),
+        l_seg=np.concatenate([k, k]).astype(np.int64),  # F_B = (E_k - E_k+1)/ds: two entries
+        l_coef=np.full(2 * n_seg, loss_coefficient(vehicle)),
+        l_scale=np.concatenate([1.0 / grid.ds_m, -1.0 / grid.ds_m]),
         l_pos=position[l_entry],
         f_seg=k.astype(np.int64),
         f_coef=quad,

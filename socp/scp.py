@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from assemble import KN, build_scp_problem, relinearise
+from assemble import KN, battery_force, build_scp_problem, relinearise
 from model import Grid, Vehicle
 
 from .conic import FAST_SETTINGS, ConicSolver
@@ -158,16 +158,23 @@ class ScpSolver:
         x = np.zeros(self.problem.n)
         col = self.columns
         x[col["z"]] = self.v_ref[col["free_nodes"]] ** 2
-        for name, f in zip(("FM", "FG", "FB"), forces_n):
-            f = np.asarray(f, dtype=float)
+        f_m, f_g, f_b = (np.asarray(f, dtype=float) / KN for f in forces_n)
+        for f in (f_m, f_g, f_b):
             if f.shape != (self.grid.n_segments,):
                 raise ValueError(f"force guess must have one value per segment ({self.grid.n_segments}), got {f.shape}")
-            x[col[name]] = f / KN
+        x[col["FM"]], x[col["FG"]] = f_m, f_g
+        # F_B is a difference of battery energies: integrate it (the cyclic closure may miss)
+        x[col["E"]] = -np.concatenate([[0.0], np.cumsum(self.grid.ds_m * f_b)[:-1]])
         return x
+
+    def _forces(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The SCP solution's segment forces (F_M, F_G, F_B) in N."""
+        col = self.columns
+        return x[col["FM"]] * KN, x[col["FG"]] * KN, battery_force(x, col, self.grid) * KN
 
     def _iterate_forces(self, sol, v):
         col = self.columns
-        f_m, f_g, f_b = (sol.x[col[name]] * KN for name in ("FM", "FG", "FB"))
+        f_m, f_g, f_b = self._forces(sol.x)
         return verify(self.grid, self.vehicle, v, f_m, f_g, f_b, float(sol.x[col["E"][0]]) * 1e3), (f_m, f_g, f_b)
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
@@ -225,7 +232,7 @@ class ScpSolver:
             self.release()
         if not evaluate:
             skipped = "not evaluated (a continuation level: only its speed is used)"
-            f_m, f_g, f_b = (sol.x[self.columns[name]] * KN for name in ("FM", "FG", "FB"))  # the SCP's own
+            f_m, f_g, f_b = self._forces(sol.x)  # the SCP's own
             optimum = Evaluation(v_mps=v, drivable=False, reason=skipped, f_m_n=f_m, f_g_n=f_g, f_b_n=f_b)
             return Result(
                 grid=self.grid, vehicle=self.vehicle, optimum=optimum,

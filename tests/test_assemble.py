@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import TOL
 
-from assemble import KJ, KN, build_scp_problem, relinearise
+from assemble import KJ, KN, battery_force, build_scp_problem, relinearise
 from assemble.kernels import update_numba, update_numpy
 from model.physics import distance_mean_speed, segment_times_s, traction_force_n
 from socp.reference import initial_reference
@@ -24,7 +24,7 @@ def _hand_point(grid, vehicle, prob, v):
     e = 2.0e6 - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b)])
     eta = vehicle.em_efficiency
     y = np.maximum(eta * f_t, f_t / eta)
-    x[col["FM"]], x[col["Y"]], x[col["FB"]] = f_t / KN, y / KN, f_b / KN
+    x[col["FM"]], x[col["Y"]] = f_t / KN, y / KN
     x[col["FG"]] = np.maximum(y - f_b, 0) / KN
     x[col["E"]] = e[:-1] / KJ
     x[col["dt"]] = segment_times_s(grid, v)
@@ -38,8 +38,9 @@ def test_matrices_reproduce_the_physics(short_grid, vehicle):
     x, f_t, f_b, e = _hand_point(g, vehicle, prob, v)
     slack = prob.b - prob.A @ x
     tol = TOL["physics_residual"]
-    first, count = prob.rows["battery"]
-    assert np.abs(slack[first:first + count]).max() < tol * 1e3  # kJ
+    # the battery force is the eliminated difference of battery energies (cyclic)
+    assert "FB" not in prob.columns and prob.n_zero == 0
+    assert np.allclose(battery_force(x, prob.columns, g) * KN, f_b, rtol=1e-9, atol=1e-6)
     first, count = prob.rows["force_balance"]
     assert np.abs(slack[first:first + count]).max() < tol * 1e3  # F_M - F_t = 0 (kN)
     # with F_M = F_t + 1 kN, the force-balance slack is 1 kN: it is the brake force
@@ -62,6 +63,20 @@ def test_matrices_reproduce_the_physics(short_grid, vehicle):
     rhs = prob.b[fg_rows] - (prob.A @ np.where(np.isin(np.arange(prob.n), prob.columns["z"]), x, 0))[fg_rows]
     node = prob.update.t_node[2 * count // 5: 3 * count // 5]
     assert np.allclose(rhs, vehicle.egu_power_max_w / np.maximum(v[node], 1.0) / KN, rtol=1e-9)
+    # battery discharge rows (F_B through the battery energies): slack P_Bmax / v - F_B
+    fb_rows = slice(first + 3 * count // 5, first + 4 * count // 5)
+    node = prob.update.t_node[3 * count // 5: 4 * count // 5]
+    k = np.arange(g.n_segments)  # rows for (segment, node) = (k, k) then (k, k + 1), moving nodes only
+    seg = np.concatenate([k, k])[np.isin(np.concatenate([k, k + 1]), prob.columns["free_nodes"])]
+    expected = vehicle.battery_power_max_w / np.maximum(v[node], 1.0) / KN - f_b[seg] / KN
+    assert np.allclose(slack[fb_rows], expected, rtol=1e-9, atol=1e-9)
+    # loss cones: (1 + u, -1 + u, 2 sqrt(c v_fast) F_B) with u = F_G + F_B - y
+    first, count = prob.rows["loss_cone"]
+    c = slack[first:first + count].reshape(-1, 3)
+    u = x[prob.columns["FG"]] + f_b / KN - x[prob.columns["Y"]]
+    assert np.allclose(c[:, 0], 1 + u) and np.allclose(c[:, 1], u - 1)
+    coef = KN * vehicle.battery_resistance_ohm / vehicle.battery_voltage_v ** 2
+    assert np.allclose(c[:, 2], 2 * np.sqrt(coef * np.maximum(v[:-1], v[1:])) * f_b / KN, rtol=1e-9, atol=1e-12)
     # objective at the point equals the fuel of the exact model when v_ref = v
     fuel_kj = 0.5 * x @ (prob.P @ x) + prob.q @ x
     f_g = x[prob.columns["FG"]] * KN
@@ -73,7 +88,7 @@ def test_matrices_reproduce_the_physics(short_grid, vehicle):
 def test_cone_order_and_sizes(short_grid, vehicle):
     prob = build_scp_problem(short_grid, vehicle, initial_reference(short_grid, vehicle))
     assert prob.n_zero + prob.n_nonneg + 3 * prob.n_soc == prob.m
-    assert prob.rows["battery"] == (0, short_grid.n_segments)
+    assert prob.n_zero == 0 and "battery" not in prob.rows  # dynamics eliminated with F_B
     assert prob.rows["loss_cone"][0] == prob.n_zero + prob.n_nonneg
     P = prob.P.tocoo()
     assert np.all(P.row <= P.col)  # upper triangular
