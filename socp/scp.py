@@ -32,9 +32,6 @@ DEFAULT_MAX_ITERATIONS = 20
 LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
 FINAL_SETTINGS = FAST_SETTINGS
 LOOSE_UNTIL = 10.0
-# Row screening (socp/screening.py) starts once eq. (25) is below this: the solution then
-# moves little, so rows far from binding stay so (each violation costs one more solve).
-SCREEN_BELOW_MPS = 0.2
 
 
 def node_weights(grid: Grid) -> np.ndarray:
@@ -65,15 +62,15 @@ class ScpSolver:
         self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)  # the full problem
         self.columns = self.problem.columns
         self.v_ref = self.v_initial.copy()
-        # once the SCP settles (from the start given forces expected near the optimum, e.g. a
-        # coarser grid's), the solver sees only the limit rows near binding
+        # from the first solution on (from the start given forces expected near the optimum,
+        # e.g. a coarser grid's), the solver sees only the limit rows near binding
         self.screen = RowScreen(self.problem) if screen else None
         if self.screen is not None and force_guess_n is not None:
-            # the first solve already reduced: force limits only (a coarse grid's speeds say
-            # little about the deceleration and speed rows of single fine segments)
+            # the first solve already reduced, but not in the deceleration rows: a coarse
+            # grid's speeds say little about the braking of single fine segments
             self.screen.screen(self._guess(force_guess_n), families=("em_torque", "power_limits", "speed_max", "speed_min"))
-        # screened at a settled SCP solution (kept by later runs and set_vehicle: left-out
-        # rows that bind for another vehicle are put back, the solver otherwise reused)
+        # screened at an SCP solution (kept by later runs and set_vehicle: left-out rows that
+        # bind for another vehicle are put back, the solver otherwise reused)
         self._settled = False
         self.solver = ConicSolver(self.problem if self.screen is None else self.screen.problem, **clarabel_settings)
         self._screen_s = 0.0  # rebuilding the solver for a new row set, not yet in the history
@@ -214,9 +211,10 @@ class ScpSolver:
                                      sol.solve_time_s, update_s + self._screen_s, "final" if final else "loose"))
             self._screen_s = 0.0
             v = v_new
-            if self.screen is not None and delta <= SCREEN_BELOW_MPS and not self._settled \
-                    and not (delta <= eps_mps and final):
-                # the SCP has settled: later solves see only the limit rows near binding here
+            if self.screen is not None and not self._settled and not (delta <= eps_mps and final):
+                # from the first solution on, the solver sees only the limit rows near binding
+                # there (on the built-in line and the cycles tried, none far from binding at the
+                # first solution bound later; one that does costs one more solve)
                 self._settled = True
                 start_screen = time.perf_counter()
                 if self.screen.screen(sol.x):
