@@ -3,11 +3,12 @@
 Run (one run, same machine, cases interleaved; each case in a fresh process so that its
 peak memory is its own):
 
-    python bench/bench_scaling.py                       # writes bench/results/scaling.json + .png
-    python bench/bench_scaling.py --quick               # ds = 10, 5 only
-    python bench/bench_scaling.py --ds 10 5 2 1 0.5     # the sizes of the committed results
+    python bench/bench_scaling.py            # the committed results: bench/results/scaling.json + .png
+    python bench/bench_scaling.py --quick    # ds = 10, 5 only
+    python bench/bench_scaling.py --ds 2 1   # chosen spacings
 
-Per size: node count, Clarabel n and m, assembly time, mean per-iteration update time,
+Per size: node count, Clarabel n and m (m of the full problem, and the rows Clarabel saw
+in the last solve after screening), assembly time, mean per-iteration update time,
 Clarabel solve time, interior-point and SCP iterations, total wall time, peak memory, fuel,
 and the ratio peer/project. Both solve the same discrete problem (bench/peer_cvxpy.py,
 "cones" formulation, checked against the project by tests/test_solve.py) to the same
@@ -33,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
 PEER_MAX_NODES = 20000
 ROUTES = ("builtin", "braunschweig")
-DS = (10.0, 5.0, 2.0, 1.0, 0.5, 0.25)
+DS = (10.0, 5.0, 2.0, 1.0, 0.5, 0.22)  # 0.22 m: about 100 000 nodes on the built-in line
 
 
 def _route(name):
@@ -66,7 +67,7 @@ def case_project(route_name: str, ds: float) -> dict:
     hist = [it for lv in levels for it in lv.history]
     return {
         "impl": "project", "route": route_name, "ds_m": ds, "nodes": res.grid.n_nodes,
-        "n": None, "m": None, "ok": res.ok, "fuel_mj": s["fuel_mj"],
+        "n": None, "m": None, "m_solver_final": res.history[-1].rows, "ok": res.ok, "fuel_mj": s["fuel_mj"],
         "assembly_s": float(sum(lv.assembly_time_s for lv in levels)),
         "update_per_iteration_s": float(np.mean([it.update_time_s for it in hist if it.iteration > 1] or [0.0])),
         # every Clarabel solve(): SCP iterations of all levels and the exact re-drives
@@ -193,7 +194,8 @@ def _row(r) -> str:
     if "error" in r:
         return f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g}  ERROR {r['error']}"
     ratio = f"{r['ratio_peer_over_project']:.1f}x" if "ratio_peer_over_project" in r else ""
-    return (f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g} {r['nodes']:>7} n={r['n']:>7} m={r['m']:>8} "
+    seen = f"({r['m_solver_final']})" if r.get("m_solver_final") else ""
+    return (f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g} {r['nodes']:>7} n={r['n']:>7} m={r['m']:>8}{seen:>10} "
             f"asm {r['assembly_s']:6.2f}s clarabel {r['clarabel_s']:7.2f}s ipm {r['ipm_iterations']:>4} "
             f"scp {r['scp_iterations']:>2} total {r['total_s']:7.2f}s peak {r['peak_mib']:6.0f}MiB "
             f"fuel {r['fuel_mj']:.4f} {ratio}")

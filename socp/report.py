@@ -42,10 +42,10 @@ def summary_text(result: Result) -> str:
     if "fuel_mj" in ref and s.get("fuel_mj") is not None:
         lines.append(f"  fuel saved against the reference: {100 * (1 - s['fuel_mj'] / ref['fuel_mj']):.1f} %")
     lines += ["", "SCP iterations (eq. 25: sum |v_r - v*| ds / s_f)",
-              f"{'it':>3}{'delta m/s':>12}{'model fuel MJ':>15}{'IPM its':>9}{'solve s':>9}  status"]
+              f"{'it':>3}{'delta m/s':>12}{'model fuel MJ':>15}{'IPM its':>9}{'solve s':>9}{'rows':>9}  status"]
     for it in s["history"]:
         lines.append(f"{it['iteration']:>3}{it['delta_mps']:>12.2e}{it['objective_mj']:>15.4f}"
-                     f"{it['ipm_iterations']:>9}{it['solve_time_s']:>9.3f}  {it['status']}")
+                     f"{it['ipm_iterations']:>9}{it['solve_time_s']:>9.3f}{it['rows']:>9}  {it['status']}")
     ver = "clean" if s["verified"] else "FAILED: " + result.optimum.verification.describe() if result.optimum.verification else "not run"
     lines += ["", f"Status: {s['status']} (converged {s['converged']}, eps {s['eps_mps']:g} m/s); "
               f"exact re-check: {ver}; largest relative violation {s['max_violation'] or 0:.1e}",

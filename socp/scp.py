@@ -208,7 +208,8 @@ class ScpSolver:
                 self._fail(sol, it, history)
             delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
             history.append(Iteration(it, delta, sol.objective / 1e3, sol.status, sol.ipm_iterations,
-                                     sol.solve_time_s, update_s + self._screen_s, "final" if final else "loose"))
+                                     sol.solve_time_s, update_s + self._screen_s, "final" if final else "loose",
+                                     self.solver.problem.m))
             self._screen_s = 0.0
             v = v_new
             if self.screen is not None and not self._settled and not (delta <= eps_mps and final):
