@@ -16,7 +16,7 @@ from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 DEFAULT_DS_M = 10.0
 # Continuation: grids with more nodes than this first solve a grid CONTINUATION_FACTOR times
 # coarser (recursively) and start from its optimum, so the fine grid needs fewer iterations.
-CONTINUATION_MIN_NODES = 4000
+CONTINUATION_MIN_NODES = 6000  # measured crossover on the built-in line: 5 529 nodes no gain, 7 374 nodes -12 %
 CONTINUATION_FACTOR = 4.0
 
 

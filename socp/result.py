@@ -86,7 +86,9 @@ class Result:
         """Time at each node (arrival; dwell at a stop is added after it)."""
         return node_times_s(self.grid, self.optimum.v_mps)
 
-    def summary(self) -> dict:
+    def summary(self, reference: bool = True) -> dict:
+        """Figures, times, history and verification; ``reference=False`` leaves out the
+        reference column (and its exact re-drive: sweeps need only the optimum)."""
         out = {
             "route": self.grid.route.name,
             "status": self.status,
@@ -108,7 +110,7 @@ class Result:
             # optimum's exact re-drive (the reference's re-drive is timed on its own)
             clarabel_time_s=float(sum(it.solve_time_s for it in self.history) + self.optimum.clarabel_time_s),
             evaluation_time_s=float(self.optimum.solve_time_s),
-            reference_evaluation_time_s=float(self.reference.solve_time_s),
+
             update_time_s=float(sum(it.update_time_s for it in self.history)),
             eps_mps=self.eps_mps,
             notes=self.notes,
@@ -119,8 +121,10 @@ class Result:
                  "ok": c.ok, "where_m": c.where_m}
                 for c in (self.optimum.verification.checks if self.optimum.verification else [])
             ],
-            reference=figures(self.grid, self.vehicle, self.reference),
         )
+        if reference:
+            out.update(reference=figures(self.grid, self.vehicle, self.reference),
+                       reference_evaluation_time_s=float(self.reference.solve_time_s))
         return out
 
     def _levels(self) -> list[dict]:

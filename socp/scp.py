@@ -73,6 +73,7 @@ class ScpSolver:
         # bind for another vehicle are put back, the solver otherwise reused)
         self._settled = False
         self.solver = ConicSolver(self.problem if self.screen is None else self.screen.problem, **clarabel_settings)
+        self._changed = self._changed_entries()
         self._screen_s = 0.0  # rebuilding the solver for a new row set, not yet in the history
         self.assembly_time_s = time.perf_counter() - start
         self._weights = node_weights(grid)
@@ -100,6 +101,7 @@ class ScpSolver:
             self.screen.use_full(problem)
         self._live_solver().update(problem if self.screen is None else self.screen.problem)
         self.problem, self.vehicle, self.v_initial, self.v_ref = problem, vehicle, v0, v0.copy()
+        self._changed = self._changed_entries()
         self.v_table = v0
         self.assembly_time_s = time.perf_counter() - start
         return self.assembly_time_s
@@ -112,7 +114,7 @@ class ScpSolver:
         relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
         if self.screen is not None:
             self.screen.refresh()
-        self._live_solver().update()
+        self._live_solver().update(changed=self._changed)
         return time.perf_counter() - start
 
     def solve_convex(self):
@@ -148,6 +150,15 @@ class ScpSolver:
         self.solver = ConicSolver(self.screen.problem, **user)
         self.solver.set_settings(settings)
         self.solver.retries = retries
+        self._changed = self._changed_entries()
+
+    def _changed_entries(self) -> tuple:
+        """Positions in the solver's problem of every value a re-linearisation rewrites."""
+        u = self.problem.update
+        a_pos, b_rows = np.concatenate([u.t_pos_a, u.l_pos]), u.t_pos_b
+        if self.screen is not None:
+            a_pos, b_rows = self.screen.carried(a_pos, b_rows)
+        return np.unique(a_pos), np.unique(b_rows), np.unique(u.f_pos)
 
     def _guess(self, forces_n) -> np.ndarray:
         """A point near the expected optimum for screening: speeds of the reference, the

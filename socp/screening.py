@@ -21,8 +21,10 @@ NEAR_FRACTION = 0.5
 # a left-out row is violated when its slack is below -VIOLATION_TOL * max(|b|, 1): the
 # order of Clarabel's own feasibility tolerance, far inside the verification's 1e-5
 VIOLATION_TOL = 1e-7
-# screen only if at most this fraction of the rows stays (a new solver costs its set-up)
+# screen only if at most this fraction of the rows stays (a new solver costs its set-up),
+# and screen again (e.g. a guess's rows at a real solution) only if this fraction or less stays
 WORTH_IT = 0.85
+RESCREEN_GAIN = 0.9
 
 
 class RowScreen:
@@ -46,6 +48,14 @@ class RowScreen:
         if self.keep is not None:
             self.problem.A.data[:] = self.full.A.data[self._entries]
             self.problem.b[:] = self.full.b[self.keep]
+
+    def carried(self, a_pos: np.ndarray, b_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Where entries ``a_pos`` of ``full.A.data`` and rows ``b_rows`` of ``full.b`` are in
+        the reduced problem (those left out are dropped)."""
+        if self.keep is None:
+            return a_pos, b_rows
+        a_pos, b_rows = a_pos[self._entries[a_pos]], b_rows[self.keep[b_rows]]
+        return (np.cumsum(self._entries) - 1)[a_pos], (np.cumsum(self.keep) - 1)[b_rows]
 
     def use_full(self, full: ConicProblem) -> None:
         """Another full problem with the same pattern (another vehicle): same rows kept."""
@@ -72,8 +82,10 @@ class RowScreen:
                 first, count = self.full.rows[name]
                 may_go[first:first + count] = True
         keep = ~may_go | (self._scaled_slack(x) < NEAR_FRACTION)
-        if keep.sum() > WORTH_IT * keep.size or (self.keep is not None and np.array_equal(keep, self.keep)):
+        if keep.sum() > WORTH_IT * keep.size:
             return False
+        if self.keep is not None and keep.sum() > RESCREEN_GAIN * self.keep.sum():
+            return False  # already screened, and a new solver would save little
         self._use(keep)
         return True
 

@@ -297,7 +297,7 @@ def run_case(task: Task) -> dict:
         row["reused"] = reused
         row["assembly_time_s"] = solver.assembly_time_s
         result = solver.run(eps_mps=task.eps_mps, max_iterations=task.max_iterations)
-        s = result.summary()
+        s = result.summary(reference=False)  # the row holds the optimum only
         row.update(
             status=result.status, converged=bool(result.converged), verified=bool(result.verified),
             fuel_mj=s.get("fuel_mj"), fuel_l_per_100km=s.get("fuel_l_per_100km"),

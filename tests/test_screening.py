@@ -84,3 +84,23 @@ def test_coarse_forces_screen_the_first_fine_solve(short_route):
     assert rel(res.summary()["fuel_mj"], plain.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
     with pytest.raises(ValueError, match="one value per segment"):
         ScpSolver(grid, Vehicle(), v_ref=v0, force_guess_n=(forces[0][:-1], forces[1], forces[2]))
+
+
+def test_partial_update_of_screened_solver_equals_fresh_solver(short_grid):
+    """Only the re-linearised entries are pushed into the screened Clarabel solver (a partial
+    update); solving then equals a fresh solver on the same rows of a fresh assembly."""
+    from socp.conic import ConicSolver
+
+    veh = Vehicle(egu_power_max_w=70e3)  # so that tangent rows bind and a stale one would show
+    solver = ScpSolver(short_grid, veh)
+    first = solver.run()
+    assert solver.screen.screened
+    v = 0.7 * first.speed_mps + 0.3 * initial_reference(short_grid, veh)
+    solver.set_reference(v)
+    updated, _ = solver.solve_convex()
+    sub, _ = row_subset(build_scp_problem(short_grid, veh, v), solver.screen.keep)
+    fresh = ConicSolver(sub).solve()
+    assert updated.solved and fresh.solved
+    assert rel(updated.objective, fresh.objective) < TOL["update_vs_fresh"]
+    z = solver.columns["z"]
+    assert np.allclose(updated.x[z], fresh.x[z], rtol=1e-5, atol=1e-6)

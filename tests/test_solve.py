@@ -34,7 +34,8 @@ def test_same_scp_result_as_cvxpy_loop(short_route, short_grid, vehicle):
     assert np.max(np.abs(v - result.speed_mps)) < 0.05  # same profile (m/s)
 
 
-def test_update_then_solve_equals_fresh_solve(short_grid, vehicle):
+def test_update_then_solve_equals_fresh_solve(short_grid):
+    vehicle = Vehicle(egu_power_max_w=70e3)  # tangent rows bind: a stale value would show
     v0 = initial_reference(short_grid, vehicle)
     solver = ScpSolver(short_grid, vehicle, v_ref=v0)
     _, v1 = solver.solve_convex()
@@ -193,6 +194,7 @@ def test_reference_evaluated_on_first_use_and_release(short_grid):
     solver = ScpSolver(short_grid, Vehicle())
     res = solver.run(release=True)
     assert res.ok and res._reference is None
+    assert "reference" not in res.summary(reference=False) and res._reference is None  # sweeps
     eager = evaluate_profile(short_grid, Vehicle(), solver.v_table)
     assert res.reference.drivable and res._reference is not None
     assert rel(res.reference.verification.fuel_j, eager.verification.fuel_j) < 1e-9
