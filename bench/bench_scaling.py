@@ -72,6 +72,8 @@ def case_project(route_name: str, ds: float) -> dict:
         "update_per_iteration_s": float(np.mean([it.update_time_s for it in hist if it.iteration > 1] or [0.0])),
         # every Clarabel solve(): SCP iterations of all levels and the exact re-drives
         "clarabel_s": float(s["clarabel_time_s"] + sum(it.solve_time_s for lv in levels[1:] for it in lv.history)),
+        # Clarabel's set-up of every solver (ordering, symbolic factor): outside solve() too
+        "clarabel_setup_s": float(s["clarabel_setup_time_s"] + sum(lv.clarabel_setup_time_s for lv in levels[1:])),
         "ipm_iterations": int(sum(it.ipm_iterations for it in hist)),
         "scp_iterations": res.iterations, "scp_iterations_all_levels": [lv.iterations for lv in levels],
         "total_s": wall, "solve_time_s": s["solve_time_s"], "peak_mib": _peak_mib(),
@@ -198,7 +200,15 @@ def _row(r) -> str:
     return (f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g} {r['nodes']:>7} n={r['n']:>7} m={r['m']:>8}{seen:>10} "
             f"asm {r['assembly_s']:6.2f}s clarabel {r['clarabel_s']:7.2f}s ipm {r['ipm_iterations']:>4} "
             f"scp {r['scp_iterations']:>2} total {r['total_s']:7.2f}s peak {r['peak_mib']:6.0f}MiB "
-            f"fuel {r['fuel_mj']:.4f} {ratio}")
+            f"fuel {r['fuel_mj']:.4f} {ratio}{_outside(r)}")
+
+
+def _outside(r) -> str:
+    """Share of the wall time outside Clarabel's solve(), and of it Clarabel's own set-up."""
+    if "clarabel_setup_s" not in r:
+        return ""
+    out = 1 - r["clarabel_s"] / r["total_s"]
+    return f" outside solve() {100 * out:.1f}% (Clarabel set-up {100 * r['clarabel_setup_s'] / r['total_s']:.1f}%)"
 
 
 def _plot(records, fit, path):

@@ -54,6 +54,7 @@ class ConicSolution:
     objective: float  # solver objective (scaled units) plus the problem's constant
     ipm_iterations: int
     solve_time_s: float  # wall time of solve()
+    setup_time_s: float = 0.0  # solve_once: Clarabel's set-up of the solver (outside solve())
 
     @property
     def solved(self) -> bool:
@@ -72,9 +73,11 @@ class ConicSolver:
         # Clarabel fixes these when the solver is built; later updates must repeat them
         self._fixed = {k: self.settings[k] for k in IMMUTABLE_SETTINGS if k in self.settings}
         self.retries = 0
+        start = time.perf_counter()
         self._solver = clarabel.DefaultSolver(
             problem.P, problem.q, problem.A, problem.b, cones(problem), make_settings(**self.settings)
         )
+        self.setup_time_s = time.perf_counter() - start  # Clarabel's set-up (ordering, symbolic factor)
 
     def _apply(self, settings: dict) -> None:
         self._solver.update(settings=make_settings(**{**settings, **self._fixed}))
@@ -133,7 +136,9 @@ class ConicSolver:
 
 def solve_once(problem: ConicProblem, what: str, **settings) -> ConicSolution:
     """Solve a one-off problem; statuses other than Solved/PrimalInfeasible raise SolverError."""
-    sol = ConicSolver(problem, **settings).solve()
+    solver = ConicSolver(problem, **settings)
+    sol = solver.solve()
+    sol.setup_time_s = solver.setup_time_s
     if sol.status not in ("Solved", "AlmostSolved", "PrimalInfeasible", "AlmostPrimalInfeasible"):
         raise SolverError(f"{what}: Clarabel stopped with status {sol.status}", sol.status)
     return sol

@@ -36,6 +36,7 @@ class Evaluation:
     verification: Verification | None = None
     solve_time_s: float = 0.0  # wall time of the whole evaluation
     clarabel_time_s: float = 0.0  # of which Clarabel's solve()
+    clarabel_setup_time_s: float = 0.0  # and Clarabel's set-up of the solver
 
 
 def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
@@ -129,5 +130,5 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray) -> Evaluat
     return Evaluation(
         v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b,
         f_t_n=col["f_t_n"], battery_j=battery, verification=check, solve_time_s=time.perf_counter() - start,
-        clarabel_time_s=sol.solve_time_s,
+        clarabel_time_s=sol.solve_time_s, clarabel_setup_time_s=sol.setup_time_s,
     )

@@ -42,6 +42,7 @@ class Result:
     eps_mps: float
     max_iterations: int
     notes: list[str] = field(default_factory=list)
+    clarabel_setup_time_s: float = 0.0  # building Clarabel solvers (ordering, symbolic factor) on this grid
     coarse: "Result | None" = field(default=None, repr=False)  # continuation: the coarser solve
     evaluate_reference: bool = field(default=True, repr=False)  # False: a level whose reference is not driven
     _reference: Evaluation | None = field(default=None, repr=False, init=False)
@@ -109,6 +110,8 @@ class Result:
             # every Clarabel solve() of this grid in solve_time_s: SCP iterations and the
             # optimum's exact re-drive (the reference's re-drive is timed on its own)
             clarabel_time_s=float(sum(it.solve_time_s for it in self.history) + self.optimum.clarabel_time_s),
+            # Clarabel's set-up of those solvers (outside solve(), inside solve_time_s)
+            clarabel_setup_time_s=float(self.clarabel_setup_time_s + self.optimum.clarabel_setup_time_s),
             evaluation_time_s=float(self.optimum.solve_time_s),
 
             update_time_s=float(sum(it.update_time_s for it in self.history)),

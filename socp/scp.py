@@ -73,6 +73,7 @@ class ScpSolver:
         # bind for another vehicle are put back, the solver otherwise reused)
         self._settled = False
         self.solver = ConicSolver(self.problem if self.screen is None else self.screen.problem, **clarabel_settings)
+        self.setup_time_s = self.solver.setup_time_s  # Clarabel's set-up of every solver built
         self._changed = self._changed_entries()
         self._screen_s = 0.0  # rebuilding the solver for a new row set, not yet in the history
         self.assembly_time_s = time.perf_counter() - start
@@ -148,6 +149,7 @@ class ScpSolver:
         user, settings, retries = self.solver.user_settings, self.solver.settings, self.solver.retries
         self.solver = None  # free the old KKT system before the new one is built
         self.solver = ConicSolver(self.screen.problem, **user)
+        self.setup_time_s += self.solver.setup_time_s
         self.solver.set_settings(settings)
         self.solver.retries = retries
         self._changed = self._changed_entries()
@@ -238,6 +240,7 @@ class ScpSolver:
             if not final and delta <= LOOSE_UNTIL * eps_mps:
                 final = True  # the stopping rule is only ever met by a tight solve
                 self.solver.set_settings(FINAL_SETTINGS)
+        setup_s, self.setup_time_s = self.setup_time_s, 0.0  # each result reports the set-ups since the last
         if release:
             self.release()
         if not evaluate:
@@ -249,7 +252,7 @@ class ScpSolver:
                 reference_v_mps=self.v_table, evaluate_reference=False, converged=converged,
                 history=history, status="not verified", assembly_time_s=self.assembly_time_s,
                 solve_time_s=self.assembly_time_s + (time.perf_counter() - start), eps_mps=eps_mps,
-                max_iterations=int(max_iterations), notes=notes,
+                max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
             )
         optimum = evaluate_profile(self.grid, self.vehicle, v)
         if not optimum.drivable:
@@ -263,7 +266,7 @@ class ScpSolver:
         return Result(
             grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference_v_mps=self.v_table, converged=converged,
             history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,
-            eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes,
+            eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
         )
 
     def release(self) -> None:
