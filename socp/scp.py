@@ -3,7 +3,10 @@
 Choose a reference v_r; solve the convex problem linearised at v_r; set v_r = v*; repeat
 until ``sum |v_r - v*| ds / s_f <= eps`` (eq. (25)) or ``max_iterations``. Between
 iterations only values change (tangent limits, loss and fuel coefficients): a numba kernel
-rewrites them in the CSC arrays and the solver is updated in place, never rebuilt.
+rewrites them in the CSC arrays and only those entries are pushed into the solver in place.
+The solver is rebuilt only when its row set changes: once, when row screening
+(``screening.py``) leaves out the limit rows far from binding at the first solution, and
+again only if a left-out row is ever violated (it is then put back).
 """
 
 from __future__ import annotations

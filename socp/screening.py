@@ -1,8 +1,8 @@
 """Row screening: the solver sees only the limit rows that are near binding.
 
-Of the ~32 rows per segment, the power, torque, speed, deceleration and battery-window
-limits are most (about half of all rows); on the built-in line fewer than 1 % of them bind
-at the optimum. Leaving out the ones far from binding makes every interior-point iteration
+Of the ~31 rows per segment, 16 are power, torque, speed and deceleration limits (tangent
+power limits at both end nodes, torque limits at both end nodes, ...); on the built-in
+line fewer than 1 % of them bind at the optimum. Leaving out the ones far from binding makes every interior-point iteration
 cheaper and the solver smaller. It is exact: the reduced problem is a relaxation of the
 full one, so a solution that meets every left-out row is a solution of the full problem.
 Every solution is therefore checked against all rows of the full problem (kept assembled
@@ -105,7 +105,3 @@ class RowScreen:
     def _use(self, keep: np.ndarray) -> None:
         self.keep = keep
         self.problem, self._entries = row_subset(self.full, keep)
-
-    def summary(self) -> str:
-        kept = self.problem.m
-        return f"{kept} of {self.full.m} rows kept"
