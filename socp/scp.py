@@ -29,11 +29,13 @@ from .verify import verify
 DEFAULT_EPS_MPS = 1e-3
 DEFAULT_MAX_ITERATIONS = 20
 # Interior-point settings: early SCP iterations only steer the reference, so they stop at
-# 1e-5 (1-2 interior-point iterations fewer than 1e-6 per solve, the same SCP iterations on
-# the built-in line, Braunschweig and Manhattan; 1e-4 cost an extra SCP iteration); once
-# eq. (25) is within LOOSE_UNTIL * eps, the remaining solves use Clarabel's default 1e-8. Both use conic.FAST_SETTINGS (no iterative refinement, no
+# 1e-6; once eq. (25) is within LOOSE_UNTIL * eps, the remaining solves use Clarabel's
+# default 1e-8 tolerances. Both use conic.FAST_SETTINGS (no iterative refinement, no
 # equilibration); a failed solve is retried once with Clarabel's defaults (SAFE_SETTINGS).
-LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-5, "tol_gap_rel": 1e-5, "tol_feas": 1e-5, "tol_ktratio": 1e-4}
+# 1e-5 saved 1-2 interior-point iterations per steering solve up to 22 000 nodes, but on
+# Braunschweig at ds = 0.22 m (49 444 nodes) the tight solves after it then needed 111-119
+# iterations and the SCP settled at a fixed point 1e-4 worse: 1e-6 stays.
+LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
 FINAL_SETTINGS = FAST_SETTINGS
 LOOSE_UNTIL = 10.0
 
