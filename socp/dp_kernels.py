@@ -338,6 +338,23 @@ def _mix(row_a, row_b, w, out):
     return finite
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")  # in the hot loops
+def _candidate(j, n1, lev1, value_next, tz, mixed):
+    """Move j to the next node: grid level j (j < n1), or exact target ``tz[j - n1]`` with
+    its value interpolated in z into ``mixed``. Returns (usable, speed, value row)."""
+    if j < n1:
+        return True, lev1[j], value_next[j]
+    z1 = tz[j - n1]
+    if not (z1 == z1):
+        return False, 0.0, mixed
+    jb, w = _bracket(z1, lev1, n1)
+    if jb < 0:
+        return False, 0.0, mixed  # on a level: already tried
+    if not _mix(value_next[jb], value_next[jb + 1], w, mixed):
+        return False, 0.0, mixed
+    return True, math.sqrt(z1), mixed
+
+
 @_jit
 def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targets):
     """Fill ``value[k, i, :]`` for speed levels i = i0, i0 + istep, ... from ``value[k + 1]``.
@@ -365,20 +382,9 @@ def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0,
             targets(v0 * v0, ds, froad[k], p, zmin, zmax, False, tz)
             n_targets = N_TARGETS
         for j in range(n1 + n_targets):
-            if j < n1:
-                v1 = lev1[j]
-                vrow = value[k + 1, j]
-            else:
-                z1 = tz[j - n1]
-                if not (z1 == z1):
-                    continue
-                jb, w = _bracket(z1, lev1, n1)
-                if jb < 0:
-                    continue  # on a level: already tried
-                if not _mix(value[k + 1, jb], value[k + 1, jb + 1], w, mixed):
-                    continue
-                v1 = math.sqrt(z1)
-                vrow = mixed
+            usable, v1, vrow = _candidate(j, n1, lev1, value[k + 1], tz, mixed)
+            if not usable:
+                continue
             ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(v0, v1, ds, froad[k], p)
             if not ok:
                 continue
@@ -429,20 +435,9 @@ def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targe
         best_fm = 0.0
         best_g = 0.0
         for j in range(n1 + n_targets):
-            if j < n1:
-                v1 = lev1[j]
-                vrow = value[k + 1, j]
-            else:
-                z1 = tz[j - n1]
-                if not (z1 == z1):
-                    continue
-                jb, w = _bracket(z1, lev1, n1)
-                if jb < 0:
-                    continue
-                if not _mix(value[k + 1, jb], value[k + 1, jb + 1], w, mixed):
-                    continue
-                v1 = math.sqrt(z1)
-                vrow = mixed
+            usable, v1, vrow = _candidate(j, n1, lev1, value[k + 1], tz, mixed)
+            if not usable:
+                continue
             ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(v0, v1, ds, froad[k], p)
             if not ok:
                 continue
