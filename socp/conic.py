@@ -87,21 +87,17 @@ class ConicSolver:
         self.settings = {**settings, **self.user_settings}
         self._apply(self.settings)
 
-    def update(self, problem: ConicProblem | None = None, changed: tuple | None = None) -> None:
-        """Push new values into the solver in place (same sparsity pattern).
+    def update_entries(self, changed: tuple) -> None:
+        """Push the current values of the entries ``changed = (A.data positions, rows of b,
+        P.data positions)`` of the solver's problem in place (Clarabel's partial update:
+        about 4x cheaper than all of A)."""
+        a, b, q = changed
+        p = self.problem
+        self._solver.update(P=(q, p.P.data[q]), A=(a, p.A.data[a]), b=(b, p.b[b]))
 
-        Without ``problem``: the current values of ``P``, ``A`` and ``b`` of the solver's
-        problem; only the entries ``changed = (A.data positions, rows of b, P.data
-        positions)`` if given (Clarabel's partial update: about 4x cheaper than all of A).
-        With ``problem`` (e.g. another vehicle on the same grid): all of ``P, q, A, b``."""
-        if problem is None:
-            p = self.problem
-            if changed is None:
-                self._solver.update(P=p.P.data, A=p.A.data, b=p.b)
-            else:
-                a, b, q = changed
-                self._solver.update(P=(q, p.P.data[q]), A=(a, p.A.data[a]), b=(b, p.b[b]))
-            return
+    def update(self, problem: ConicProblem) -> None:
+        """Push all of ``P, q, A, b`` of ``problem`` (same sparsity pattern, e.g. another
+        vehicle on the same grid) into the solver in place."""
         old = self.problem
         same = (problem.n_zero, problem.n_nonneg, problem.n_soc) == (old.n_zero, old.n_nonneg, old.n_soc) and all(
             np.array_equal(getattr(problem, m).indptr, getattr(old, m).indptr)

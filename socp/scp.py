@@ -121,7 +121,7 @@ class ScpSolver:
         relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
         if self.screen is not None:
             self.screen.refresh()
-        self._live_solver().update(changed=self._changed)
+        self._live_solver().update_entries(self._changed)
         return time.perf_counter() - start
 
     def solve_convex(self):
