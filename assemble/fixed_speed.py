@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from model import Grid, Vehicle
-from model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
+from ..model import Grid, Vehicle
+from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
 
 from .csc import Triplets
 from .power_split import battery_rows, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from model import Grid, Vehicle
+from ..model import Grid, Vehicle
 
 from .csc import Triplets
 from .problem import KJ, KN

@@ -20,8 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from model import Grid, Vehicle
-from model.physics import drag_coefficient_n_per_m2s2, road_force_n
+from ..model import Grid, Vehicle
+from ..model.physics import drag_coefficient_n_per_m2s2, road_force_n
 
 from . import kernels
 from .csc import Triplets

@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT), str(ROOT / "bench")]
+sys.path.insert(0, str(ROOT / "bench"))  # the CVXPY peer; socp itself is the installed package
 PEER_MAX_NODES = 20000
 ROUTES = ("builtin", "braunschweig")
 DS = (10.0, 5.0, 2.0, 1.0, 0.5, 0.22)  # 0.22 m: about 100 000 nodes on the built-in line
@@ -39,7 +39,7 @@ DS = (10.0, 5.0, 2.0, 1.0, 0.5, 0.22)  # 0.22 m: about 100 000 nodes on the buil
 
 def _route(name):
     import socp
-    from model import cycles_to_route, resolve_cycle
+    from socp.model import cycles_to_route, resolve_cycle
 
     if name == "builtin":
         return socp.builtin_route()
@@ -84,9 +84,9 @@ def case_peer(route_name: str, ds: float) -> dict:
     import cvxpy as cp
 
     import peer_cvxpy
-    from model import Vehicle, make_grid
-    from socp.reference import initial_reference
-    from socp.scp import node_weights
+    from socp.model import Vehicle, make_grid
+    from socp.core.reference import initial_reference
+    from socp.core.scp import node_weights
 
     warnings.simplefilter("ignore")
     route = _route(route_name)
@@ -121,9 +121,9 @@ def case_peer(route_name: str, ds: float) -> dict:
 
 
 def _problem_size(route_name, ds):
-    from assemble import build_scp_problem
-    from model import Vehicle, make_grid
-    from socp.reference import initial_reference
+    from socp.assemble import build_scp_problem
+    from socp.model import Vehicle, make_grid
+    from socp.core.reference import initial_reference
 
     grid, veh = make_grid(_route(route_name), ds), Vehicle()
     p = build_scp_problem(grid, veh, initial_reference(grid, veh))

@@ -35,11 +35,10 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
 
-from model import Vehicle  # noqa: E402
-from socp.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS  # noqa: E402
-from socp.sweep import Task, case_key, expand_cases, route_spec, run_case, sweep  # noqa: E402
+from socp.model import Vehicle  # noqa: E402
+from socp.core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS  # noqa: E402
+from socp.apps.sweep import Task, case_key, expand_cases, route_spec, run_case, sweep  # noqa: E402
 
 GRID = {
     "battery_energy_max_kwh": [0.3, 0.4, 0.6, 0.8, 1.2, 2.4],

@@ -24,12 +24,13 @@ import time
 from pathlib import Path
 
 import socp
-from model import Vehicle, load_route
-from model.vehicle import KWH_J
-from socp.dp import solve_dp, warm_up
+from socp.model import Vehicle, load_route
+from socp.model import line_path
+from socp.model.vehicle import KWH_J
+from socp.apps.dp import solve_dp, warm_up
 
 ROOT = Path(__file__).resolve().parents[1]
-ROUTE = ROOT / "model" / "lines" / "dp_line.toml"
+ROUTE = line_path("dp_line")
 OUT = ROOT / "bench" / "results" / "dp_grid_study.txt"
 
 W_KWH = (Vehicle().battery_energy_max_j - Vehicle().battery_energy_min_j) / KWH_J

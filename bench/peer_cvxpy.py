@@ -17,7 +17,7 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from model.physics import distance_mean_speed
+from socp.model.physics import distance_mean_speed
 
 V_FLOOR = 1.0
 

@@ -28,9 +28,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .resources import bundled_cycles
 from .route import KMH, Route
 
-CYCLE_DIR = Path(__file__).parent / "cycles"
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,11 +119,6 @@ def read_cycle(path: str | Path) -> Cycle:
         return cycle_from_arrays(t, v, name=name)
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
-
-
-def bundled_cycles() -> dict[str, Path]:
-    """Name -> path of every cycle shipped with the package (provenance: cycles/PROVENANCE.md)."""
-    return {p.stem: p for p in sorted(CYCLE_DIR.glob("*.csv"))}
 
 
 def resolve_cycle(name_or_path: str | Path) -> Cycle:

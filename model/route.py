@@ -12,6 +12,7 @@ import numpy as np
 
 from ._toml import check_keys, read_toml
 from .errors import InputError
+from .resources import line_path
 
 KMH = 1 / 3.6
 
@@ -210,4 +211,4 @@ def load_route(path: str | Path) -> Route:
 
 def builtin_route() -> Route:
     """The built-in 28-stop example bus line (``model/lines/example_line.toml``)."""
-    return load_route(Path(__file__).parent / "lines" / "example_line.toml")
+    return load_route(line_path("example_line"))

@@ -1,6 +1,6 @@
 """One exception root for everything the package raises on purpose."""
 
-from model.errors import InputError
+from .model.errors import InputError
 
 
 class SocpError(Exception):

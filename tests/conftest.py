@@ -1,13 +1,19 @@
 import sys
 from pathlib import Path
 
+# The tests exercise the installed package. The checkout's socp/ folder is not that package
+# (model/ and assemble/ become socp.model and socp.assemble only when installed), and
+# ``python -m pytest`` puts the working directory first on sys.path: take it off again.
+_CHECKOUT = Path(__file__).resolve().parents[1]
+sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _CHECKOUT]
+
 import numpy as np
 import pytest
 
-from model import Vehicle, load_route, make_grid
+from socp.model import Vehicle, load_route, make_grid
 
 DATA = Path(__file__).parent / "data"
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))  # the CVXPY peer lives in bench/
+sys.path.insert(0, str(_CHECKOUT / "bench"))  # the CVXPY peer lives in bench/
 SHARED_CYCLES = Path(__file__).resolve().parents[2] / "shared" / "cycles"
 
 # One table of tolerances for the tests (relative unless the name says otherwise).

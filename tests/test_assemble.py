@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from conftest import TOL
 
-from assemble import KJ, KN, battery_force, build_scp_problem, relinearise
-from assemble.kernels import update_numba, update_numpy
-from model.physics import distance_mean_speed, segment_times_s, traction_force_n
-from socp.reference import initial_reference
+from socp.assemble import KJ, KN, battery_force, build_scp_problem, relinearise
+from socp.assemble.kernels import update_numba, update_numpy
+from socp.model.physics import distance_mean_speed, segment_times_s, traction_force_n
+from socp.core.reference import initial_reference
 
 
 def _hand_point(grid, vehicle, prob, v):

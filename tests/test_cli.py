@@ -78,7 +78,7 @@ def test_import_and_help_compile_nothing():
     code = (
         "import sys, numba\n"
         "from socp.cli import main\n"
-        "import socp, assemble.kernels as k\n"
+        "import socp, socp.assemble.kernels as k\n"
         "try:\n    main(['run', '--help'])\nexcept SystemExit:\n    pass\n"
         "from numba.core.registry import CPUDispatcher\n"
         "import gc\n"

@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 from conftest import SHARED_CYCLES
 
-from model import CycleOptions, InputError, cycle_from_arrays, cycles_to_route, read_cycle, read_stops, resolve_cycle
-from socp.backward import backward_simulate
+from socp.model import CycleOptions, InputError, cycle_from_arrays, cycles_to_route, read_cycle, read_stops, resolve_cycle
+from socp.apps.backward import backward_simulate
 from socp.cli import main
 from socp.errors import ScheduleError
-from socp.filtering import filter_cycles
+from socp.apps.filtering import filter_cycles
 
 # Measured with the default bus: cbd (SAE J1376 trapezoids) is followable as it is; the
 # other bus cycles accelerate beyond the EM torque of a 15 t bus somewhere.
@@ -74,7 +74,7 @@ def _runs(seed=3, n=4):
 
 
 def _stops():
-    from model.cycle import detect_stops
+    from socp.model.cycle import detect_stops
 
     base = detect_stops(resolve_cycle("bus_nuremberg_r36"), CycleOptions())
     return base.position_m, base.departure_s - base.arrival_s
@@ -137,7 +137,7 @@ def test_filtered_cycle_round_trip(tmp_path, capsys):
     # the same stops, arrivals within one sample (1 s) of the filtered timetable
     assert stops.arrival_s.size == len(s["stop_arrival_times_s"])
     assert np.max(np.abs(stops.arrival_s - np.array(s["filtered_stop_arrival_times_s"]))) <= 1.0
-    assert backward_simulate(back, __import__("model").Vehicle()).followable
+    assert backward_simulate(back, __import__("socp").Vehicle()).followable
 
 
 @pytest.mark.parametrize(

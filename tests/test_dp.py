@@ -18,13 +18,13 @@ import pytest
 from conftest import DATA
 
 import socp
-from assemble.fixed_speed import em_force_bounds_n
-from model import Vehicle, load_route, make_grid
-from model.physics import distance_mean_speed, road_force_n, segment_times_s, traction_force_n
-from socp import cli_dp
-from socp import dp_kernels as K
-from socp.dp import _params, charge_penalty, solve_dp, stretch_to_budgets
-from socp.verify import verify
+from socp.assemble.fixed_speed import em_force_bounds_n
+from socp.model import Vehicle, load_route, make_grid
+from socp.model.physics import distance_mean_speed, road_force_n, segment_times_s, traction_force_n
+from socp.cli import dp as cli_dp
+from socp.apps import dp_kernels as K
+from socp.apps.dp import _params, charge_penalty, solve_dp, stretch_to_budgets
+from socp.core.verify import verify
 
 DS = 20.0
 RANGE_J = 0.9e6  # +-0.25 kWh: above the profile's swing (~0.17 kWh), below half the window

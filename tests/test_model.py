@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from model import InputError, Vehicle, builtin_route, load_route, load_vehicle, make_grid, route_from_mapping
+from socp.model import InputError, Vehicle, builtin_route, load_route, load_vehicle, make_grid, route_from_mapping
 
 
 def _mapping(**over):

@@ -9,12 +9,12 @@ from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import socp
-from model import InputError, Route, Vehicle, load_route, make_grid, route_from_mapping
-from socp.conic import ConicSolver
+from socp.model import InputError, Route, Vehicle, load_route, make_grid, route_from_mapping
+from socp.core.conic import ConicSolver
 from socp.errors import InfeasibleError, ScheduleError, SocpError, SolverError
-from socp.reference import initial_reference, minimum_time_profile
-from socp.scp import ScpSolver
-from socp.verify import REL_TOL
+from socp.core.reference import initial_reference, minimum_time_profile
+from socp.core.scp import ScpSolver
+from socp.core.verify import REL_TOL
 
 KMH = 1 / 3.6
 
@@ -199,7 +199,7 @@ def test_solver_fault_is_retried_once_then_reported():
 
 
 def test_results_are_written_atomically(tmp_path, monkeypatch):
-    from socp import report
+    from socp.io import report
 
     target = tmp_path / "summary.json"
     target.write_text("old\n")
@@ -231,7 +231,7 @@ def test_results_are_written_atomically(tmp_path, monkeypatch):
     ("decel_max_mps2 = nan\n", "decel_max_mps2 must be finite"),
 ])
 def test_bad_vehicle_files(tmp_path, text, message):
-    from model import load_vehicle
+    from socp.model import load_vehicle
 
     f = tmp_path / "v.toml"
     f.write_text(text)
@@ -242,7 +242,7 @@ def test_bad_vehicle_files(tmp_path, text, message):
 def test_settings_are_checked():
     route = load_route(DATA / "short_line.toml")
     with pytest.raises(ValueError, match="unknown Clarabel setting"):
-        ConicSolver(socp.scp.build_scp_problem(make_grid(route, 10.0), Vehicle(),
+        ConicSolver(socp.assemble.build_scp_problem(make_grid(route, 10.0), Vehicle(),
                                                 initial_reference(make_grid(route, 10.0), Vehicle())), bogus=1)
 
 

@@ -5,11 +5,11 @@ import pytest
 from conftest import TOL, rel
 
 import socp
-from assemble import build_scp_problem, relinearise, row_subset
-from model import Vehicle, make_grid
-from socp.reference import initial_reference
-from socp.scp import ScpSolver
-from socp.screening import RowScreen
+from socp.assemble import build_scp_problem, relinearise, row_subset
+from socp.model import Vehicle, make_grid
+from socp.core.reference import initial_reference
+from socp.core.scp import ScpSolver
+from socp.core.screening import RowScreen
 
 
 def test_row_subset_is_the_rows_kept_and_follows_relinearisation(short_grid):
@@ -71,7 +71,7 @@ def test_violated_rows_are_put_back(short_route):
 def test_coarse_forces_screen_the_first_fine_solve(short_route):
     """Continuation hands the coarse level's forces down: the fine grid's first solve is
     already reduced, and the optimum is that of the unscreened fine problem."""
-    from socp.api import _forces_on, _interpolate
+    from socp.core.api import _forces_on, _interpolate
 
     coarse = ScpSolver(make_grid(short_route, 8.0), Vehicle()).run(evaluate=False)
     grid = make_grid(short_route, 2.0)
@@ -89,7 +89,7 @@ def test_coarse_forces_screen_the_first_fine_solve(short_route):
 def test_partial_update_of_screened_solver_equals_fresh_solver(short_grid):
     """Only the re-linearised entries are pushed into the screened Clarabel solver (a partial
     update); solving then equals a fresh solver on the same rows of a fresh assembly."""
-    from socp.conic import ConicSolver
+    from socp.core.conic import ConicSolver
 
     veh = Vehicle(egu_power_max_w=70e3)  # so that tangent rows bind and a stale one would show
     solver = ScpSolver(short_grid, veh)

@@ -7,12 +7,12 @@ import pytest
 from conftest import TOL, rel
 
 import socp
-from assemble import build_scp_problem
-from model import Vehicle, make_grid, route_from_mapping
-from socp.conic import ConicSolver
+from socp.assemble import build_scp_problem
+from socp.model import Vehicle, make_grid, route_from_mapping
+from socp.core.conic import ConicSolver
 from socp.errors import ScheduleError
-from socp.reference import initial_reference, minimum_time_profile
-from socp.scp import ScpSolver
+from socp.core.reference import initial_reference, minimum_time_profile
+from socp.core.scp import ScpSolver
 
 pytest.importorskip("cvxpy")
 cvxpy_model = pytest.importorskip("peer_cvxpy")
@@ -93,7 +93,7 @@ def test_grade_too_steep_is_reported():
 
 def test_verification_rejects_a_violated_profile(short_grid, vehicle, short_route):
     """The check can fail: a profile above the speed limit and an EGU power beyond its rating."""
-    from socp.verify import verify
+    from socp.core.verify import verify
 
     result = socp.solve(short_route, vehicle, ds=10.0)
     ev = result.optimum
@@ -152,7 +152,7 @@ def test_continuation_same_optimum_and_falls_back(short_route, monkeypatch):
     coarse grid cannot meet a budget the fine grid meets (the coarse level, only a
     reference, gets that budget relaxed); if a coarse level fails all the same, the fine
     grid is solved directly."""
-    import socp.api as api
+    import socp.core.api as api
 
     fine = 2.0
     direct = socp.solve(short_route, ds=fine, continuation=False)
@@ -189,7 +189,7 @@ def test_continuation_same_optimum_and_falls_back(short_route, monkeypatch):
 def test_reference_evaluated_on_first_use_and_release(short_grid):
     """The reference column is driven only when read (a sizing loop does not pay for it) and
     equals an eager exact re-drive; a released solver refuses to run again."""
-    from socp.evaluate import evaluate_profile
+    from socp.core.evaluate import evaluate_profile
 
     solver = ScpSolver(short_grid, Vehicle())
     res = solver.run(release=True)

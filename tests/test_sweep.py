@@ -14,12 +14,12 @@ import numpy as np
 import pytest
 from conftest import DATA, rel
 
-from model import InputError, cycle_from_arrays, load_route, vehicle_from_mapping
-from socp.api import solve
-from socp.cli_sweep import main
+from socp.model import InputError, cycle_from_arrays, load_route, vehicle_from_mapping
+from socp.core.api import solve
+from socp.cli.sweep import main
 from socp.errors import SocpError
-from socp.filtering import filter_cycles
-from socp.sweep import Task, case_key, run_case, sweep
+from socp.apps.filtering import filter_cycles
+from socp.apps.sweep import Task, case_key, run_case, sweep
 
 REPO = Path(__file__).resolve().parents[1]
 SHORT = DATA / "short_line.toml"
@@ -118,7 +118,7 @@ def test_cycle_route_uses_cycle_mean_speed_like_filter_cycles(tmp_path):
 
 
 def test_route_names_and_paths_resolve():
-    from socp.sweep import route_spec
+    from socp.apps.sweep import route_spec
 
     line = route_spec("example_line")
     assert line.kind == "route" and Path(line.source).name == "example_line.toml"
@@ -227,7 +227,7 @@ def test_task_that_raises_is_retried_once_in_process(tmp_path):
 
 
 def test_one_writer_per_output_folder(tmp_path):
-    from socp.sweep import ResultStore
+    from socp.apps.sweep import ResultStore
 
     store = ResultStore(tmp_path, ["mass_kg"], {"format": 1})
     try:
@@ -238,10 +238,9 @@ def test_one_writer_per_output_folder(tmp_path):
     ResultStore(tmp_path, ["mass_kg"], {"format": 1}).close()  # free again once closed
 
 
-def test_import_is_light():
-    code = "import sys, socp.sweep; print(sorted(m for m in ('dask', 'distributed', 'pandas') if m in sys.modules))"
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
-                         env={**os.environ, "PYTHONPATH": str(REPO)})
+def test_import_is_light(tmp_path):
+    code = "import sys, socp.apps.sweep; print(sorted(m for m in ('dask', 'distributed', 'pandas') if m in sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
 
@@ -345,9 +344,8 @@ def test_resume_after_kill(tmp_path):
     out = tmp_path / "out"
     csv_path = out / "results.csv"
     total = len(masses) * len(egus)
-    cmd = [sys.executable, "-m", "socp.cli_sweep", "sweep", str(toml), "--out", str(out), "--workers", "1", "--quiet"]
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True, stdout=subprocess.PIPE,
+    cmd = [sys.executable, "-m", "socp", "sweep", str(toml), "--out", str(out), "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, start_new_session=True, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE)
     try:
         deadline = time.monotonic() + 120
@@ -372,7 +370,7 @@ def test_resume_after_kill(tmp_path):
     done_first = [r["case_id"] for r in _csv_rows(csv_path)]
     assert 3 <= len(done_first) < total
 
-    again = subprocess.run(cmd, cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0, again.stderr
     final = csv_path.read_text()
     rows = _csv_rows(csv_path)

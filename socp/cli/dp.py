@@ -15,11 +15,10 @@ import json
 import sys
 from pathlib import Path
 
-DP_LINE = Path(__file__).resolve().parents[1] / "model" / "lines" / "dp_line.toml"
 
 
 def add_parser(subparsers):
-    from .dp import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
+    from ..apps.dp import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
 
     p = subparsers.add_parser(
         "validate-dp", help="compare the SCP optimum with a dynamic-programming solution of the original problem",
@@ -40,7 +39,7 @@ def compare(route, vehicle, ds: float, n_speed: int, n_battery: int) -> dict:
     """Both solves and the comparison, as a JSON-ready dict."""
     import socp
 
-    from .dp import solve_dp, warm_up
+    from ..apps.dp import solve_dp, warm_up
 
     # both solvers are timed warm: numba compilation (or its cache load) is not run time
     warm_up()
@@ -92,13 +91,13 @@ def text(out: dict) -> str:
 
 
 def run(args) -> int:
-    from model import InputError, Vehicle, load_route, load_vehicle
+    from ..model import InputError, Vehicle, line_path, load_route, load_vehicle
 
     if args.n_speed < 3:
         raise InputError(f"--n-speed must be >= 3, got {args.n_speed}")
     if args.n_battery < 3 or args.n_battery % 2 == 0:
         raise InputError(f"--n-battery must be odd and >= 3 (0 must be a grid point), got {args.n_battery}")
-    route = load_route(args.route) if args.route else load_route(DP_LINE)
+    route = load_route(args.route) if args.route else load_route(line_path("dp_line"))
     vehicle = load_vehicle(args.vehicle) if getattr(args, "vehicle", None) else Vehicle()
     if route.n_intervals > 3:
         print(f"socp: validate-dp: {route.n_intervals} intervals; the DP is meant for 1-3 and may take long",

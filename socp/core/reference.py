@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from assemble.kernels import max_acceleration_pass
-from model import Grid, Vehicle
-from model.physics import drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+from ..assemble.kernels import max_acceleration_pass
+from ..model import Grid, Vehicle
+from ..model.physics import drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
 
-from .errors import ScheduleError
+from ..errors import ScheduleError
 
 # Driving styles tried for the reference, (acceleration, deceleration) in m/s^2, gentlest
 # first; the first that still meets an interval's budget is used there. A gentle driver,

@@ -6,9 +6,9 @@ import dataclasses
 
 import numpy as np
 
-from model import Route, Vehicle, make_grid
+from ..model import Route, Vehicle, make_grid
 
-from .errors import ScheduleError, SocpError
+from ..errors import ScheduleError, SocpError
 from .result import Result
 from .reference import initial_reference, minimum_time_profile
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver

@@ -46,7 +46,7 @@ def _parser() -> argparse.ArgumentParser:
 
     sub.add_parser("cycles", help="list the bundled driving cycles")
 
-    from . import cli_dp, cli_sweep  # their options live with them
+    from . import dp as cli_dp, sweep as cli_sweep  # their options live with them
 
     cli_sweep.add_parser(sub)
     cli_dp.add_parser(sub)
@@ -54,10 +54,10 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _run(args) -> int:
-    from model import builtin_route, load_route, load_vehicle, Vehicle
+    from ..model import builtin_route, load_route, load_vehicle, Vehicle
 
-    from .api import solve
-    from .report import summary_json, summary_text, write_outputs
+    from ..core.api import solve
+    from ..io.report import summary_json, summary_text, write_outputs
 
     route = load_route(args.route) if args.route else builtin_route()
     vehicle = load_vehicle(args.vehicle) if args.vehicle else Vehicle()
@@ -75,10 +75,10 @@ def _run(args) -> int:
 
 
 def _filter(args) -> int:
-    from model import CycleOptions, Vehicle, load_vehicle, read_stops, resolve_cycle
+    from ..model import CycleOptions, Vehicle, load_vehicle, read_stops, resolve_cycle
 
-    from .filtering import filter_cycles
-    from .report import filter_text, summary_json, write_filter_outputs
+    from ..apps.filtering import filter_cycles
+    from ..io.report import filter_text, summary_json, write_filter_outputs
 
     opts = CycleOptions(
         standstill_kmh=args.standstill_kmh, min_standstill_s=args.min_standstill_s, envelope_m=args.envelope_m,
@@ -104,8 +104,8 @@ def _filter(args) -> int:
 
 
 def _cycles() -> int:
-    from model import CycleOptions, bundled_cycles, read_cycle
-    from model.cycle import detect_stops
+    from ..model import CycleOptions, bundled_cycles, read_cycle
+    from ..model.cycle import detect_stops
 
     print(f"{'name':<22}{'duration s':>11}{'distance km':>13}{'stops':>7}{'max km/h':>10}")
     for name, path in bundled_cycles().items():
@@ -118,9 +118,9 @@ def _cycles() -> int:
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    from model import InputError
+    from ..model import InputError
 
-    from .errors import SocpError
+    from ..errors import SocpError
 
     try:
         if args.command == "run":
@@ -130,11 +130,11 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "cycles":
             return _cycles()
         if args.command == "sweep":
-            from . import cli_sweep
+            from . import sweep as cli_sweep
 
             return cli_sweep.run(args)
         if args.command == "validate-dp":
-            from . import cli_dp
+            from . import dp as cli_dp
 
             return cli_dp.run(args)
     except (InputError, SocpError) as exc:

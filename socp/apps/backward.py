@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model import Cycle, Vehicle
-from model.physics import drag_coefficient_n_per_m2s2
+from ..model import Cycle, Vehicle
+from ..model.physics import drag_coefficient_n_per_m2s2
 
 # Relative slack of the limits, so that round-off in a trace written with 4 decimals does
 # not count as a miss (1e-4 of a limit is 1.8 N of force, 20 W of power).

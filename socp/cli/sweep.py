@@ -27,7 +27,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from .plot import save_figure
+from ..io.plots import save_figure
 
 SWEEP_FILE_KEYS = ("routes", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations")
 PLOT_METRIC = ("fuel_l_per_100km", "fuel (l/100 km)")
@@ -35,8 +35,8 @@ PLOT_METRIC = ("fuel_l_per_100km", "fuel (l/100 km)")
 
 def load_sweep_file(path: str | Path) -> dict:
     """Read and check a sweep TOML; returns keyword arguments for :func:`socp.sweep.sweep`."""
-    from model import InputError, vehicle_from_mapping
-    from model._toml import check_keys, read_toml
+    from ..model import InputError, vehicle_from_mapping
+    from ..model._toml import check_keys, read_toml
 
     path = Path(path)
     data = read_toml(path, "sweep")
@@ -209,10 +209,10 @@ def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
 # ---------------------------------------------------------------------------- command
 
 def run(args) -> int:
-    from model import InputError
+    from ..model import InputError
 
-    from .errors import SocpError
-    from .sweep import RESULTS_CSV, RESULTS_PARQUET, expand_cases, sweep
+    from ..errors import SocpError
+    from ..apps.sweep import RESULTS_CSV, RESULTS_PARQUET, expand_cases, sweep
 
     import signal
 

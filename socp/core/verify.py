@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model import Grid, Vehicle
-from model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
+from ..model import Grid, Vehicle
+from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
 
 # One table of tolerances, relative to the rating named with each (DESIGN.md: a result the
 # check rejects is never reported as a success). Interior-point tolerance is 1e-8 in scaled

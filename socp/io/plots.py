@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from model.vehicle import KWH_J
+from ..model.vehicle import KWH_J
 
-from .result import Result
+from ..core.result import Result
 
 
 def save_figure(fig, path, dpi: int = 110) -> None:

@@ -7,13 +7,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model import Cycle, CycleOptions, CycleRoute, Vehicle, cycle_from_arrays, cycles_to_route, make_grid
+from ..model import Cycle, CycleOptions, CycleRoute, Vehicle, cycle_from_arrays, cycles_to_route, make_grid
 
 from .backward import BackwardReport, backward_simulate
-from .errors import ScheduleError
-from .reference import check_schedule
-from .result import Result, node_times_s, schedule_dwell_s, time_cycle
-from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ..errors import ScheduleError
+from ..core.reference import check_schedule
+from ..core.result import Result, node_times_s, schedule_dwell_s, time_cycle
+from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 
 # --stretch relaxes an infeasible budget to the minimum achievable time plus this share,
 # so the relaxed interval is not driven at the traction limit all the way.

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .result import Result, time_cycle
+from ..core.result import Result, time_cycle
 
 TABLE_ROWS = [  # (label, key, format)
     ("Fuel (MJ)", "fuel_mj", "{:.2f}"),
@@ -131,7 +131,7 @@ def write_filter_outputs(fr, out_dir: Path, plot: bool = True) -> list[Path]:
     written = write_outputs(fr.result, out_dir, plot=plot, summary=fr.summary(),
                             cycle=(fr.filtered.time_s, fr.filtered.speed_mps))
     if plot:
-        from .plot import plot_filter
+        from .plots import plot_filter
 
         path = out_dir / "filter.png"
         plot_filter(fr, path)
@@ -155,7 +155,7 @@ def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dic
     write_atomic(path, summary_json(result, summary) + "\n")
     written.append(path)
     if plot:
-        from .plot import plot_result
+        from .plots import plot_result
 
         path = out_dir / "profile.png"
         plot_result(result, path)

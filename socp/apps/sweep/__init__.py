@@ -48,15 +48,15 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from model._toml import unknown_key_error
-from model import (
-    VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, cycles_to_route, load_route, load_vehicle,
+from ...model._toml import unknown_key_error
+from ...model import (
+    VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, bundled_lines, cycles_to_route, load_route, load_vehicle,
     make_grid, read_cycle, vehicle_from_mapping,
 )
 
-from .api import DEFAULT_DS_M
-from .errors import InfeasibleError, SocpError, SolverError
-from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ...core.api import DEFAULT_DS_M
+from ...errors import InfeasibleError, SocpError, SolverError
+from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 
 RESULT_COLUMNS = [
     "status", "converged", "verified", "fuel_mj", "fuel_l_per_100km", "driving_time_s", "iterations",
@@ -142,13 +142,6 @@ def expand_cases(params, where: str = "sweep") -> list[dict[str, float]]:
     else:
         raise InputError(f"{where}: parameters must be a grid (dict of lists) or a list of dicts, got {type(params).__name__}")
     return cases
-
-
-def bundled_lines() -> dict[str, Path]:
-    """Name -> path of the route files shipped with the package (``model/lines``)."""
-    import model
-
-    return {p.stem: p for p in sorted((Path(model.__file__).parent / "lines").glob("*.toml"))}
 
 
 def route_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
@@ -585,7 +578,7 @@ class ResultStore:
             self._sync()
 
     def _check_manifest(self, settings: dict) -> None:
-        from .report import write_atomic
+        from ...io.report import write_atomic
 
         path = self.dir / MANIFEST
         if path.exists():
@@ -632,7 +625,7 @@ class ResultStore:
         return header, rows, clean
 
     def _rewrite(self) -> None:
-        from .report import write_atomic
+        from ...io.report import write_atomic
         import io
 
         buf = io.StringIO()
@@ -663,7 +656,7 @@ def write_parquet(rows: list[dict], columns: list[str], path: Path) -> bool:
         import pyarrow.parquet as pq
     except ImportError:
         return False
-    from .report import atomic_path
+    from ...io.report import atomic_path
 
     table = pa.Table.from_pylist([{c: r.get(c) for c in columns} for r in rows])
     fd, tmp = atomic_path(path)
@@ -841,9 +834,3 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
 
 __all__ = ["RESULT_COLUMNS", "ResultStore", "RouteSpec", "Task", "case_key", "case_vehicle", "expand_cases",
            "route_spec", "run_case", "sweep"]
-
-
-if __name__ == "__main__":  # python -m socp.sweep ... is the CLI
-    from .cli_sweep import main
-
-    sys.exit(main())

@@ -6,9 +6,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model import Grid, Vehicle
-from model.physics import segment_times_s
-from model.vehicle import KWH_J
+from ..model import Grid, Vehicle
+from ..model.physics import segment_times_s
+from ..model.vehicle import KWH_J
 
 from .evaluate import Evaluation, evaluate_profile, figures
 

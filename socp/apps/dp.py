@@ -76,14 +76,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model import Grid, Route, Vehicle, make_grid
-from model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+from ..model import Grid, Route, Vehicle, make_grid
+from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
 
 from . import dp_kernels as K
-from .errors import InfeasibleError
-from .evaluate import Evaluation, evaluate_profile
-from .reference import check_schedule
-from .verify import Verification, verify
+from ..errors import InfeasibleError
+from ..core.evaluate import Evaluation, evaluate_profile
+from ..core.reference import check_schedule
+from ..core.verify import Verification, verify
 
 DEFAULT_N_SPEED = 81
 DEFAULT_N_BATTERY = 81
@@ -466,7 +466,7 @@ def warm_up() -> float:
     if _WARM:
         return 0.0
     start = time.perf_counter()
-    from model import route_from_mapping
+    from ..model import route_from_mapping
 
     tiny = route_from_mapping({"stops": [{"position_m": 0.0}, {"position_m": 60.0, "max_time_s": 30.0}],
                                "speed_limit": {"position_m": [0.0], "kmh": [30.0]}})

@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from assemble import KJ, KN, build_fixed_speed_problem
-from model import Grid, Vehicle
-from model.physics import drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
-from model.vehicle import KWH_J
+from ..assemble import KJ, KN, build_fixed_speed_problem
+from ..model import Grid, Vehicle
+from ..model.physics import drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
+from ..model.vehicle import KWH_J
 
 from .conic import solve_once
 from .verify import REL_TOL, Verification, verify

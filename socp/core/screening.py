@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from assemble import ConicProblem, row_subset
+from ..assemble import ConicProblem, row_subset
 
 # keep a limit row whose slack is below this fraction of max(|b|, 1) (units of the row)
 NEAR_FRACTION = 0.5

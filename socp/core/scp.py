@@ -15,11 +15,11 @@ import time
 
 import numpy as np
 
-from assemble import KN, battery_force, build_scp_problem, relinearise
-from model import Grid, Vehicle
+from ..assemble import KN, battery_force, build_scp_problem, relinearise
+from ..model import Grid, Vehicle
 
 from .conic import FAST_SETTINGS, ConicSolver
-from .errors import InfeasibleError, SolverError
+from ..errors import InfeasibleError, SolverError
 from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result

@@ -8,9 +8,9 @@ from dataclasses import dataclass
 import clarabel
 import numpy as np
 
-from assemble import ConicProblem
+from ..assemble import ConicProblem
 
-from .errors import SolverError
+from ..errors import SolverError
 
 # Settings that keep in-place data updates possible (presolve would drop rows).
 BASE_SETTINGS = {"verbose": False, "presolve_enable": False, "input_sparse_dropzeros": False}
