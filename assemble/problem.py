@@ -13,8 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-KN = 1e3  # N per kN
-KJ = 1e3  # J per kJ
+from ..model.units import KJ, KN  # noqa: F401 (the scaled units, re-exported)
+
 V_FLOOR_MPS = 1.0  # reference speeds are floored here before a tangent is taken
 
 
@@ -36,6 +36,12 @@ class UpdateSpec:
     f_coef: np.ndarray  # 2 a2' ds (P holds 2 a2' ds vbar)
     f_pos: np.ndarray  # position in P.data
 
+    def changed_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every value a re-linearisation rewrites: (positions in A.data, rows of b,
+        positions in P.data), each sorted and unique."""
+        return (np.unique(np.concatenate([self.t_pos_a, self.l_pos])), np.unique(self.t_pos_b),
+                np.unique(self.f_pos))
+
 
 @dataclass
 class ConicProblem:
@@ -46,8 +52,7 @@ class ConicProblem:
     n_zero: int
     n_nonneg: int
     n_soc: int  # number of 3-dimensional second-order cones
-    columns: dict  # name -> int64 index array into x
-    rows: dict  # name -> (first, count), for diagnosis
+    layout: object  # where each variable and row family lives (assemble.layout)
     constant_kj: float  # objective terms that do not depend on x (kJ)
     update: UpdateSpec | None = None
     screenable: np.ndarray | None = None  # bool per row: a limit row that may be left out (screening)
@@ -90,7 +95,8 @@ def row_subset(problem: ConicProblem, keep: np.ndarray) -> tuple[ConicProblem, n
     counts = np.concatenate(([0], np.cumsum(entries)))
     sub_A = sp.csc_matrix((A.data[entries], new_row[A.indices[entries]].astype(np.int64),
                            counts[A.indptr].astype(np.int64)), shape=(int(keep.sum()), A.shape[1]))
+    # the columns are unchanged; the layout's row families stay those of ``problem``
     sub = ConicProblem(P=problem.P, q=problem.q, A=sub_A, b=problem.b[keep], n_zero=nz,
-                       n_nonneg=int(keep[nz:nz + nn].sum()), n_soc=problem.n_soc, columns=problem.columns,
-                       rows={}, constant_kj=problem.constant_kj)
+                       n_nonneg=int(keep[nz:nz + nn].sum()), n_soc=problem.n_soc, layout=problem.layout,
+                       constant_kj=problem.constant_kj)
     return sub, entries

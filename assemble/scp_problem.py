@@ -22,39 +22,13 @@ import numpy as np
 
 from ..model import Grid, Vehicle
 from ..model.physics import drag_coefficient_n_per_m2s2, road_force_n
+from ..model.units import KN
 
 from . import kernels
 from .csc import Triplets
+from .layout import ScpLayout
 from .power_split import add_battery_force, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows
-from .problem import KN, V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
-
-
-# Limit rows that bind at few nodes (a fraction of a percent on the built-in line): a solver
-# may leave out those far from binding, provided it checks them on every solution
-# (socp/screening.py). The power split, dynamics, schedule and cones always stay, and so
-# does the battery window: without it (even keeping node 0's) the interior-point method
-# needs twice the iterations (measured on the built-in line at 10 m and 2 m).
-SCREENABLE_ROWS = ("em_torque", "power_limits", "deceleration", "speed_max", "speed_min")
-
-
-def _columns(grid: Grid, elastic: bool = False) -> dict:
-    n = grid.n_segments
-    free = np.flatnonzero(~grid.is_stop)
-    nf = free.size
-    node_col = np.full(grid.n_nodes, -1, dtype=np.int64)
-    node_col[free] = np.arange(nf)
-    col = {"free_nodes": free, "z_of_node": node_col, "w_of_node": np.where(node_col >= 0, node_col + nf, -1)}
-    col["z"] = np.arange(nf)
-    col["w"] = nf + np.arange(nf)
-    start = 2 * nf
-    for name in ("E", "FM", "Y", "FG", "dt"):
-        col[name] = start + np.arange(n)
-        start += n
-    if elastic:  # extra time per interval, for diagnosing an infeasible schedule
-        col["extra_s"] = start + np.arange(grid.n_intervals)
-        start += grid.n_intervals
-    col["n"] = start
-    return col
+from .problem import V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
 
 
 def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True,
@@ -63,36 +37,39 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
 
     ``elastic``: each interval may take ``extra_s >= 0`` more than its budget, at a cost that
     dominates the fuel; the solution then says how much time each interval lacks."""
-    col = _columns(grid, elastic)
+    lay = ScpLayout.of(grid.is_stop, grid.ds_m, grid.n_intervals, elastic)
     n_seg = grid.n_segments
     k = np.arange(n_seg)
-    zc, wc = col["z_of_node"], col["w_of_node"]
-    t = Triplets(col["n"])
-    rows = {}
+    zc, wc = lay.z_of_node, lay.w_of_node
+    t = Triplets(lay.n)
+    rows = lay.blocks
+
+    def block(name, first, count):
+        rows[name] = slice(first, first + count)
 
     n_zero = 0  # the battery dynamics are eliminated with F_B
 
     # -- nonnegative cone
-    rows["force_balance"] = (t.n_rows, n_seg)
+    block("force_balance", t.n_rows, n_seg)
     m_half = 0.5 * vehicle.effective_mass_kg / KN
     drag = drag_coefficient_n_per_m2s2(vehicle) / KN
     r = t.rows(-road_force_n(vehicle, grid) / KN) + k
     t.add(r, zc[k], -m_half / grid.ds_m + 0.5 * drag)
     t.add(r, zc[k + 1], m_half / grid.ds_m + 0.5 * drag)
-    t.add(r, col["FM"], -1.0)
+    t.add(r, lay.FM, -1.0)
 
-    rows["demand"] = (t.n_rows, 3 * n_seg)  # y >= eta F_M, y >= F_M / eta, F_G >= 0
-    rows["battery_window"] = (t.n_rows + 3 * n_seg, 2 * n_seg)
-    demand_rows(t, vehicle, grid, col)
+    block("demand", t.n_rows, 3 * n_seg)  # y >= eta F_M, y >= F_M / eta, F_G >= 0
+    block("battery_window", t.n_rows + 3 * n_seg, 2 * n_seg)
+    demand_rows(t, vehicle, grid, lay)
     # The EM force varies on a segment with the drag: F_M is its mean, and at end node j it
     # is F_M + D (z_j - z_other) / 2. EM limits hold for that node force at both nodes.
     seg = np.concatenate([k, k])
     node = np.concatenate([k, k + 1])
     other = np.concatenate([k + 1, k])
-    rows["em_torque"] = (t.n_rows, 2 * seg.size)
+    block("em_torque", t.n_rows, 2 * seg.size)
     for sign, limit in ((1.0, vehicle.em_force_max_n), (-1.0, -vehicle.em_force_min_n)):
         r = t.rows(np.full(seg.size, limit / KN)) + np.arange(seg.size)
-        t.add(r, col["FM"][seg], sign)
+        t.add(r, lay.FM[seg], sign)
         t.add(r, zc[node], sign * 0.5 * drag)
         t.add(r, zc[other], -sign * 0.5 * drag)
 
@@ -107,13 +84,13 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         ("FB", -1.0, -vehicle.battery_power_min_w, False),
     ]
     t_node, t_power, t_offset, t_entry, t_row = [], [], [], [], []
-    rows["power_limits"] = (t.n_rows, len(limits) * seg.size)
+    block("power_limits", t.n_rows, len(limits) * seg.size)
     for name, sign, power_w, node_force in limits:
         r = t.rows(np.zeros(seg.size)) + np.arange(seg.size)
         if name == "FB":
-            add_battery_force(t, r, seg, sign, grid, col)
+            add_battery_force(t, r, seg, sign, grid, lay)
         else:
-            t.add(r, col[name][seg], sign)
+            t.add(r, getattr(lay, name)[seg], sign)
         offset = sign * 0.5 * drag if node_force else 0.0
         t_entry.append(t.add(r, zc[node], 0.0))
         if node_force:
@@ -123,44 +100,44 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         t_offset.append(np.full(seg.size, offset))
         t_row.append(r)
 
-    rows["deceleration"] = (t.n_rows, 0)
+    block("deceleration", t.n_rows, 0)
     if np.isfinite(vehicle.decel_max_mps2):  # z_k - z_k+1 <= 2 a ds
         r = t.rows(2 * vehicle.decel_max_mps2 * grid.ds_m) + k
         t.add(r, zc[k], 1.0)
         t.add(r, zc[k + 1], -1.0)
-        rows["deceleration"] = (r[0], n_seg)
-    free = col["free_nodes"]
-    rows["speed_max"] = (t.n_rows, free.size)
+        block("deceleration", r[0], n_seg)
+    free = lay.free_nodes
+    block("speed_max", t.n_rows, free.size)
     r = t.rows(grid.v_max_mps[free] ** 2) + np.arange(free.size)
-    t.add(r, col["z"], 1.0)
+    t.add(r, lay.z, 1.0)
     vmin_nodes = free[grid.v_min_mps[free] > 0]
-    rows["speed_min"] = (t.n_rows, vmin_nodes.size)
+    block("speed_min", t.n_rows, vmin_nodes.size)
     r = t.rows(-grid.v_min_mps[vmin_nodes] ** 2) + np.arange(vmin_nodes.size)
     t.add(r, zc[vmin_nodes], -1.0)
-    rows["schedule"] = (t.n_rows, grid.n_intervals)
+    block("schedule", t.n_rows, grid.n_intervals)
     r = t.rows(grid.budget_s)
-    t.add(r + grid.interval, col["dt"], 1.0)
+    t.add(r + grid.interval, lay.dt, 1.0)
     if elastic:
         j = np.arange(grid.n_intervals)
-        t.add(r + j, col["extra_s"], -1.0)
+        t.add(r + j, lay.extra_s, -1.0)
         r = t.rows(np.zeros(grid.n_intervals))
-        t.add(r + j, col["extra_s"], -1.0)
+        t.add(r + j, lay.extra_s, -1.0)
     n_nonneg = t.n_rows - n_zero
 
     # -- second-order cones
-    rows["loss_cone"] = (t.n_rows, 3 * n_seg)
-    l_entry = loss_cone_rows(t, grid, col, np.zeros(n_seg))
-    rows["speed_cone"] = (t.n_rows, 3 * free.size)
+    block("loss_cone", t.n_rows, 3 * n_seg)
+    l_entry = loss_cone_rows(t, grid, lay, np.zeros(n_seg))
+    block("speed_cone", t.n_rows, 3 * free.size)
     r = t.rows(np.tile([1.0, -1.0, 0.0], free.size)) + 3 * np.arange(free.size)
-    t.add(r, col["z"], -1.0)
-    t.add(r + 1, col["z"], -1.0)
-    t.add(r + 2, col["w"], -2.0)
-    rows["time_cone"] = (t.n_rows, 3 * n_seg)
+    t.add(r, lay.z, -1.0)
+    t.add(r + 1, lay.z, -1.0)
+    t.add(r + 2, lay.w, -2.0)
+    block("time_cone", t.n_rows, 3 * n_seg)
     b_time = np.zeros((n_seg, 3))
     b_time[:, 2] = 2.0 * np.sqrt(2.0 * grid.ds_m)
     r = t.rows(b_time.ravel()) + 3 * k
-    t.add(r, col["dt"], -1.0)
-    t.add(r + 1, col["dt"], -1.0)
+    t.add(r, lay.dt, -1.0)
+    t.add(r + 1, lay.dt, -1.0)
     for nodes in (k, k + 1):
         t.add(r, wc[nodes], -1.0)
         t.add(r + 1, wc[nodes], 1.0)
@@ -168,12 +145,12 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
 
     A, b, position = t.build()
     a0, lin, quad = fuel_coefficients(vehicle, grid)
-    q = np.zeros(col["n"])
-    q[col["dt"]] = a0
-    q[col["FG"]] = lin
+    q = np.zeros(lay.n)
+    q[lay.dt] = a0
+    q[lay.FG] = lin
     if elastic:
-        q[col["extra_s"]] = 1e3 * max(a0, 1.0)  # a second of lateness costs more than any fuel
-    P, f_pos = diagonal_p(col["n"], col["FG"], np.zeros(n_seg))
+        q[lay.extra_s] = 1e3 * max(a0, 1.0)  # a second of lateness costs more than any fuel
+    P, f_pos = diagonal_p(lay.n, lay.FG, np.zeros(n_seg))
 
     spec = UpdateSpec(
         v_floor=V_FLOOR_MPS,
@@ -190,12 +167,9 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         f_coef=quad,
         f_pos=f_pos,
     )
-    screenable = np.zeros(A.shape[0], dtype=bool)
-    for name in SCREENABLE_ROWS:
-        first, count = rows[name]
-        screenable[first:first + count] = True
+    lay.m = A.shape[0]
     problem = ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n_soc,
-                           columns=col, rows=rows, constant_kj=0.0, update=spec, screenable=screenable)
+                           layout=lay, constant_kj=0.0, update=spec, screenable=lay.screenable())
     relinearise(problem, v_ref, use_numba=use_numba)
     return problem
 

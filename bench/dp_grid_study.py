@@ -26,7 +26,7 @@ from pathlib import Path
 import socp
 from socp.model import Vehicle, load_route
 from socp.model import line_path
-from socp.model.vehicle import KWH_J
+from socp.model.units import KWH_J
 from socp.apps.dp import solve_dp, warm_up
 
 ROOT = Path(__file__).resolve().parents[1]

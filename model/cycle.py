@@ -29,7 +29,8 @@ import numpy as np
 
 from .errors import InputError
 from .resources import bundled_cycles
-from .route import KMH, Route
+from .route import Route
+from .units import KMH
 
 
 

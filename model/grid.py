@@ -48,6 +48,10 @@ class Grid:
     def length_m(self) -> float:
         return float(self.s_m[-1])
 
+    def interval_sums(self, per_segment: np.ndarray) -> np.ndarray:
+        """Sum of a per-segment quantity (e.g. travel time) over each interval."""
+        return np.bincount(self.interval, weights=per_segment, minlength=self.n_intervals)
+
 
 def _segment_extreme(edges: np.ndarray, positions: np.ndarray, values: np.ndarray, lowest: bool) -> np.ndarray:
     """Min (or max) of a right-continuous step function over each [edges[k], edges[k+1])."""

@@ -54,3 +54,31 @@ def distance_mean_speed(v: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         out = (2.0 / 3.0) * (v0 * v0 + v0 * v1 + v1 * v1) / total
     return np.where(total > 0, out, 0.0)
+
+
+def em_node_forces_n(vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """EM wheel force at the start and end node of each segment for its mean ``f_m``.
+
+    The drag varies along a segment with z = v^2 (linear in distance), so the force at end
+    node j is F_M + D (z_j - z_other) / 2; the EM limits hold there, at each node's omega."""
+    half = 0.5 * drag_coefficient_n_per_m2s2(vehicle) * np.diff(np.asarray(v, float) ** 2)
+    return f_m - half, f_m + half
+
+
+def em_force_bounds_n(vehicle: Vehicle, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact range of the mean EM wheel force F_M on each segment for node speeds ``v``:
+    the torque and power limits at the exact omega of both end nodes, for the node forces
+    of :func:`em_node_forces_n`."""
+    v = np.asarray(v, float)
+    lo, hi = np.full(v.size - 1, -np.inf), np.full(v.size - 1, np.inf)
+    start, end = em_node_forces_n(vehicle, v, np.zeros(v.size - 1))  # node force minus mean
+    for vj, shift in ((v[:-1], start), (v[1:], end)):
+        with np.errstate(divide="ignore"):
+            hi = np.minimum(hi, np.minimum(vehicle.em_force_max_n, vehicle.em_power_max_w / vj) - shift)
+            lo = np.maximum(lo, np.maximum(vehicle.em_force_min_n, vehicle.em_power_min_w / vj) - shift)
+    return lo, hi
+
+
+def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
+    """Driving time of each interval along node speeds ``v`` (exact segment times summed)."""
+    return grid.interval_sums(segment_times_s(grid, v))

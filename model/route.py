@@ -12,9 +12,9 @@ import numpy as np
 
 from ._toml import check_keys, read_toml
 from .errors import InputError
+from .units import KMH
 from .resources import line_path
 
-KMH = 1 / 3.6
 
 
 def _array(values, name: str, where: str) -> np.ndarray:

@@ -14,8 +14,7 @@ from pathlib import Path
 
 from ._toml import read_toml, unknown_key_error
 from .errors import InputError
-
-KWH_J = 3.6e6
+from .units import KWH_J
 
 
 @dataclass(frozen=True)

@@ -18,9 +18,8 @@ import pytest
 from conftest import DATA
 
 import socp
-from socp.assemble.fixed_speed import em_force_bounds_n
 from socp.model import Vehicle, load_route, make_grid
-from socp.model.physics import distance_mean_speed, road_force_n, segment_times_s, traction_force_n
+from socp.model.physics import distance_mean_speed, em_force_bounds_n, road_force_n, segment_times_s, traction_force_n
 from socp.cli import dp as cli_dp
 from socp.apps import dp_kernels as K
 from socp.apps.dp import _params, charge_penalty, solve_dp, stretch_to_budgets
@@ -73,7 +72,7 @@ def test_dp_solution_passes_exact_verification(dp_route, dp_fine):
 def test_stretched_profile_uses_the_budgets_exactly(dp_route, dp_fine):
     grid = make_grid(dp_route, DS)
     v = stretch_to_budgets(grid, dp_fine.v_mps)
-    times = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
+    times = grid.interval_sums(segment_times_s(grid, v))
     assert times == pytest.approx(grid.budget_s, rel=1e-12)
     assert np.all(v <= dp_fine.v_mps) and np.all(v[~grid.is_stop] > 0)
     assert dp_fine.stretched_verified, dp_fine.stretched.verification.describe()

@@ -9,7 +9,9 @@ from socp.assemble import build_scp_problem, relinearise, row_subset
 from socp.model import Vehicle, make_grid
 from socp.core.reference import initial_reference
 from socp.core.scp import ScpSolver
-from socp.core.screening import RowScreen
+from socp.core.continuation import forces_on, interpolate_speed
+from socp.core.screening import ScreenedSolver
+from socp.core.start import Start
 
 
 def test_row_subset_is_the_rows_kept_and_follows_relinearisation(short_grid):
@@ -24,12 +26,15 @@ def test_row_subset_is_the_rows_kept_and_follows_relinearisation(short_grid):
     assert (sub.A != full.A[np.flatnonzero(keep)]).nnz == 0
     assert np.array_equal(sub.b, full.b[keep])
     # values rewritten in the full problem reach the reduced one by the gather
-    screen = RowScreen(full)
+    screen = ScreenedSolver(full)
     screen._use(keep)
     relinearise(full, 0.8 * v0 + 1.0)
-    screen.refresh()
-    assert (screen.problem.A != full.A[np.flatnonzero(keep)]).nnz == 0
-    assert np.array_equal(screen.problem.b, full.b[keep])
+    screen.reduced.A.data[:] = 0.0  # a stale copy must not survive the push
+    screen._changed = screen._carried(full.update.changed_entries())
+    screen._inner.problem = screen.reduced
+    screen.push()
+    assert (screen.reduced.A != full.A[np.flatnonzero(keep)]).nnz == 0
+    assert np.array_equal(screen.reduced.b, full.b[keep])
     with pytest.raises(ValueError, match="zero-cone"):
         row_subset(full, np.zeros(full.m, dtype=bool))
 
@@ -40,8 +45,9 @@ def test_screened_scp_same_optimum_with_fewer_rows(builtin_result):
     solver = ScpSolver(grid, Vehicle())
     res = solver.run()
     assert res.ok and plain.ok and res.iterations == plain.iterations
-    assert solver.screen.screened and solver.screen.problem.m < 0.7 * solver.problem.m
-    assert solver.solver.problem.m == solver.screen.problem.m  # Clarabel holds the reduced rows
+    assert solver.solver.screened and solver.solver.rows < 0.7 * solver.problem.m
+    assert solver.solver._inner.problem.m == solver.solver.rows  # Clarabel holds the reduced rows
+    assert res.history[-1].rows == solver.solver.rows
     assert rel(res.summary()["fuel_mj"], plain.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
     assert np.max(np.abs(res.speed_mps - plain.speed_mps)) < 1e-3
     # the one-call API screens too, and agrees
@@ -53,16 +59,16 @@ def test_violated_rows_are_put_back(short_route):
     the same screened solver) is put back and solved again: the answer is the fresh one."""
     grid = make_grid(short_route, 5.0)
     solver = ScpSolver(grid, Vehicle())
-    assert solver.run().ok and solver.screen.screened
+    assert solver.run().ok and solver.solver.screened
     weak = Vehicle(egu_power_max_w=70e3)
     solver.set_vehicle(weak)
     res = solver.run()
     fresh = socp.solve(short_route, weak, ds=5.0)
-    assert solver.screen.rebuilds >= 1
+    assert solver.solver.rebuilds >= 1
     assert res.ok and fresh.ok
     assert rel(res.summary()["fuel_mj"], fresh.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
     # every row of the full problem holds at the reduced problem's final solution
-    x = solver.solver._solver.solve().x
+    x = solver.solver._inner._solver.solve().x
     slack = solver.problem.b - solver.problem.A @ np.asarray(x)
     nz, nn = solver.problem.n_zero, solver.problem.n_nonneg
     assert np.min(slack[nz:nz + nn] / np.maximum(np.abs(solver.problem.b[nz:nz + nn]), 1.0)) > -1e-6
@@ -71,19 +77,17 @@ def test_violated_rows_are_put_back(short_route):
 def test_coarse_forces_screen_the_first_fine_solve(short_route):
     """Continuation hands the coarse level's forces down: the fine grid's first solve is
     already reduced, and the optimum is that of the unscreened fine problem."""
-    from socp.core.api import _forces_on, _interpolate
-
     coarse = ScpSolver(make_grid(short_route, 8.0), Vehicle()).run(evaluate=False)
     grid = make_grid(short_route, 2.0)
-    v0, forces = _interpolate(coarse, grid), _forces_on(coarse, grid)
-    solver = ScpSolver(grid, Vehicle(), v_ref=v0, force_guess_n=forces)
-    assert solver.screen.screened and solver.solver.problem.m < solver.problem.m
+    v0, forces = interpolate_speed(coarse, grid), forces_on(coarse, grid)
+    solver = ScpSolver(grid, Vehicle(), start=Start(v0, forces))
+    assert solver.solver.screened and solver.solver.rows < solver.problem.m
     res = solver.run()
     plain = ScpSolver(grid, Vehicle(), v_ref=v0, screen=False).run()
     assert res.ok and plain.ok
     assert rel(res.summary()["fuel_mj"], plain.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
     with pytest.raises(ValueError, match="one value per segment"):
-        ScpSolver(grid, Vehicle(), v_ref=v0, force_guess_n=(forces[0][:-1], forces[1], forces[2]))
+        ScpSolver(grid, Vehicle(), start=Start(v0, (forces[0][:-1], forces[1], forces[2])))
 
 
 def test_partial_update_of_screened_solver_equals_fresh_solver(short_grid):
@@ -94,13 +98,13 @@ def test_partial_update_of_screened_solver_equals_fresh_solver(short_grid):
     veh = Vehicle(egu_power_max_w=70e3)  # so that tangent rows bind and a stale one would show
     solver = ScpSolver(short_grid, veh)
     first = solver.run()
-    assert solver.screen.screened
+    assert solver.solver.screened
     v = 0.7 * first.speed_mps + 0.3 * initial_reference(short_grid, veh)
     solver.set_reference(v)
     updated, _ = solver.solve_convex()
-    sub, _ = row_subset(build_scp_problem(short_grid, veh, v), solver.screen.keep)
+    sub, _ = row_subset(build_scp_problem(short_grid, veh, v), solver.solver.keep)
     fresh = ConicSolver(sub).solve()
     assert updated.solved and fresh.solved
     assert rel(updated.objective, fresh.objective) < TOL["update_vs_fresh"]
-    z = solver.columns["z"]
+    z = solver.layout.z
     assert np.allclose(updated.x[z], fresh.x[z], rtol=1e-5, atol=1e-6)

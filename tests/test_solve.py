@@ -45,7 +45,7 @@ def test_update_then_solve_equals_fresh_solve(short_grid):
     assert updated.solved and fresh.solved
     assert rel(updated.objective, fresh.objective) < TOL["update_vs_fresh"]
     # the speed profile is the same; other variables may be degenerate (e.g. E_B offset)
-    z = solver.problem.columns["z"]
+    z = solver.layout.z
     assert np.allclose(updated.x[z], fresh.x[z], rtol=1e-5, atol=1e-6)
 
 
@@ -137,10 +137,10 @@ def test_set_vehicle_reuses_solver_and_equals_fresh_solve(short_route, short_gri
     small = Vehicle(battery_energy_max_j=0.8 * 3.6e6, egu_power_max_w=150e3, mass_kg=14000.0)
     solver = ScpSolver(short_grid, Vehicle())
     first = solver.run()
-    inner = solver.solver._solver
+    inner = solver.solver._inner._solver
     solver.set_vehicle(small)
     reused = solver.run()
-    assert solver.solver._solver is inner  # the same Clarabel object, updated in place
+    assert solver.solver._inner._solver is inner  # the same Clarabel object, updated in place
     fresh = socp.solve(short_route, small, ds=10.0)
     assert reused.ok and fresh.ok
     assert rel(reused.summary()["fuel_mj"], fresh.summary()["fuel_mj"]) < 1e-6
@@ -152,7 +152,7 @@ def test_continuation_same_optimum_and_falls_back(short_route, monkeypatch):
     coarse grid cannot meet a budget the fine grid meets (the coarse level, only a
     reference, gets that budget relaxed); if a coarse level fails all the same, the fine
     grid is solved directly."""
-    import socp.core.api as api
+    import socp.core.continuation as api
 
     fine = 2.0
     direct = socp.solve(short_route, ds=fine, continuation=False)

@@ -17,7 +17,7 @@ speed, so the two optima can be compared. Nothing is convexified or linearised:
   the rest; a larger F_M never helps since the power balance is an inequality) and its
   feasibility ``F_t <= EM upper bound``, the bounds being the torque and P/omega limits at
   both end nodes at their exact omega, on the node force ``F_M -+ D (z_k+1 - z_k) / 2``
-  (as ``assemble.fixed_speed.em_force_bounds_n`` and ``socp.verify``); the deceleration
+  (as ``model.physics.em_force_bounds_n`` and ``socp.core.verify``); the deceleration
   limit; the demand ``y = max(eta F_M, F_M / eta)``; the time ``2 ds / (v_k + v_k+1)``.
 * Controls: the next speed and F_B. The next speed is any level of the next node or one of
   the exact off-grid targets coasting (F_t = 0: the kink of the EM cost), traction limit,
@@ -31,7 +31,7 @@ speed, so the two optima can be compared. Nothing is convexified or linearised:
 * The result is produced by a forward pass from rest with Delta = 0 in which both states are
   continuous (no rounding to the grid): each step re-optimises against the interpolated
   value function from the exact current state. So the DP's profile and power split are an
-  exact, drivable solution of the original problem, checked by ``socp.verify``.
+  exact, drivable solution of the original problem, checked by ``socp.core.verify``.
 * Charge balance ``E_B(end) = E_B(0)``: by an exact penalty. The value function at the last
   node is 0 for ``Delta_N >= 0`` (a surplus can be dumped: F_B raised within its limits,
   which never costs fuel) and ``charge_penalty(vehicle) * (-Delta_N)`` for a deficit, more
@@ -55,7 +55,7 @@ speed, so the two optima can be compared. Nothing is convexified or linearised:
   that meet all budgets. On a grid the time is a step function of mu: some slack (budget
   minus time) remains; it is reported, with ``mu * slack`` as its first-order fuel cost.
 
-Two fuels are reported for the DP speed profile, both verified with ``socp.verify``: the
+Two fuels are reported for the DP speed profile, both verified with ``socp.core.verify``: the
 DP's own power split (``fuel_own_split_mj``) and the optimal exact power split re-solved
 for the same speed profile by ``socp.evaluate.evaluate_profile`` (``fuel_mj``), which is
 what the SCP result reports for its own profile (``Result.summary()["fuel_mj"]``). A third,
@@ -78,6 +78,7 @@ import numpy as np
 
 from ..model import Grid, Route, Vehicle, make_grid
 from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+from ..model.units import KWH_J
 
 from . import dp_kernels as K
 from ..errors import InfeasibleError
@@ -128,11 +129,11 @@ class DPResult:
     @property
     def verified(self) -> bool:
         """Both the own split and the re-solved split pass the exact verification."""
-        return bool(self.own_verification.ok and _ok(self.evaluation))
+        return bool(self.own_verification.ok and self.evaluation.verified)
 
     @property
     def stretched_verified(self) -> bool:
-        return _ok(self.stretched)
+        return self.stretched.verified
 
     @property
     def slack_s(self) -> np.ndarray:
@@ -161,12 +162,12 @@ class DPResult:
             "n_speed": self.n_speed,
             "n_battery": self.n_battery,
             "battery_step_kj": self.battery_step_j / 1e3,
-            "battery_range_kwh": self.battery_range_j / 3.6e6,
+            "battery_range_kwh": self.battery_range_j / KWH_J,
             "range_touched": self.range_touched,
             "max_levels_per_node": self.max_levels,
             "nodes": self.n_nodes,
             "ds_m": self.ds_m,
-            "battery_swing_kwh": self.battery_swing_j / 3.6e6,
+            "battery_swing_kwh": self.battery_swing_j / KWH_J,
             "end_gap_kj": self.end_gap_j / 1e3,
             "max_speed_kmh": float(np.max(self.v_mps)) * 3.6,
             "n_dp_solves": self.n_dp_solves,
@@ -175,17 +176,13 @@ class DPResult:
         }
 
 
-def _ok(ev: Evaluation) -> bool:
-    return bool(ev.drivable and ev.verification is not None and ev.verification.ok)
-
-
 def stretch_to_budgets(grid: Grid, v: np.ndarray) -> np.ndarray:
     """Node speeds slowed by the factor t_j / T_j on each interval j, so that every interval
     takes exactly its budget (times scale as 1/speed). Slower is always drivable here: forces
     and powers shrink, the deceleration shrinks by the square; only a minimum speed could be
     violated, and intervals with one are left alone. A post-processing of the DP profile
     that removes the slack the time multipliers leave on a grid (module docstring)."""
-    times = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
+    times = grid.interval_sums(segment_times_s(grid, v))
     factor = np.minimum(times / grid.budget_s, 1.0)
     node_interval = np.concatenate([grid.interval, [grid.n_intervals - 1]])
     out = v * factor[node_interval]
@@ -322,7 +319,7 @@ class _Dp:
                 f"(refine n_speed / n_battery, or the budget is too tight for the grid)"
             )
         dt = segment_times_s(g, v)
-        times = np.bincount(g.interval, weights=dt, minlength=g.n_intervals)
+        times = g.interval_sums(dt)
         return _Path(np.asarray(mu, float).copy(), v, f_m, f_b, f_g, delta, times, float(value[0, 0, self.b0]))
 
 

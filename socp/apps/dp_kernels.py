@@ -59,7 +59,7 @@ def segment(v0, v1, ds, froad, p):
     ft = p[M_EFF] * (z1 - z0) / (2.0 * ds) + froad + p[DRAG] * 0.5 * (z0 + z1)
     # F_M is the segment mean; the EM force at end node j is F_M + D (z_j - z_other) / 2
     # (drag varies on the segment), and torque and power limits hold there at the exact
-    # omega of the node (as assemble.fixed_speed.em_force_bounds_n and socp.verify)
+    # omega of the node (as model.physics.em_force_bounds_n and socp.core.verify)
     hd = 0.5 * p[DRAG] * (z1 - z0)
     fm_hi = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / v1) - hd)
     fm_lo = max(max(p[FM_MIN], p[PM_MIN] / v0) + hd, max(p[FM_MIN], p[PM_MIN] / v1) - hd)

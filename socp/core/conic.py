@@ -1,4 +1,8 @@
-"""Clarabel's low-level API: one persistent solver per problem structure, updated in place."""
+"""Clarabel's low-level API: one persistent solver per problem structure, updated in place.
+
+``ConicSolver`` and the screened solver of ``screening.py`` have one face, so the SCP loop
+talks to either the same way: ``push()`` the re-linearised entries, ``solve()``,
+``set_settings()``, ``replace()`` the problem (same pattern), ``settle()`` at a solution."""
 
 from __future__ import annotations
 
@@ -18,14 +22,17 @@ BASE_SETTINGS = {"verbose": False, "presolve_enable": False, "input_sparse_dropz
 # never sit at their apex (stops are eliminated). Equilibration off: the assembly already
 # scales the problem (kN, kJ, m/s); Clarabel's equilibration then costs interior-point
 # iterations, more so on fine grids (measured at ds = 1 m on the built-in line: 77 -> 37
-# iterations, 15.1 s -> 7.2 s per solve). A failure is retried with SAFE_SETTINGS.
+# iterations, 15.1 s -> 7.2 s per solve). A failure is retried with Clarabel's defaults.
 FAST_SETTINGS = {"iterative_refinement_enable": False, "equilibrate_enable": False}
 # Settings Clarabel only takes when a solver is built (an update must not change them).
 IMMUTABLE_SETTINGS = ("equilibrate_enable", "presolve_enable", "direct_solve_method", "max_threads")
-# Retry of a failed solve: Clarabel's own defaults (iterative refinement on, 1e-8), except
-# the settings fixed when the solver was built.
-SAFE_SETTINGS: dict = {}
-RETRY_STATUSES = ("NumericalError", "MaxIterations", "InsufficientProgress", "AlmostSolved", "MaxTime")
+# Clarabel's statuses, mapped once (a failed solve is retried once, with Clarabel's own
+# defaults: iterative refinement and equilibration on, 1e-8).
+Status = clarabel.SolverStatus
+SOLVED = frozenset({Status.Solved, Status.AlmostSolved})
+INFEASIBLE = frozenset({Status.PrimalInfeasible, Status.AlmostPrimalInfeasible})
+RETRY = frozenset({Status.NumericalError, Status.MaxIterations, Status.InsufficientProgress,
+                   Status.AlmostSolved, Status.MaxTime})
 
 
 def make_settings(**overrides) -> clarabel.DefaultSettings:
@@ -50,7 +57,7 @@ def cones(problem: ConicProblem) -> list:
 @dataclass
 class ConicSolution:
     x: np.ndarray
-    status: str
+    status: clarabel.SolverStatus
     objective: float  # solver objective (scaled units) plus the problem's constant
     ipm_iterations: int
     solve_time_s: float  # wall time of solve()
@@ -60,14 +67,22 @@ class ConicSolution:
     def solved(self) -> bool:
         """Solved, or AlmostSolved after the retry (reduced accuracy, kept in the status):
         every result is judged by the exact verification, never by this flag alone."""
-        return self.status in ("Solved", "AlmostSolved")
+        return self.status in SOLVED
+
+    @property
+    def infeasible(self) -> bool:
+        return self.status in INFEASIBLE
+
+    @property
+    def status_name(self) -> str:
+        return str(self.status)
 
 
 class ConicSolver:
-    """Owns a ``clarabel.DefaultSolver``; ``update()`` pushes the problem's current values."""
+    """Owns a ``clarabel.DefaultSolver`` for ``problem``, whose values it pushes in place."""
 
     def __init__(self, problem: ConicProblem, **settings):
-        self.problem = problem
+        self.problem = problem  # the problem of record (all rows)
         self.user_settings = settings
         self.settings = {**FAST_SETTINGS, **settings}
         # Clarabel fixes these when the solver is built; later updates must repeat them
@@ -78,6 +93,25 @@ class ConicSolver:
             problem.P, problem.q, problem.A, problem.b, cones(problem), make_settings(**self.settings)
         )
         self.setup_time_s = time.perf_counter() - start  # Clarabel's set-up (ordering, symbolic factor)
+        self._setup_untaken = self.setup_time_s
+        self._changed = problem.update.changed_entries() if problem.update is not None else None
+
+    @property
+    def rows(self) -> int:
+        """Constraint rows Clarabel sees."""
+        return self.problem.m
+
+    def take_overhead_s(self) -> float:
+        """Time spent outside solve() on the row set since the last call (none here)."""
+        return 0.0
+
+    def take_setup_s(self) -> float:
+        """Clarabel's set-up time of the solvers built since the last call."""
+        out, self._setup_untaken = self._setup_untaken, 0.0
+        return out
+
+    def settle(self, x: np.ndarray) -> None:
+        """At an SCP solution: nothing to adapt for a plain solver."""
 
     def _apply(self, settings: dict) -> None:
         self._solver.update(settings=make_settings(**{**settings, **self._fixed}))
@@ -87,15 +121,15 @@ class ConicSolver:
         self.settings = {**settings, **self.user_settings}
         self._apply(self.settings)
 
-    def update_entries(self, changed: tuple) -> None:
-        """Push the current values of the entries ``changed = (A.data positions, rows of b,
-        P.data positions)`` of the solver's problem in place (Clarabel's partial update:
-        about 4x cheaper than all of A)."""
-        a, b, q = changed
+    def push(self, changed: tuple | None = None) -> None:
+        """Push, in place, the current values of the entries a re-linearisation rewrites
+        (or ``changed = (A.data positions, rows of b, P.data positions)``): Clarabel's
+        partial update, about 4x cheaper than all of A."""
+        a, b, q = self._changed if changed is None else changed
         p = self.problem
         self._solver.update(P=(q, p.P.data[q]), A=(a, p.A.data[a]), b=(b, p.b[b]))
 
-    def update(self, problem: ConicProblem) -> None:
+    def replace(self, problem: ConicProblem) -> None:
         """Push all of ``P, q, A, b`` of ``problem`` (same sparsity pattern, e.g. another
         vehicle on the same grid) into the solver in place."""
         old = self.problem
@@ -105,27 +139,27 @@ class ConicSolver:
         if not same:
             raise ValueError("the new problem's sparsity pattern differs; build a new solver")
         self.problem = problem
+        self._changed = problem.update.changed_entries() if problem.update is not None else None
         self._solver.update(P=problem.P.data, q=problem.q, A=problem.A.data, b=problem.b)
 
     def solve(self) -> ConicSolution:
         """Solve; a numerical failure is retried once with Clarabel's defaults, then reported."""
         start = time.perf_counter()
         sol = self._solver.solve()
-        if str(sol.status) in RETRY_STATUSES:
+        if sol.status in RETRY:
             self.retries += 1
             # a fresh solver with Clarabel's defaults (equilibration and refinement on) for
             # the retry; it stays in place for later solves, with the current settings
             current = self.settings
             p = self.problem
-            safe = {**SAFE_SETTINGS, **self.user_settings}
-            built = make_settings(**safe)
+            built = make_settings(**self.user_settings)
             self._fixed = {k: getattr(built, k) for k in IMMUTABLE_SETTINGS}
             self._solver = clarabel.DefaultSolver(p.P, p.q, p.A, p.b, cones(p), built)
             sol = self._solver.solve()
             self._apply(current)
         wall = time.perf_counter() - start
         return ConicSolution(
-            x=np.asarray(sol.x), status=str(sol.status), objective=float(sol.obj_val) + self.problem.constant_kj,
+            x=np.asarray(sol.x), status=sol.status, objective=float(sol.obj_val) + self.problem.constant_kj,
             ipm_iterations=int(sol.iterations), solve_time_s=wall,
         )
 
@@ -135,6 +169,6 @@ def solve_once(problem: ConicProblem, what: str, **settings) -> ConicSolution:
     solver = ConicSolver(problem, **settings)
     sol = solver.solve()
     sol.setup_time_s = solver.setup_time_s
-    if sol.status not in ("Solved", "AlmostSolved", "PrimalInfeasible", "AlmostPrimalInfeasible"):
-        raise SolverError(f"{what}: Clarabel stopped with status {sol.status}", sol.status)
+    if not (sol.solved or sol.infeasible):
+        raise SolverError(f"{what}: Clarabel stopped with status {sol.status_name}", sol.status_name)
     return sol

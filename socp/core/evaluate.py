@@ -12,10 +12,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..assemble import KJ, KN, build_fixed_speed_problem
+from ..assemble import build_fixed_speed_problem
 from ..model import Grid, Vehicle
 from ..model.physics import drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
-from ..model.vehicle import KWH_J
+from ..model.units import KWH_J
 
 from .conic import solve_once
 from .verify import REL_TOL, Verification, verify
@@ -38,12 +38,17 @@ class Evaluation:
     clarabel_time_s: float = 0.0  # of which Clarabel's solve()
     clarabel_setup_time_s: float = 0.0  # and Clarabel's set-up of the solver
 
+    @property
+    def verified(self) -> bool:
+        """Drivable and passed the exact re-check: the only state reported as a success."""
+        return self.drivable and self.verification is not None and self.verification.ok
+
 
 def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
     """The paper's Table IV figures and the contract's summary numbers for one profile."""
     v = ev.v_mps
     dt = segment_times_s(grid, v)
-    t_int = np.bincount(grid.interval, weights=dt, minlength=grid.n_intervals)
+    t_int = grid.interval_sums(dt)
     driving = float(dt.sum())
     dist = grid.length_m
     f_t = traction_force_n(vehicle, grid, v * v)
@@ -87,8 +92,8 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     if hard.size:
         k = hard[0]
         return f"deceleration {decel[k]:.2f} m/s^2 above the limit {vehicle.decel_max_mps2:g} m/s^2 at {s[k]:.0f} m"
-    f_t = problem.columns["f_t_n"]
-    lo, hi = problem.columns["em_bounds_n"]
+    lay = problem.layout
+    f_t, hi = lay.traction_n, lay.em_max_n
     v_fast = np.maximum(v[:-1], v[1:])
     supply = vehicle.wheel_power_max_w / np.where(v_fast > 0, v_fast, np.inf)
     # an excess within the verification tolerance is solver round-off, not a limit
@@ -122,13 +127,11 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray) -> Evaluat
             v_mps=v, drivable=False, solve_time_s=time.perf_counter() - start,
             reason="no power split keeps the battery inside its energy window with equal start and end charge",
         )
-    col = problem.columns
-    f_m, f_g, f_b = (sol.x[col[name]] * KN for name in ("FM", "FG", "FB"))
-    e0 = float(sol.x[col["E"][0]]) * KJ
-    check = verify(grid, vehicle, v, f_m, f_g, f_b, e0)
-    battery = e0 - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b)])
+    lay = problem.layout
+    f_m, f_g, f_b = lay.forces_n(sol.x)
+    check = verify(grid, vehicle, v, f_m, f_g, f_b, lay.battery_start_j(sol.x))
     return Evaluation(
         v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b,
-        f_t_n=col["f_t_n"], battery_j=battery, verification=check, solve_time_s=time.perf_counter() - start,
+        f_t_n=lay.traction_n, battery_j=lay.battery_j(sol.x), verification=check, solve_time_s=time.perf_counter() - start,
         clarabel_time_s=sol.solve_time_s, clarabel_setup_time_s=sol.setup_time_s,
     )

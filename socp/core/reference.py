@@ -24,8 +24,7 @@ REFERENCE_STYLES_MPS2 = ((0.7, 0.8), (1.0, 1.2), (np.inf, np.inf))
 def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
     """Driving time of each interval along node speeds ``v`` (inf where it cannot move)."""
     dt = segment_times_s(grid, v)
-    dt = np.where(np.isfinite(dt) & (dt >= 0), dt, np.inf)
-    return np.bincount(grid.interval, weights=dt, minlength=grid.n_intervals)
+    return grid.interval_sums(np.where(np.isfinite(dt) & (dt >= 0), dt, np.inf))
 
 
 def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float = np.inf) -> np.ndarray:
@@ -84,11 +83,14 @@ def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
     return t_min
 
 
-def initial_reference(grid: Grid, vehicle: Vehicle, bisection_steps: int = 30) -> np.ndarray:
+def initial_reference(grid: Grid, vehicle: Vehicle, min_time_s: np.ndarray | None = None,
+                      bisection_steps: int = 30) -> np.ndarray:
     """A drivable node-speed profile that meets every budget: accelerate at the traction
     limit up to a cruise cap, brake gently before stops and speed-limit drops; the cap of each interval is the
-    lowest that meets its budget (bisection, all intervals at once)."""
-    check_schedule(grid, vehicle)
+    lowest that meets its budget (bisection, all intervals at once). ``min_time_s``: the
+    result of :func:`check_schedule` when the caller has already run it."""
+    if min_time_s is None:
+        check_schedule(grid, vehicle)
     j_node = np.concatenate([grid.interval, [grid.n_intervals - 1]])
     vmax2 = grid.v_max_mps**2
     styles = [(a, min(d, vehicle.decel_max_mps2)) for a, d in REFERENCE_STYLES_MPS2]

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..model import Grid, Vehicle
 from ..model.physics import segment_times_s
-from ..model.vehicle import KWH_J
+from ..model.units import KWH_J
 
 from .evaluate import Evaluation, evaluate_profile, figures
 
@@ -66,8 +66,7 @@ class Result:
 
     @property
     def verified(self) -> bool:
-        ev = self.optimum
-        return ev.drivable and ev.verification is not None and ev.verification.ok
+        return self.optimum.verified
 
     @property
     def ok(self) -> bool:
@@ -182,7 +181,7 @@ def node_times_s(grid: Grid, v: np.ndarray, dwell_s: np.ndarray | None = None) -
 def schedule_dwell_s(grid: Grid, v: np.ndarray) -> np.ndarray:
     """Dwell at each stop plus the time the interval arriving there leaves unused of its
     budget: waiting there keeps every departure on the timetable."""
-    used = np.bincount(grid.interval, weights=segment_times_s(grid, v), minlength=grid.n_intervals)
+    used = grid.interval_sums(segment_times_s(grid, v))
     dwell = grid.dwell_s.astype(float).copy()
     dwell[1:] += np.maximum(grid.budget_s - used, 0.0)
     return dwell

@@ -6,7 +6,8 @@ iterations only values change (tangent limits, loss and fuel coefficients): a nu
 rewrites them in the CSC arrays and only those entries are pushed into the solver in place.
 The solver is rebuilt only when its row set changes: once, when row screening
 (``screening.py``) leaves out the limit rows far from binding at the first solution, and
-again only if a left-out row is ever violated (it is then put back).
+again only if a left-out row is ever violated (it is then put back). The loop talks to one
+solver object and asks the problem's layout for the speeds and forces of a solution.
 """
 
 from __future__ import annotations
@@ -15,15 +16,15 @@ import time
 
 import numpy as np
 
-from ..assemble import KN, battery_force, build_scp_problem, relinearise
-from ..model import Grid, Vehicle
-
-from .conic import FAST_SETTINGS, ConicSolver
+from ..assemble import build_scp_problem, relinearise
 from ..errors import InfeasibleError, SolverError
+from ..model import Grid, Vehicle
+from .conic import FAST_SETTINGS, ConicSolver
 from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result
-from .screening import RowScreen
+from .screening import ScreenedSolver
+from .start import Start
 from .verify import verify
 
 DEFAULT_EPS_MPS = 1e-3
@@ -31,12 +32,11 @@ DEFAULT_MAX_ITERATIONS = 20
 # Interior-point settings: early SCP iterations only steer the reference, so they stop at
 # 1e-6; once eq. (25) is within LOOSE_UNTIL * eps, the remaining solves use Clarabel's
 # default 1e-8 tolerances. Both use conic.FAST_SETTINGS (no iterative refinement, no
-# equilibration); a failed solve is retried once with Clarabel's defaults (SAFE_SETTINGS).
+# equilibration); a failed solve is retried once with Clarabel's defaults (conic.RETRY).
 # 1e-5 saved 1-2 interior-point iterations per steering solve up to 22 000 nodes, but on
 # Braunschweig at ds = 0.22 m (49 444 nodes) the tight solves after it then needed 111-119
 # iterations and the SCP settled at a fixed point 1e-4 worse: 1e-6 stays.
 LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
-FINAL_SETTINGS = FAST_SETTINGS
 LOOSE_UNTIL = 10.0
 
 
@@ -53,36 +53,34 @@ class ScpSolver:
 
     >>> solver = ScpSolver(grid, vehicle)          # assembles at the initial reference
     >>> result = solver.run()                       # SCP to eq. (25), exact verification
+
+    ``start`` (from ``continuation.py``) is a coarser grid's optimum handed down: the first
+    reference, and segment forces at which the first solve is already screened.
     """
 
     def __init__(self, grid: Grid, vehicle: Vehicle, v_ref: np.ndarray | None = None,
                  use_numba: bool = True, loose_start: bool = True, table_reference: np.ndarray | None = None,
-                 screen: bool = True, force_guess_n: tuple | None = None, **clarabel_settings):
-        start = time.perf_counter()
+                 screen: bool = True, start: Start | None = None, **clarabel_settings):
+        begin = time.perf_counter()
         self.grid, self.vehicle, self.use_numba, self.loose_start = grid, vehicle, use_numba, loose_start
-        check_schedule(grid, vehicle)
+        if start is not None:
+            v_ref = start.v_ref_mps
+        t_min = check_schedule(grid, vehicle)
         self.user_reference = v_ref is not None
-        self.v_initial = initial_reference(grid, vehicle) if v_ref is None else self._checked(v_ref)
+        self.v_initial = initial_reference(grid, vehicle, t_min) if v_ref is None else self._checked(v_ref)
         # the profile of the table's reference column (default: the initial reference)
         self.v_table = self.v_initial if table_reference is None else self._checked(table_reference)
         self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)  # the full problem
-        self.columns = self.problem.columns
+        self.layout = self.problem.layout
         self.v_ref = self.v_initial.copy()
-        # from the first solution on (from the start given forces expected near the optimum,
-        # e.g. a coarser grid's), the solver sees only the limit rows near binding
-        self.screen = RowScreen(self.problem) if screen else None
-        if self.screen is not None and force_guess_n is not None:
-            # the first solve already reduced, but not in the deceleration rows: a coarse
-            # grid's speeds say little about the braking of single fine segments
-            self.screen.screen(self._guess(force_guess_n), families=("em_torque", "power_limits", "speed_max", "speed_min"))
-        # screened at an SCP solution (kept by later runs and set_vehicle: left-out rows that
-        # bind for another vehicle are put back, the solver otherwise reused)
-        self._settled = False
-        self.solver = ConicSolver(self.problem if self.screen is None else self.screen.problem, **clarabel_settings)
-        self.setup_time_s = self.solver.setup_time_s  # Clarabel's set-up of every solver built
-        self._changed = self._changed_entries()
-        self._screen_s = 0.0  # rebuilding the solver for a new row set, not yet in the history
-        self.assembly_time_s = time.perf_counter() - start
+        # with screening, from the first solution on (from the start, given forces expected
+        # near the optimum) the solver sees only the limit rows near binding
+        if screen:
+            guess = None if start is None or start.forces_n is None else self.layout.point(self.v_ref, start.forces_n)
+            self.solver = ScreenedSolver(self.problem, guess=guess, **clarabel_settings)
+        else:
+            self.solver = ConicSolver(self.problem, **clarabel_settings)
+        self.assembly_time_s = time.perf_counter() - begin
         self._weights = node_weights(grid)
 
     def _checked(self, v_ref) -> np.ndarray:
@@ -95,103 +93,35 @@ class ScpSolver:
 
     def set_vehicle(self, vehicle: Vehicle, v_ref: np.ndarray | None = None) -> float:
         """Another vehicle on the same grid (sizing loops): values are re-assembled and
-        pushed into the existing Clarabel solver in place; its structure is reused.
-        Returns the time taken. Raises ValueError if the pattern would change (e.g. the
-        deceleration limit switched between finite and none)."""
-        start = time.perf_counter()
-        self._live_solver()
-        check_schedule(self.grid, vehicle)
+        pushed into the existing Clarabel solver in place; its structure (and the screened
+        row set) is reused. Returns the time taken. Raises ValueError if the pattern would
+        change (e.g. the deceleration limit switched between finite and none)."""
+        begin = time.perf_counter()
+        solver = self._live_solver()
+        t_min = check_schedule(self.grid, vehicle)
         self.user_reference = v_ref is not None
-        v0 = initial_reference(self.grid, vehicle) if v_ref is None else self._checked(v_ref)
+        v0 = initial_reference(self.grid, vehicle, t_min) if v_ref is None else self._checked(v_ref)
         problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
-        if self.screen is not None:  # the same rows kept (checked on every solution as always)
-            self.screen.use_full(problem)
-        self._live_solver().update(problem if self.screen is None else self.screen.problem)
-        self.problem, self.vehicle, self.v_initial, self.v_ref = problem, vehicle, v0, v0.copy()
-        self._changed = self._changed_entries()
+        solver.replace(problem)
+        self.problem, self.layout, self.vehicle, self.v_initial, self.v_ref = problem, problem.layout, vehicle, v0, v0.copy()
         self.v_table = v0
-        self.assembly_time_s = time.perf_counter() - start
+        self.assembly_time_s = time.perf_counter() - begin
         return self.assembly_time_s
 
     def set_reference(self, v_ref: np.ndarray) -> float:
         """Re-linearise at ``v_ref`` and update the solver in place; returns the time taken."""
-        start = time.perf_counter()
-        self._live_solver()
+        begin = time.perf_counter()
+        solver = self._live_solver()
         self.v_ref = self._checked(v_ref)
         relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
-        if self.screen is not None:
-            self.screen.refresh()
-        self._live_solver().update_entries(self._changed)
-        return time.perf_counter() - start
+        solver.push()
+        return time.perf_counter() - begin
 
     def solve_convex(self):
-        """One convex solve at the current reference; returns (solution, node speeds).
-
-        With screening, the solution is checked against every row of the full problem; if a
-        left-out row is violated it is put back and the reference solved again (the
-        returned solution counts the interior-point iterations and time of all solves)."""
+        """One convex solve at the current reference; returns (solution, node speeds), the
+        speeds None if it failed. With screening, the solution is one of the full problem."""
         sol = self._live_solver().solve()
-        while sol.solved and self.screen is not None:
-            start = time.perf_counter()
-            violated = self.screen.put_back(sol.x)
-            if violated:
-                self._new_solver()
-            self._screen_s += time.perf_counter() - start
-            if not violated:
-                break
-            again = self.solver.solve()  # a left-out row was violated: the same reference again
-            again.ipm_iterations += sol.ipm_iterations
-            again.solve_time_s += sol.solve_time_s
-            sol = again
-        if not sol.solved:
-            return sol, None
-        z = np.zeros(self.grid.n_nodes)
-        col = self.columns
-        z[col["free_nodes"]] = sol.x[col["z"]]
-        return sol, np.sqrt(np.maximum(z, 0.0))
-
-    def _new_solver(self) -> None:
-        """A Clarabel solver for the screen's new row set, in the current settings."""
-        user, settings, retries = self.solver.user_settings, self.solver.settings, self.solver.retries
-        self.solver = None  # free the old KKT system before the new one is built
-        self.solver = ConicSolver(self.screen.problem, **user)
-        self.setup_time_s += self.solver.setup_time_s
-        self.solver.set_settings(settings)
-        self.solver.retries = retries
-        self._changed = self._changed_entries()
-
-    def _changed_entries(self) -> tuple:
-        """Positions in the solver's problem of every value a re-linearisation rewrites."""
-        u = self.problem.update
-        a_pos, b_rows = np.concatenate([u.t_pos_a, u.l_pos]), u.t_pos_b
-        if self.screen is not None:
-            a_pos, b_rows = self.screen.carried(a_pos, b_rows)
-        return np.unique(a_pos), np.unique(b_rows), np.unique(u.f_pos)
-
-    def _guess(self, forces_n) -> np.ndarray:
-        """A point near the expected optimum for screening: speeds of the reference, the
-        given segment forces (F_M, F_G, F_B in N); the screened rows involve nothing else."""
-        x = np.zeros(self.problem.n)
-        col = self.columns
-        x[col["z"]] = self.v_ref[col["free_nodes"]] ** 2
-        f_m, f_g, f_b = (np.asarray(f, dtype=float) / KN for f in forces_n)
-        for f in (f_m, f_g, f_b):
-            if f.shape != (self.grid.n_segments,):
-                raise ValueError(f"force guess must have one value per segment ({self.grid.n_segments}), got {f.shape}")
-        x[col["FM"]], x[col["FG"]] = f_m, f_g
-        # F_B is a difference of battery energies: integrate it (the cyclic closure may miss)
-        x[col["E"]] = -np.concatenate([[0.0], np.cumsum(self.grid.ds_m * f_b)[:-1]])
-        return x
-
-    def _forces(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The SCP solution's segment forces (F_M, F_G, F_B) in N."""
-        col = self.columns
-        return x[col["FM"]] * KN, x[col["FG"]] * KN, battery_force(x, col, self.grid) * KN
-
-    def _iterate_forces(self, sol, v):
-        col = self.columns
-        f_m, f_g, f_b = self._forces(sol.x)
-        return verify(self.grid, self.vehicle, v, f_m, f_g, f_b, float(sol.x[col["E"][0]]) * 1e3), (f_m, f_g, f_b)
+        return sol, (self.layout.speeds_mps(sol.x) if sol.solved else None)
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
             evaluate: bool = True, release: bool = False) -> Result:
@@ -204,70 +134,67 @@ class ScpSolver:
             raise ValueError(f"eps must be > 0 m/s, got {eps_mps!r}")
         if int(max_iterations) < 1:
             raise ValueError(f"max_iterations must be >= 1, got {max_iterations!r}")
-        start = time.perf_counter()
+        begin = time.perf_counter()
         history: list[Iteration] = []
         converged = False
         update_s = 0.0
         sol = v = None
         notes: list[str] = []
         final = not self.loose_start  # loose interior-point tolerances until the SCP is close
-        self._live_solver().set_settings(FINAL_SETTINGS if final else LOOSE_SETTINGS)
+        solver = self._live_solver()
+        solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v)
             sol, v_new = self.solve_convex()
-            if v_new is None and it == 1 and self.user_reference and sol.status.endswith("PrimalInfeasible"):
+            if v_new is None and it == 1 and self.user_reference and sol.infeasible:
                 # the paper's warning: a poor reference can make the first problem infeasible
                 # (tangents cut speeds above sqrt(3) v_r); restart from the derived reference
                 notes.append("the first convex problem was infeasible at the given reference; "
                              "restarted from the automatic reference")
-                update_s = self.set_reference(initial_reference(self.grid, self.vehicle))
+                update_s = self.set_reference(initial_reference(self.grid, self.vehicle, check_schedule(self.grid, self.vehicle)))
                 sol, v_new = self.solve_convex()
             if v_new is None:
                 self._fail(sol, it, history)
             delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
-            history.append(Iteration(it, delta, sol.objective / 1e3, sol.status, sol.ipm_iterations,
-                                     sol.solve_time_s, update_s + self._screen_s, "final" if final else "loose",
-                                     self.solver.problem.m))
-            self._screen_s = 0.0
+            # row-set changes (screening, put-back) are counted with the solve that follows them
+            history.append(Iteration(it, delta, sol.objective / 1e3, sol.status_name, sol.ipm_iterations,
+                                     sol.solve_time_s, update_s + solver.take_overhead_s(),
+                                     "final" if final else "loose", solver.rows))
             v = v_new
-            if self.screen is not None and not self._settled and not (delta <= eps_mps and final):
-                # from the first solution on, the solver sees only the limit rows near binding
-                # there (on the built-in line and the cycles tried, none far from binding at the
-                # first solution bound later; one that does costs one more solve)
-                self._settled = True
-                start_screen = time.perf_counter()
-                if self.screen.screen(sol.x):
-                    self._new_solver()
-                self._screen_s += time.perf_counter() - start_screen  # counted with the next solve
             if delta <= eps_mps and final:
                 converged = True
                 break
+            # from the first solution on, a screening solver shows only the limit rows near
+            # binding there (on the built-in line and the cycles tried, none far from binding
+            # at the first solution bound later; one that does costs one more solve)
+            solver.settle(sol.x)
             if not final and delta <= LOOSE_UNTIL * eps_mps:
                 final = True  # the stopping rule is only ever met by a tight solve
-                self.solver.set_settings(FINAL_SETTINGS)
-        setup_s, self.setup_time_s = self.setup_time_s, 0.0  # each result reports the set-ups since the last
+                solver.set_settings(FAST_SETTINGS)
+        setup_s = solver.take_setup_s()  # each result reports the set-ups since the last
         if release:
             self.release()
         if not evaluate:
             skipped = "not evaluated (a continuation level: only its speed is used)"
-            f_m, f_g, f_b = self._forces(sol.x)  # the SCP's own
+            f_m, f_g, f_b = self.layout.forces_n(sol.x)  # the SCP's own
             optimum = Evaluation(v_mps=v, drivable=False, reason=skipped, f_m_n=f_m, f_g_n=f_g, f_b_n=f_b)
             return Result(
                 grid=self.grid, vehicle=self.vehicle, optimum=optimum,
                 reference_v_mps=self.v_table, evaluate_reference=False, converged=converged,
                 history=history, status="not verified", assembly_time_s=self.assembly_time_s,
-                solve_time_s=self.assembly_time_s + (time.perf_counter() - start), eps_mps=eps_mps,
+                solve_time_s=self.assembly_time_s + (time.perf_counter() - begin), eps_mps=eps_mps,
                 max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
             )
         optimum = evaluate_profile(self.grid, self.vehicle, v)
         if not optimum.drivable:
             # keep the SCP's own power split so the failure is visible in the verification
-            check, (f_m, f_g, f_b) = self._iterate_forces(sol, v)
+            f_m, f_g, f_b = self.layout.forces_n(sol.x)
+            check = verify(self.grid, self.vehicle, v, f_m, f_g, f_b, self.layout.battery_start_j(sol.x))
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, verification=check)
-        total = self.assembly_time_s + (time.perf_counter() - start)
-        status = "optimal" if converged and optimum.drivable and optimum.verification.ok else (
+        total = self.assembly_time_s + (time.perf_counter() - begin)
+        status = "optimal" if converged and optimum.verified else (
             "not converged" if not converged else "not verified")
         return Result(
             grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference_v_mps=self.v_table, converged=converged,
@@ -278,9 +205,9 @@ class ScpSolver:
     def release(self) -> None:
         """Free the Clarabel solver (its KKT system and factors dominate the memory) and
         the assembled problems."""
-        self.solver = self.screen = self.problem = None
+        self.solver = self.problem = None
 
-    def _live_solver(self) -> ConicSolver:
+    def _live_solver(self) -> ConicSolver | ScreenedSolver:
         if self.solver is None:
             raise RuntimeError("this ScpSolver was released (run(release=True)); build a new one")
         return self.solver
@@ -291,7 +218,7 @@ class ScpSolver:
         sol = ConicSolver(elastic, **FAST_SETTINGS).solve()
         if not sol.solved:
             return "; it stays infeasible with unlimited time, so a limit other than the schedule decides"
-        extra = sol.x[elastic.columns["extra_s"]]
+        extra = elastic.layout.extra_time_s(sol.x)
         short = np.flatnonzero(extra > 1e-3 * np.maximum(self.grid.budget_s, 1.0))
         if not short.size:
             return ""
@@ -303,9 +230,9 @@ class ScpSolver:
                 + ", ".join(parts) + more)
 
     def _fail(self, sol, it: int, history) -> None:
-        if sol.status in ("PrimalInfeasible", "AlmostPrimalInfeasible"):
+        if sol.infeasible:
             where = "the first convex problem" if it == 1 else f"SCP iteration {it}"
             ref = evaluate_profile(self.grid, self.vehicle, self.v_ref)
             why = f"; the reference itself is not drivable: {ref.reason}" if not ref.drivable else ""
             raise InfeasibleError(f"{where} is infeasible at this reference speed{why}{self._lacking_time()}")
-        raise SolverError(f"SCP iteration {it}: Clarabel stopped with status {sol.status}", sol.status)
+        raise SolverError(f"SCP iteration {it}: Clarabel stopped with status {sol.status_name}", sol.status_name)

@@ -1,20 +1,26 @@
-"""Row screening: the solver sees only the limit rows that are near binding.
+"""Row screening: a solver that shows Clarabel only the limit rows near binding.
 
 Of the ~31 rows per segment, 16 are power, torque, speed and deceleration limits (tangent
 power limits at both end nodes, torque limits at both end nodes, ...); on the built-in
-line fewer than 1 % of them bind at the optimum. Leaving out the ones far from binding makes every interior-point iteration
-cheaper and the solver smaller. It is exact: the reduced problem is a relaxation of the
-full one, so a solution that meets every left-out row is a solution of the full problem.
-Every solution is therefore checked against all rows of the full problem (kept assembled
-and re-linearised with it); a violated row is put back, with the rows near binding, and
-the same reference is solved again.
+line fewer than 1 % of them bind at the optimum. Leaving out the ones far from binding
+makes every interior-point iteration cheaper and the solver smaller. It is exact: the
+reduced problem is a relaxation of the full one, so a solution that meets every left-out
+row is a solution of the full problem. Every solution is therefore checked against all
+rows of the full problem (kept assembled and re-linearised with it); a violated row is put
+back, with the rows near binding, and the same reference is solved again.
+
+``ScreenedSolver`` has the face of ``conic.ConicSolver``: the SCP loop does not know
+whether rows are left out.
 """
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from ..assemble import ConicProblem, row_subset
+from .conic import ConicSolution, ConicSolver
 
 # keep a limit row whose slack is below this fraction of max(|b|, 1) (units of the row)
 NEAR_FRACTION = 0.5
@@ -27,60 +33,119 @@ WORTH_IT = 0.85
 RESCREEN_GAIN = 0.9
 
 
-class RowScreen:
-    """The rows of ``full`` handed to the solver; ``full`` stays the problem of record."""
+class ScreenedSolver:
+    """A Clarabel solver for a subset of the rows of ``problem`` (the problem of record,
+    which the caller keeps re-linearising in place). With ``guess``, a point expected near
+    the optimum (e.g. a coarser grid's speeds and forces), the first solve is already
+    screened there, but not in the deceleration rows: a coarse grid says little about the
+    braking of single fine segments."""
 
-    def __init__(self, full: ConicProblem):
-        if full.screenable is None:
+    def __init__(self, problem: ConicProblem, guess: np.ndarray | None = None, **settings):
+        if problem.screenable is None:
             raise ValueError("this problem marks no rows that may be screened")
-        self.full = full
+        self.problem = problem
         self.keep: np.ndarray | None = None  # None: every row
-        self.problem = full
+        self.reduced = problem
         self._entries: np.ndarray | None = None
         self.rebuilds = 0  # times the row set grew after a violation
+        self._settled = False  # screened at an SCP solution (kept by later runs and vehicles)
+        self._overhead_s = 0.0
+        if guess is not None:
+            self._screen(guess, problem.layout.screenable(deceleration=False))
+        self._inner = ConicSolver(self.reduced, **settings)
+        self._setup_s = self._inner.take_setup_s()
+        self._changed = self._carried(problem.update.changed_entries())  # in the reduced problem
+
+    # -- the solver face
+    @property
+    def rows(self) -> int:
+        return self.reduced.m
 
     @property
     def screened(self) -> bool:
         return self.keep is not None
 
-    def refresh(self) -> None:
-        """Carry values rewritten in ``full`` (re-linearisation) into the reduced problem."""
+    @property
+    def retries(self) -> int:
+        return self._inner.retries
+
+    def set_settings(self, settings: dict) -> None:
+        self._inner.set_settings(settings)
+
+    def take_setup_s(self) -> float:
+        out, self._setup_s = self._setup_s, 0.0
+        return out
+
+    def take_overhead_s(self) -> float:
+        """Time spent changing the row set (new solvers) since the last call."""
+        out, self._overhead_s = self._overhead_s, 0.0
+        return out
+
+    def push(self) -> None:
+        """Carry the values re-linearised in the full problem into the reduced one, and
+        push those that Clarabel sees."""
         if self.keep is not None:
-            self.problem.A.data[:] = self.full.A.data[self._entries]
-            self.problem.b[:] = self.full.b[self.keep]
+            self.reduced.A.data[:] = self.problem.A.data[self._entries]
+            self.reduced.b[:] = self.problem.b[self.keep]
+        self._inner.push(self._changed)
 
-    def carried(self, a_pos: np.ndarray, b_rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Where entries ``a_pos`` of ``full.A.data`` and rows ``b_rows`` of ``full.b`` are in
-        the reduced problem (those left out are dropped)."""
+    def replace(self, problem: ConicProblem) -> None:
+        """Another full problem with the same pattern (another vehicle): the same rows kept
+        (left-out rows that bind for it are put back by the next solve's check)."""
+        self.problem = problem
         if self.keep is None:
-            return a_pos, b_rows
-        a_pos, b_rows = a_pos[self._entries[a_pos]], b_rows[self.keep[b_rows]]
-        return (np.cumsum(self._entries) - 1)[a_pos], (np.cumsum(self.keep) - 1)[b_rows]
-
-    def use_full(self, full: ConicProblem) -> None:
-        """Another full problem with the same pattern (another vehicle): same rows kept."""
-        self.full = full
-        if self.keep is None:
-            self.problem = full
+            self.reduced = problem
         else:
-            self.problem, self._entries = row_subset(full, self.keep)
+            self.reduced, self._entries = row_subset(problem, self.keep)
+        self._inner.replace(self.reduced)
+        self._changed = self._carried(problem.update.changed_entries())
+
+    def solve(self) -> ConicSolution:
+        """Solve the reduced problem; while its solution violates a left-out row, put the
+        row back and solve again (the returned solution counts every solve)."""
+        sol = self._inner.solve()
+        while sol.solved:
+            start = time.perf_counter()
+            violated = self._put_back(sol.x)
+            if violated:
+                self._rebuild()
+            self._overhead_s += time.perf_counter() - start
+            if not violated:
+                break
+            again = self._inner.solve()
+            again.ipm_iterations += sol.ipm_iterations
+            again.solve_time_s += sol.solve_time_s
+            sol = again
+        return sol
+
+    def settle(self, x: np.ndarray) -> None:
+        """At the first SCP solution: from now on only the limit rows near binding there."""
+        if self._settled:
+            return
+        self._settled = True
+        start = time.perf_counter()
+        if self._screen(x, self.problem.screenable):
+            self._rebuild()
+        self._overhead_s += time.perf_counter() - start
+
+    # -- row sets
+    def _carried(self, changed: tuple) -> tuple:
+        """Where entries of the full problem's A.data and rows of its b are in the reduced
+        problem (those left out are dropped)."""
+        a_pos, b_rows, p_pos = changed
+        if self.keep is None:
+            return changed
+        a_pos, b_rows = a_pos[self._entries[a_pos]], b_rows[self.keep[b_rows]]
+        return (np.cumsum(self._entries) - 1)[a_pos], (np.cumsum(self.keep) - 1)[b_rows], p_pos
 
     def _scaled_slack(self, x: np.ndarray) -> np.ndarray:
-        f = self.full
+        f = self.problem
         return (f.b - f.A @ x) / np.maximum(np.abs(f.b), 1.0)
 
-    def screen(self, x: np.ndarray, families: tuple[str, ...] | None = None) -> bool:
-        """Leave out the limit rows (of ``families``, default all) far from binding at ``x``,
-        starting afresh from the full problem. ``x`` may be a solution of the current
-        problem (a solution of the full one then: no new solve needed) or a guess (left-out
-        rows are checked on every solution anyway). False if nothing changed, or too few
-        rows would go to pay for a new solver."""
-        may_go = self.full.screenable.copy()
-        if families is not None:
-            may_go[:] = False
-            for name in families:
-                first, count = self.full.rows[name]
-                may_go[first:first + count] = True
+    def _screen(self, x: np.ndarray, may_go: np.ndarray) -> bool:
+        """Leave out the rows of ``may_go`` far from binding at ``x``, starting afresh from
+        the full problem. False if nothing changed, or too few rows would go to pay for a
+        new solver."""
         keep = ~may_go | (self._scaled_slack(x) < NEAR_FRACTION)
         if keep.sum() > WORTH_IT * keep.size:
             return False
@@ -89,7 +154,7 @@ class RowScreen:
         self._use(keep)
         return True
 
-    def put_back(self, x: np.ndarray) -> bool:
+    def _put_back(self, x: np.ndarray) -> bool:
         """Put back left-out rows that ``x`` violates, with all rows near binding at ``x``.
         True if any was violated: ``x`` does not solve the full problem, solve again."""
         if self.keep is None:
@@ -99,9 +164,20 @@ class RowScreen:
         if not violated.any():
             return False
         self.rebuilds += 1
-        self._use(self.keep | violated | (self.full.screenable & (slack < NEAR_FRACTION)))
+        self._use(self.keep | violated | (self.problem.screenable & (slack < NEAR_FRACTION)))
         return True
 
     def _use(self, keep: np.ndarray) -> None:
         self.keep = keep
-        self.problem, self._entries = row_subset(self.full, keep)
+        self.reduced, self._entries = row_subset(self.problem, keep)
+
+    def _rebuild(self) -> None:
+        """A Clarabel solver for the new row set, in the current settings."""
+        old = self._inner
+        self._inner = None  # free the old KKT system before the new one is built
+        inner = ConicSolver(self.reduced, **old.user_settings)
+        inner.set_settings(old.settings)
+        inner.retries = old.retries
+        self._changed = self._carried(self.problem.update.changed_entries())
+        self._setup_s += inner.take_setup_s()
+        self._inner = inner

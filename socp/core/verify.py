@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Grid, Vehicle
-from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
+from ..model.physics import distance_mean_speed, em_node_forces_n, segment_times_s, traction_force_n
 
 # One table of tolerances, relative to the rating named with each (DESIGN.md: a result the
 # check rejects is never reported as a success). Interior-point tolerance is 1e-8 in scaled
@@ -95,9 +95,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     f_t = traction_force_n(veh, grid, v * v)
     f_scale = veh.em_force_max_n
     add("brake force >= 0 (F_M >= F_t)", f_t - f_m, "N", f_scale, s_seg)
-    # the EM force at the end nodes: F_M + D (z_j - z_other) / 2 (drag varies on a segment)
-    half_drag = 0.5 * drag_coefficient_n_per_m2s2(veh) * (v[1:] ** 2 - v[:-1] ** 2)
-    f_m_nodes = (f_m - half_drag, f_m + half_drag)
+    f_m_nodes = em_node_forces_n(veh, v, f_m)  # the EM force at both end nodes
     ratio = veh.wheel_radius_m / veh.final_gear_ratio
     torque_hi = np.maximum(*f_m_nodes) * ratio
     torque_lo = np.minimum(*f_m_nodes) * ratio
@@ -132,7 +130,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     add("battery charge balance", np.array([abs(e_b[-1] - e_b[0])]), "J", e_scale, s_node[-1:])
 
     dt = segment_times_s(grid, v)
-    t_int = np.bincount(grid.interval, weights=dt, minlength=grid.n_intervals)
+    t_int = grid.interval_sums(dt)
     add("schedule", t_int - grid.budget_s, "s", float(np.max(grid.budget_s)), s_node[grid.stop_nodes[1:]])
 
     fuel = (veh.fuel_a0_w * dt + veh.fuel_a1 * f_g * grid.ds_m
