@@ -26,12 +26,16 @@ def read_toml(path: str | Path, what: str) -> dict:
         raise InputError(f"{path}: not valid TOML: {exc}") from None
 
 
+def did_you_mean(word: str, known, listing: str = "known keys") -> str:
+    """The hint after an unknown name: the closest known one, or the list of them all."""
+    known = sorted(known)
+    close = difflib.get_close_matches(str(word), known, n=1)
+    return f"; did you mean '{close[0]}'?" if close else f"; {listing}: {', '.join(known)}"
+
+
 def unknown_key_error(key: str, known, where: str) -> InputError:
     """The error for an unknown key, suggesting the closest known one."""
-    known = sorted(known)
-    close = difflib.get_close_matches(str(key), known, n=1)
-    hint = f"; did you mean '{close[0]}'?" if close else f"; known keys: {', '.join(known)}"
-    return InputError(f"{where}: unknown key '{key}'{hint}")
+    return InputError(f"{where}: unknown key '{key}'{did_you_mean(key, known)}")
 
 
 def check_keys(data: dict, known, where: str) -> None:
@@ -40,4 +44,4 @@ def check_keys(data: dict, known, where: str) -> None:
             raise unknown_key_error(key, known, where)
 
 
-__all__ = ["check_keys", "read_toml", "tomllib", "unknown_key_error"]
+__all__ = ["check_keys", "did_you_mean", "read_toml", "tomllib", "unknown_key_error"]

@@ -27,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ._toml import did_you_mean
 from .errors import InputError
 from .resources import bundled_cycles
 from .route import Route
@@ -129,10 +130,7 @@ def resolve_cycle(name_or_path: str | Path) -> Cycle:
         return read_cycle(bundled[str(name_or_path)])
     path = Path(name_or_path)
     if not path.exists() and path.suffix == "":
-        import difflib
-
-        close = difflib.get_close_matches(str(name_or_path), list(bundled), n=1)
-        hint = f"; did you mean '{close[0]}'?" if close else f"; bundled cycles: {', '.join(bundled)}"
+        hint = did_you_mean(str(name_or_path), bundled, "bundled cycles")
         raise InputError(f"'{name_or_path}' is neither a cycle file nor a bundled cycle{hint}")
     return read_cycle(path)
 
@@ -303,6 +301,13 @@ class CycleRoute:
 
     def reference_at(self, s_m: np.ndarray) -> np.ndarray:
         return np.interp(s_m, self.reference_s_m, self.reference_v_mps)
+
+    def reference_on(self, grid) -> np.ndarray:
+        """The runs' speed at the nodes of ``grid`` (0 at its stops): the SCP's first
+        reference when a recorded cycle is filtered."""
+        v = self.reference_at(grid.s_m)
+        v[grid.is_stop] = 0.0
+        return v
 
 
 def _aligned_distance(cycle: Cycle, stops: RunStops, target: np.ndarray) -> np.ndarray:

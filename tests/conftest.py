@@ -14,6 +14,7 @@ from socp.model import Vehicle, load_route, make_grid
 
 DATA = Path(__file__).parent / "data"
 sys.path.insert(0, str(_CHECKOUT / "bench"))  # the CVXPY peer lives in bench/
+sys.path.insert(0, str(Path(__file__).parent))  # golden.py, for tests in sub-folders
 SHARED_CYCLES = Path(__file__).resolve().parents[2] / "shared" / "cycles"
 
 # One table of tolerances for the tests (relative unless the name says otherwise).

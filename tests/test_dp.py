@@ -17,6 +17,8 @@ import numpy as np
 import pytest
 from conftest import DATA
 
+import golden
+
 import socp
 from socp.model import Vehicle, load_route, make_grid
 from socp.model.physics import distance_mean_speed, em_force_bounds_n, road_force_n, segment_times_s, traction_force_n
@@ -238,6 +240,13 @@ def scp_fuel_10(dp_route):
 @pytest.fixture(scope="module")
 def dp_default_10(dp_route):
     return solve_dp(dp_route, ds=10.0)
+
+
+def test_dp_line_golden_figures(dp_route, dp_default_10):
+    result = socp.solve(dp_route, ds=10.0)
+    got = {"scp_fuel_mj": result.summary()["fuel_mj"], "scp_iterations": result.iterations,
+           "dp_fuel_mj": dp_default_10.fuel_mj}
+    assert golden.check(got, golden.DP_LINE_10M) == []
 
 
 def test_default_grid_agrees_with_scp(scp_fuel_10, dp_default_10):

@@ -83,9 +83,7 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
     cr = cycles_to_route(cycles, stop_positions_m, stop_dwell_s, options)
     grid = make_grid(cr.route, ds)
     relaxations = _stretch(grid, vehicle) if stretch else []
-    v_ref = cr.reference_at(grid.s_m)
-    v_ref[grid.is_stop] = 0.0
-    solver = ScpSolver(grid, vehicle, v_ref=v_ref)
+    solver = ScpSolver(grid, vehicle, v_ref=cr.reference_on(grid))
     result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
     t, v = time_cycle(grid, result.speed_mps, keep_schedule=True)
     filtered = cycle_from_arrays(t, np.round(v * 3.6, 4), name="filtered")  # as written to disk
