@@ -13,7 +13,7 @@ Options: --ds (default 10), --workers (default "1,2"), --out (default bench/resu
    drift of the machine's load cancels in the mean). Wall time includes the pool start;
    the steady rate leaves out the time to the first row of each worker.
 2. Reuse: the same 48 cases in this process through the sweep's own case runner
-   (``socp.sweep.run_case``), each case solved twice back to back: once by the solver that
+   (``socp.apps.sweep.run_case``), each case solved twice back to back: once by the solver that
    ``ScpSolver.set_vehicle`` moved from the previous vehicle, once by a freshly assembled
    ``ScpSolver`` (which of the two goes first alternates). Paired per case, so both see
    the same machine load.

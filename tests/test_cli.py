@@ -87,3 +87,22 @@ def test_import_and_help_compile_nothing():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert "COMPILED []" in out.stdout, out.stdout
+
+
+def test_version(capsys):
+    import socp
+
+    with pytest.raises(SystemExit) as exc:
+        main(["--version"])
+    assert exc.value.code == 0
+    assert capsys.readouterr().out == f"socp {socp.__version__}\n"
+
+
+def test_python_m_socp(tmp_path):
+    import subprocess
+    import sys
+
+    import socp
+
+    out = subprocess.run([sys.executable, "-m", "socp", "--version"], cwd=tmp_path, capture_output=True, text=True)
+    assert out.returncode == 0 and out.stdout == f"socp {socp.__version__}\n", out.stderr

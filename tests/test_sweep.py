@@ -16,7 +16,7 @@ from conftest import DATA, rel
 
 from socp.model import InputError, cycle_from_arrays, load_route, vehicle_from_mapping
 from socp.core.api import solve
-from socp.cli.sweep import main
+from socp.cli import main
 from socp.errors import SocpError
 from socp.apps.filtering import filter_cycles
 from socp.apps.sweep import Task, case_key, run_case, sweep

@@ -77,10 +77,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Grid, Route, Vehicle, make_grid
-from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n, segment_times_s
 from ..model.units import KWH_J
 
 from . import dp_kernels as K
+from ..core.api import solve
 from ..errors import InfeasibleError
 from ..core.evaluate import Evaluation, evaluate_profile
 from ..core.reference import check_schedule
@@ -277,7 +278,8 @@ class _Dp:
         self.b0 = (n_battery - 1) // 2  # index of Delta = 0
         self.penalty = charge_penalty(vehicle)
         self.ds = np.ascontiguousarray(grid.ds_m, dtype=float)
-        self.froad = np.ascontiguousarray(road_force_n(vehicle, grid), dtype=float)
+        # per segment: the mean road force and its deviations at the nodes (dp_kernels.ROAD_*)
+        self.froad = np.ascontiguousarray(np.column_stack([road_force_n(vehicle, grid), *road_deviation_n(vehicle, grid)]))
         self.value = np.empty((grid.n_nodes, self.levels.shape[1], n_battery))
         self.n_threads = max(1, int(n_threads))
         self._pool = ThreadPoolExecutor(self.n_threads) if self.n_threads > 1 else None
@@ -535,5 +537,35 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     )
 
 
-__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "charge_penalty", "solve_dp", "speed_levels",
+def compare(route: Route, vehicle: Vehicle, ds: float, n_speed: int = DEFAULT_N_SPEED,
+            n_battery: int = DEFAULT_N_BATTERY) -> dict:
+    """``route`` solved by SCP on the convexified problem and by DP on the original one, and
+    the two compared (fuels, gaps in % of the SCP fuel, run times): a JSON-ready dict, as
+    ``socp validate-dp --json`` prints it."""
+    # both solvers are timed warm: numba compilation (or its cache load) is not run time
+    warm_up()
+    solve(route, vehicle, ds=ds)
+    scp = solve(route, vehicle, ds=ds)
+    scp_summary = scp.summary()
+    dp = solve_dp(route, vehicle, ds, n_speed=n_speed, n_battery=n_battery)
+    dps = dp.summary()
+    scp_fuel = scp_summary.get("fuel_mj", float("nan"))
+    return {
+        "route": route.name,
+        "distance_m": route.length_m,
+        "intervals": int(route.n_intervals),
+        "ds_m": dp.ds_m,
+        "nodes": dp.n_nodes,
+        "scp": {"fuel_mj": scp_fuel, "status": scp.status, "verified": scp.verified, "iterations": scp.iterations,
+                "interval_times_s": scp_summary["interval_times_s"], "run_time_s": scp.solve_time_s},
+        "dp": dps,
+        "gap_percent": 100.0 * (dp.fuel_mj - scp_fuel) / scp_fuel,
+        "gap_own_split_percent": 100.0 * (dp.fuel_own_split_mj - scp_fuel) / scp_fuel,
+        "gap_stretched_percent": 100.0 * (dp.fuel_stretched_mj - scp_fuel) / scp_fuel,
+        "run_time_ratio_dp_over_scp": dp.run_time_s / scp.solve_time_s,
+        "ok": bool(scp.ok and dp.verified and dp.stretched_verified),
+    }
+
+
+__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "charge_penalty", "compare", "solve_dp", "speed_levels",
            "stretch_to_budgets", "warm_up"]

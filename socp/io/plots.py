@@ -1,46 +1,33 @@
-"""A figure like the paper's Fig. 3: speed over distance (v_max shaded, reference
-dash-dotted, optimum solid), then battery energy and the power split."""
+"""Figures: a run's profile (like the paper's Fig. 3), a filtered cycle, a sweep's fuel.
+
+Each is built on its own :class:`matplotlib.figure.Figure` and saved: pyplot is never
+imported, so the user's backend and open figures are left alone. matplotlib is imported
+only when a figure is drawn (``--no-plot`` runs never load it)."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..model.vehicle import KWH_J
 
+from ..apps.sweep.store import as_records
 from ..core.result import Result
+from .atomic import save_figure
 
-
-def save_figure(fig, path, dpi: int = 110) -> None:
-    """Write ``fig`` as PNG atomically (temporary file, then rename) and close it."""
-    import matplotlib.pyplot as plt
-
-    from .report import atomic_path
-
-    path = Path(path)
-    fd, tmp = atomic_path(path, suffix=".png")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            fig.savefig(f, format="png", dpi=dpi)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    finally:
-        plt.close(fig)
+PLOT_METRIC = ("fuel_l_per_100km", "fuel (l/100 km)")
 
 
 def plot_result(result: Result, path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """Speed over distance (v_max shaded, reference dash-dotted, optimum solid), then
+    battery energy and the power split."""
+    from matplotlib.figure import Figure
 
     s_km = result.distance_m / 1e3
     g = result.grid
-    fig, axes = plt.subplots(3, 1, figsize=(12, 8.5), sharex=True, gridspec_kw={"height_ratios": [2.2, 1, 1.3]})
+    fig = Figure(figsize=(12, 8.5))
+    axes = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1, 1.3]})
     ax = axes[0]
     vmax = np.where(g.is_stop, np.nan, g.v_max_mps * 3.6)
     ax.fill_between(s_km, 0, vmax, step=None, color="0.88", label="speed limit $v_{max}$")
@@ -80,13 +67,11 @@ def plot_result(result: Result, path: Path) -> None:
 
 def plot_filter(fr, path: Path) -> None:
     """Original vs filtered speed over time and over distance, with the stops."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     cr, res = fr.cycle_route, fr.result
-    fig, (ax_t, ax_s) = plt.subplots(2, 1, figsize=(12, 7.5))
+    fig = Figure(figsize=(12, 7.5))
+    ax_t, ax_s = fig.subplots(2, 1)
     for i, c in enumerate(cr.cycles):
         label = "original" if len(cr.cycles) == 1 else ("runs" if i == 0 else None)
         ax_t.plot(c.time_s - c.time_s[0], c.speed_mps * 3.6, color="tab:gray", lw=0.9, alpha=0.8 if len(cr.cycles) == 1 else 0.4, label=label)
@@ -115,3 +100,100 @@ def plot_filter(fr, path: Path) -> None:
         a.set_ylim(bottom=0)
     fig.tight_layout()
     save_figure(fig, path)
+
+
+def _swept_parameters(rows: list[dict], keys: list[str]) -> list[str]:
+    return [k for k in keys if len({r.get(k) for r in rows}) > 1]
+
+
+def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
+    """``fuel.png``: fuel against each swept parameter, one line per route (mean over the
+    other parameters, band from their minimum to maximum); ``fuel_heatmap.png`` for two
+    swept parameters. Only optimal, verified cases are plotted; the others are counted."""
+    import matplotlib
+    from matplotlib.figure import Figure
+
+    rows = as_records(table)
+    metric, label = PLOT_METRIC
+    swept = _swept_parameters(rows, param_keys)
+    routes = list(dict.fromkeys(r["route"] for r in rows))
+    ok = [r for r in rows if r.get("status") == "optimal" and r.get(metric) is not None]
+    ok_ids = {id(r) for r in ok}
+    failed = len(rows) - len(ok)
+    written: list[Path] = []
+    if not swept:
+        return written
+    out_dir = Path(out_dir)
+
+    n = len(swept)
+    ncols = min(n, 3)
+    nrows = -(-n // ncols)
+    fig = Figure(figsize=(5.2 * ncols, 3.9 * nrows))
+    axes = fig.subplots(nrows, ncols, squeeze=False)
+    for ax, key in zip(axes.flat, swept):
+        xs = sorted({r[key] for r in rows})
+        others = len(swept) > 1
+        for i, route in enumerate(routes):
+            color = f"C{i % 10}"
+            y = []
+            for x in xs:
+                vals = [r[metric] for r in ok if r["route"] == route and r[key] == x]
+                y.append((np.mean(vals), min(vals), max(vals)) if vals else (np.nan,) * 3)
+            y = np.array(y)
+            ax.plot(xs, y[:, 0], "o-", color=color, label=route)
+            if others:
+                ax.fill_between(xs, y[:, 1], y[:, 2], color=color, alpha=0.15, lw=0)
+        ax.set_xlabel(key)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.set_title(f"fuel against {key}" + (" (mean; band: min-max over the others)" if others else ""),
+                     fontsize=9)
+    for ax in list(axes.flat)[n:]:
+        ax.set_visible(False)
+    axes.flat[0].legend(fontsize=8)
+    fig.suptitle(f"Sweep: {len(rows)} cases, {len(ok)} optimal" + (f", {failed} not optimal (not plotted)" if failed else ""),
+                 fontsize=10)
+    fig.tight_layout()
+    path = out_dir / "fuel.png"
+    save_figure(fig, path)
+    written.append(path)
+
+    if n == 2:
+        kx, ky = swept
+        xs, ys = sorted({r[kx] for r in rows}), sorted({r[ky] for r in rows})
+        fig = Figure(figsize=(5.6 * len(routes), 4.4))
+        axes = fig.subplots(1, len(routes), squeeze=False)
+        for ax, route in zip(axes.flat, routes):
+            z = np.full((len(ys), len(xs)), np.nan)
+            status = {}
+            for r in rows:
+                if r["route"] != route:
+                    continue
+                j, i = ys.index(r[ky]), xs.index(r[kx])
+                if id(r) in ok_ids:
+                    z[j, i] = r[metric]
+                else:
+                    status[(j, i)] = r.get("status") or "failed"
+            cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.85")
+            im = ax.imshow(np.ma.masked_invalid(z), origin="lower", cmap=cmap, aspect="auto")
+            for j in range(len(ys)):
+                for i in range(len(xs)):
+                    if np.isfinite(z[j, i]):
+                        text, color = f"{z[j, i]:.2f}", "k" if im.norm(z[j, i]) > 0.6 else "w"
+                    else:
+                        text, color = status.get((j, i), "-"), "0.2"
+                    ax.text(i, j, text, ha="center", va="center", fontsize=7, color=color)
+            ax.set_xticks(range(len(xs)), [f"{x:g}" for x in xs])
+            ax.set_yticks(range(len(ys)), [f"{y:g}" for y in ys])
+            ax.set_xlabel(kx)
+            ax.set_ylabel(ky)
+            ax.set_title(route, fontsize=10)
+            fig.colorbar(im, ax=ax, label=label)
+        fig.tight_layout()
+        path = out_dir / "fuel_heatmap.png"
+        save_figure(fig, path)
+        written.append(path)
+    return written
+
+
+__all__ = ["plot_filter", "plot_result", "plot_sweep"]

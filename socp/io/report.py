@@ -1,17 +1,20 @@
-"""Human-readable summary (the paper's Table IV) and the files a run writes, atomically."""
+"""Text tables (the paper's Table IV, the filter's backward simulation, the DP comparison),
+CSV text and the summary JSON. Writing files is :mod:`socp.io.outputs`' job."""
 
 from __future__ import annotations
 
 import csv
 import io
 import json
-import os
-import tempfile
-from pathlib import Path
 
 import numpy as np
 
-from ..core.result import Result, time_cycle
+from ..core.result import Result
+from . import atomic as _atomic
+
+# tests/test_reliability.py still reaches the atomic writer through this module (as
+# report.write_atomic, patching report.os); tests/test_io.py tests socp.io.atomic itself.
+os, write_atomic = _atomic.os, _atomic.write_text
 
 TABLE_ROWS = [  # (label, key, format)
     ("Fuel (MJ)", "fuel_mj", "{:.2f}"),
@@ -77,28 +80,6 @@ def summary_json(result: Result, summary: dict | None = None) -> str:
     return json.dumps(clean(summary if summary is not None else result.summary()), indent=2, default=_json_default)
 
 
-def atomic_path(path: Path, suffix: str = ".tmp"):
-    """A temporary file beside ``path`` with the usual permissions; rename it over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=suffix)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.fchmod(fd, 0o666 & ~umask)
-    return fd, tmp
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write to a temporary file beside ``path`` and rename it, so no half file is left."""
-    fd, tmp = atomic_path(path)
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def csv_text(columns: dict[str, np.ndarray], fmt: str = "{:.6g}") -> str:
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
@@ -125,39 +106,26 @@ def filter_text(fr) -> str:
     return "\n".join(lines)
 
 
-def write_filter_outputs(fr, out_dir: Path, plot: bool = True) -> list[Path]:
-    """The filtered cycle, profile, summary, and both figures."""
-    out_dir = Path(out_dir)
-    written = write_outputs(fr.result, out_dir, plot=plot, summary=fr.summary(),
-                            cycle=(fr.filtered.time_s, fr.filtered.speed_mps))
-    if plot:
-        from .plots import plot_filter
-
-        path = out_dir / "filter.png"
-        plot_filter(fr, path)
-        written.append(path)
-    return written
-
-
-def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dict | None = None,
-                  cycle: tuple[np.ndarray, np.ndarray] | None = None) -> list[Path]:
-    """Profile CSV, 1 Hz cycle CSV, summary JSON (and figure); each file written atomically."""
-    out_dir = Path(out_dir)
-    written = []
-    path = out_dir / "profile.csv"
-    write_atomic(path, csv_text(result.profile_table()))
-    written.append(path)
-    t, v = cycle if cycle is not None else time_cycle(result.grid, result.speed_mps)
-    path = out_dir / "cycle.csv"
-    write_atomic(path, csv_text({"time_s": t, "speed_kmh": v * 3.6}, fmt="{:.4f}").replace(".0000,", ","))
-    written.append(path)
-    path = out_dir / "summary.json"
-    write_atomic(path, summary_json(result, summary) + "\n")
-    written.append(path)
-    if plot:
-        from .plots import plot_result
-
-        path = out_dir / "profile.png"
-        plot_result(result, path)
-        written.append(path)
-    return written
+def dp_comparison_text(out: dict) -> str:
+    """The table of ``socp validate-dp``: ``out`` as returned by :func:`socp.apps.dp.compare`."""
+    scp, dp = out["scp"], out["dp"]
+    yes = lambda b: "yes" if b else "NO"  # noqa: E731
+    lines = [
+        f"{out['route']}: {out['distance_m']:.0f} m, {out['intervals']} interval(s), ds {out['ds_m']:.2f} m, {out['nodes']} nodes",
+        "",
+        f"{'':34s}{'fuel (MJ)':>11s}{'run time (s)':>14s}{'verified':>10s}",
+        f"{'SCP, convexified (exact re-eval.)':34s}{scp['fuel_mj']:11.4f}{scp['run_time_s']:14.2f}{yes(scp['verified']):>10s}",
+        f"{'DP, original model (exact split)':34s}{dp['fuel_mj']:11.4f}{dp['run_time_s']:14.2f}{yes(dp['verified']):>10s}",
+        f"{'DP, its own power split':34s}{dp['fuel_own_split_mj']:11.4f}{'':14s}{yes(dp['own_split_verified']):>10s}",
+        f"{'DP profile stretched to budgets':34s}{dp['fuel_stretched_mj']:11.4f}{'':14s}{yes(dp['stretched_verified']):>10s}",
+        "",
+        f"gap DP - SCP: {out['gap_percent']:+.3f} % of the SCP fuel (own split {out['gap_own_split_percent']:+.3f} %, "
+        f"stretched {out['gap_stretched_percent']:+.3f} %)",
+        f"DP grid: {dp['n_speed']} speed levels (up to {dp['max_levels_per_node']} per node), "
+        f"{dp['n_battery']} battery points ({dp['battery_step_kj']:.1f} kJ apart over +-{dp['battery_range_kwh']:.2f} kWh), "
+        f"{dp['n_dp_solves']} DP passes",
+        f"DP time slack per interval: {', '.join(f'{s:.3f}' for s in dp['slack_s'])} s "
+        f"(multipliers {', '.join(f'{m:.1f}' for m in dp['mu_kw'])} kW; first-order fuel cost {dp['slack_fuel_mj']:.4f} MJ)",
+        f"run time DP / SCP: {out['run_time_ratio_dp_over_scp']:.0f}x",
+    ]
+    return "\n".join(lines)

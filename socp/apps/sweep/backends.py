@@ -1,0 +1,214 @@
+"""Where the cases run: in this process, on a local process pool, or on a Dask cluster.
+
+Each backend takes the tasks, a ``record(row)`` callback (called in this process, once per
+task) and the ``runner`` (:func:`run_case`, or a stand-in in tests). A task that raises
+outside its case or whose worker dies is tried once more, then recorded as a
+:func:`failed_row`.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+
+from ...errors import SocpError
+from .cases import Task
+from .worker import failed_row
+
+
+def run_inline(tasks: list[Task], record, runner) -> None:
+    for task in tasks:
+        first = None
+        for _ in (1, 2):
+            try:
+                row = runner(task)
+                break
+            except Exception as exc:  # noqa: BLE001 - outside the case: retry once, then a row
+                if first is not None:
+                    row = failed_row(task, f"failed twice: {first}; retry: {type(exc).__name__}: {exc}")
+                first = f"{type(exc).__name__}: {exc}"
+        record(row)
+
+
+_started_queue = None
+
+
+def _watch_parent(pid: int, interval_s: float = 1.0) -> None:
+    """Exit when the sweep's process is gone (e.g. SIGKILL): a pool worker would otherwise
+    wait for work forever (its parent is the forkserver, so no parent-death signal)."""
+    while True:
+        time.sleep(interval_s)
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            os._exit(1)
+        except PermissionError:  # a different process now has this pid: ours is gone
+            os._exit(1)
+
+
+def _worker_init(queue, parent_pid: int) -> None:
+    import signal
+
+    global _started_queue
+    _started_queue = queue
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C is the parent's to handle
+    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True, name="socp-parent-watch").start()
+
+
+def _pool_call(runner, task: Task):
+    if _started_queue is not None:
+        _started_queue.put(task.case_id)  # synchronous write: survives an abrupt death
+    return runner(task)
+
+
+def mp_context():
+    import multiprocessing as mp
+
+    methods = mp.get_all_start_methods()
+    if "forkserver" in methods:
+        ctx = mp.get_context("forkserver")
+        try:
+            ctx.set_forkserver_preload([__package__])  # workers fork from a server with the imports done
+        except Exception:  # noqa: BLE001 - only an optimisation
+            pass
+        return ctx
+    return mp.get_context("spawn")
+
+
+def _terminate(executor) -> None:
+    for proc in list(getattr(executor, "_processes", {}).values() or []):
+        try:
+            proc.terminate()
+        except Exception:  # noqa: BLE001
+            pass
+
+
+def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[list[Task], dict[str, str]]:
+    """Run ``tasks`` on a fresh pool. Returns (tasks never started, {case_id: error}) of the
+    tasks that did not finish: started ones (suspects) and those that raised."""
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures.process import BrokenProcessPool
+
+    queue = ctx.SimpleQueue()
+    started: set[str] = set()
+    failed: dict[str, str] = {}
+    finished: set[str] = set()
+    broken = None
+
+    def drain():
+        while not queue.empty():
+            started.add(queue.get())
+
+    executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(tasks))), mp_context=ctx,
+                                   initializer=_worker_init, initargs=(queue, os.getpid()))
+    try:
+        futures = {executor.submit(_pool_call, runner, t): t for t in tasks}
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            drain()
+            for f in done:
+                task = futures[f]
+                try:
+                    row = f.result()
+                except BrokenProcessPool as exc:
+                    broken = exc
+                except Exception as exc:  # noqa: BLE001 - outside the case (e.g. the runner itself)
+                    failed[task.case_id] = f"{type(exc).__name__}: {exc}"
+                else:
+                    finished.add(task.case_id)
+                    record(row)
+    except BaseException:
+        executor.shutdown(wait=False, cancel_futures=True)
+        _terminate(executor)
+        raise
+    executor.shutdown(wait=True)
+    drain()
+    unfinished = [t for t in tasks if t.case_id not in finished and t.case_id not in failed]
+    if broken is not None:
+        suspects = [t for t in unfinished if t.case_id in started] or unfinished
+        for t in suspects:
+            failed[t.case_id] = f"worker process died ({type(broken).__name__}: {broken})"
+        ids = {t.case_id for t in suspects}
+        unfinished = [t for t in unfinished if t.case_id not in ids]
+    return unfinished, failed
+
+
+def run_processes(tasks: list[Task], record, runner, workers: int) -> None:
+    ctx = mp_context()
+    todo = list(tasks)
+    retry: list[tuple[Task, str]] = []
+    by_id = {t.case_id: t for t in tasks}
+    while todo:
+        todo, failed = _pool_round(todo, record, runner, workers, ctx)
+        retry += [(by_id[cid], msg) for cid, msg in failed.items()]
+    # second attempts one at a time, so a case that kills its worker again takes nobody with it
+    for task, first in retry:
+        left, failed = _pool_round([task], record, runner, 1, ctx)
+        if failed or left:
+            again = failed.get(task.case_id, "not run")
+            record(failed_row(task, f"failed twice: {first}; retry: {again}"))
+
+
+def run_dask(tasks: list[Task], record, runner, scheduler, workers: int | None) -> None:
+    try:
+        from dask.distributed import Client, LocalCluster, as_completed
+    except ImportError as exc:
+        raise SocpError("the Dask backend needs dask.distributed, which is not installed: "
+                        "pip install \".[distributed]\" (or pip install 'dask[distributed]')") from exc
+    cluster = None
+    if isinstance(scheduler, Client):
+        client, own = scheduler, False
+    else:
+        own = True
+        if scheduler == "local-cluster":
+            n = workers or cores()
+            cluster = LocalCluster(n_workers=max(1, min(n, len(tasks))), threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as exc:
+                raise SocpError(f"cannot reach the Dask scheduler at '{scheduler}': {exc}") from exc
+    try:
+        import uuid
+
+        token = uuid.uuid4().hex[:8]  # keys unique to this sweep, even on a shared client
+        meta = {}
+        futures = []
+        for t in tasks:
+            f = client.submit(runner, t, key=f"socp-case-{t.case_id}-{token}-1", pure=False)
+            meta[f.key] = (t, 1)
+            futures.append(f)
+        ac = as_completed(futures)
+        for f in ac:
+            task, attempt = meta.pop(f.key)
+            try:
+                row = f.result()
+            except Exception as exc:  # noqa: BLE001 - KilledWorker, lost worker, runner error
+                if attempt == 1:
+                    g = client.submit(runner, task, key=f"socp-case-{task.case_id}-{token}-2", pure=False)
+                    meta[g.key] = (task, 2)
+                    ac.add(g)
+                else:
+                    record(failed_row(task, f"failed twice on the Dask cluster: {type(exc).__name__}: {exc}"))
+            else:
+                record(row)
+            f.release()
+    finally:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+
+
+def cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+__all__ = ["cores", "run_dask", "run_inline", "run_processes"]

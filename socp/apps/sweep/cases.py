@@ -1,0 +1,225 @@
+"""What a sweep case is: its route, its vehicle parameters, its identity, and the sweep
+file that lists them. Everything here runs in the sweep's own process (checked before any
+case starts) except :func:`prepare` and :func:`case_vehicle`, which workers call too."""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from ...model import (
+    VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, bundled_lines, cycles_to_route, load_route, load_vehicle,
+    make_grid, resolve_cycle, vehicle_from_mapping,
+)
+from ...model._toml import check_keys, did_you_mean, read_toml, unknown_key_error
+
+# The columns of a case's row after case_id, route and its parameters.
+RESULT_COLUMNS = [
+    "status", "converged", "verified", "fuel_mj", "fuel_l_per_100km", "driving_time_s", "iterations",
+    "solve_time_s", "assembly_time_s", "cpu_time_s", "reused", "error",
+]
+SWEEP_FILE_KEYS = ("routes", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations")
+
+
+@dataclass(frozen=True)
+class RouteSpec:
+    """What a worker needs to rebuild a route: its label, kind and source."""
+
+    label: str  # as the user wrote it; part of the case key
+    kind: str  # "cycle" (bundled name or CSV path), "route" (TOML path) or "object"
+    source: object  # absolute path string, bundled cycle name, or a Route
+    key: str = ""  # identifies the source for a worker's cache (path, name, or digest of a Route)
+
+
+@dataclass(frozen=True)
+class Task:
+    case_id: str
+    route: RouteSpec
+    params: tuple[tuple[str, float], ...]  # as given, file keys and units
+    ds: float
+    vehicle: Vehicle  # base vehicle
+    eps_mps: float
+    max_iterations: int
+    reuse: bool = True
+
+
+def case_key(route_label: str, params: Mapping[str, float]) -> str:
+    """Stable identity of a case: route label plus its parameters (order and int/float free)."""
+    canon = json.dumps({"route": str(route_label), "params": {k: float(params[k]) for k in sorted(params)}},
+                       sort_keys=True)
+    return hashlib.sha1(canon.encode()).hexdigest()[:16]
+
+
+def _check_key(key: str, where: str) -> None:
+    if key not in VEHICLE_FILE_KEYS:
+        raise unknown_key_error(key, VEHICLE_FILE_KEYS, where)
+
+
+def _check_value(key: str, value, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"{where}: {key} values must be finite numbers, got {value!r}")
+    return float(value)
+
+
+def expand_cases(params, where: str = "sweep") -> list[dict[str, float]]:
+    """A grid (``key -> list``, crossed in key order) or an explicit list of dicts -> list of dicts."""
+    if params is None:
+        return [{}]
+    if isinstance(params, Mapping):
+        keys, values = [], []
+        for key, vals in params.items():
+            _check_key(key, f"{where} grid")
+            if isinstance(vals, (str, bytes)) or not isinstance(vals, Iterable):
+                vals = [vals]
+            vals = [_check_value(key, v, f"{where} grid") for v in vals]
+            if not vals:
+                raise InputError(f"{where} grid: {key} has no values")
+            keys.append(key)
+            values.append(vals)
+        cases = [dict(zip(keys, combo)) for combo in itertools.product(*values)]
+    elif isinstance(params, Sequence) and not isinstance(params, (str, bytes)):
+        cases = []
+        for i, case in enumerate(params):
+            if not isinstance(case, Mapping):
+                raise InputError(f"{where}: case {i} must be a mapping of vehicle parameters, got {case!r}")
+            for key in case:
+                _check_key(key, f"{where} case {i}")
+            cases.append({k: _check_value(k, v, f"{where} case {i}") for k, v in case.items()})
+        if not cases:
+            raise InputError(f"{where}: the list of cases is empty")
+    else:
+        raise InputError(f"{where}: parameters must be a grid (dict of lists) or a list of dicts, got {type(params).__name__}")
+    return cases
+
+
+def parameter_keys(cases: list[dict[str, float]]) -> list[str]:
+    """The parameters the cases set, in the order they first appear."""
+    return list(dict.fromkeys(k for c in cases for k in c))
+
+
+def route_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
+    """Classify a route argument: a bundled cycle or line name, a cycle CSV or route TOML
+    path (relative paths resolve against ``base_dir``, default: cwd), or a Route."""
+    if isinstance(item, RouteSpec):
+        return item
+    if isinstance(item, Route):
+        import pickle
+
+        return RouteSpec(item.name, "object", item, hashlib.sha1(pickle.dumps(item)).hexdigest())
+    if not isinstance(item, (str, Path)):
+        raise InputError(f"route {item!r}: expected a bundled cycle name, a cycle CSV or route TOML path, or a Route")
+    label = str(item)
+    if isinstance(item, str) and item in bundled_cycles():
+        return RouteSpec(label, "cycle", item, item)
+    if isinstance(item, str) and item in bundled_lines():
+        path = str(bundled_lines()[item])
+        return RouteSpec(label, "route", path, path)
+    path = Path(item).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    if not path.exists():
+        if path.suffix == "":
+            hint = did_you_mean(label, [*bundled_cycles(), *bundled_lines()], "bundled cycles and lines")
+            raise InputError(f"route '{label}' is neither a file nor a bundled cycle or line{hint}")
+        raise InputError(f"route '{label}': file {path} not found")
+    kind = {".toml": "route", ".csv": "cycle"}.get(path.suffix.lower())
+    if kind is not None:
+        return RouteSpec(label, kind, str(path.resolve()), str(path.resolve()))
+    raise InputError(f"route '{label}': expected a .toml route or a .csv cycle file")
+
+
+def _load(spec: RouteSpec):
+    """(route, reference speed source or None): cycles use their mean speed as reference."""
+    if spec.kind == "object":
+        return spec.source, None
+    if spec.kind == "route":
+        return load_route(spec.source), None
+    cr = cycles_to_route([resolve_cycle(spec.source)])
+    return cr.route, cr
+
+
+def prepare(spec: RouteSpec, ds: float):
+    """Grid and (for cycles) the initial reference, as :func:`filter_cycles` does."""
+    route, cr = _load(spec)
+    grid = make_grid(route, ds)
+    return grid, (None if cr is None else cr.reference_on(grid))
+
+
+def case_vehicle(base: Vehicle, params: Mapping[str, float]) -> Vehicle:
+    """The base vehicle with file-style parameters (engineering units) applied."""
+    changes = {}
+    for key, value in params.items():
+        _check_key(key, "sweep")
+        name, factor = VEHICLE_FILE_KEYS[key]
+        changes[name] = float(value) * factor
+    return base.replace(**changes)
+
+
+def file_value(vehicle: Vehicle, key: str) -> float:
+    name, factor = VEHICLE_FILE_KEYS[key]
+    return getattr(vehicle, name) / factor
+
+
+def base_vehicle(vehicle) -> Vehicle:
+    if vehicle is None:
+        return Vehicle()
+    if isinstance(vehicle, Vehicle):
+        return vehicle
+    if isinstance(vehicle, Mapping):
+        return vehicle_from_mapping(dict(vehicle), where="sweep vehicle")
+    if isinstance(vehicle, (str, Path)):
+        return load_vehicle(vehicle)
+    raise InputError(f"sweep: vehicle must be a Vehicle, a mapping of file keys or a TOML path, got {vehicle!r}")
+
+
+def load_sweep_file(path: str | Path) -> dict:
+    """Read and check a sweep TOML; returns keyword arguments for :func:`sweep`."""
+    path = Path(path)
+    data = read_toml(path, "sweep")
+    check_keys(data, SWEEP_FILE_KEYS, str(path))
+    base = path.resolve().parent
+    if "routes" not in data:
+        raise InputError(f"{path}: 'routes' is missing (bundled cycle names, cycle CSV or route TOML paths)")
+    routes = data["routes"]
+    if isinstance(routes, str):
+        routes = [routes]
+    if not isinstance(routes, list) or not routes or not all(isinstance(r, str) for r in routes):
+        raise InputError(f"{path}: 'routes' must be a non-empty list of strings, got {data['routes']!r}")
+    if "grid" in data and "cases" in data:
+        raise InputError(f"{path}: give either [grid] or [[cases]], not both")
+    params = data.get("grid", data.get("cases"))
+    if "grid" in data and not isinstance(params, dict):
+        raise InputError(f"{path}: [grid] must be a table of key = [values]")
+    if "cases" in data and not isinstance(params, list):
+        raise InputError(f"{path}: cases must be an array of tables ([[cases]])")
+    out = {"params": params, "routes": routes, "base_dir": base}
+    if "ds" in data:
+        out["ds"] = data["ds"]
+    vehicle = data.get("vehicle")
+    if isinstance(vehicle, str):
+        vpath = Path(vehicle).expanduser()
+        out["vehicle"] = vpath if vpath.is_absolute() else base / vpath
+    elif isinstance(vehicle, dict):
+        out["vehicle"] = vehicle_from_mapping(vehicle, where=f"{path} [vehicle]")
+    elif vehicle is not None:
+        raise InputError(f"{path}: vehicle must be a file name or a [vehicle] table, got {vehicle!r}")
+    if "scheduler" in data:
+        if not isinstance(data["scheduler"], str):
+            raise InputError(f"{path}: scheduler must be an address or \"local-cluster\", got {data['scheduler']!r}")
+        out["scheduler"] = data["scheduler"]
+    if "workers" in data:
+        out["workers"] = data["workers"]
+    if "eps_mps" in data:
+        out["eps_mps"] = data["eps_mps"]
+    if "max_iterations" in data:
+        out["max_iterations"] = data["max_iterations"]
+    return out
+
+
+__all__ = ["RESULT_COLUMNS", "SWEEP_FILE_KEYS", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
+           "expand_cases", "file_value", "load_sweep_file", "parameter_keys", "prepare", "route_spec"]

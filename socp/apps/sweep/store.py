@@ -1,0 +1,208 @@
+"""A sweep's results on disk and in memory: ``results.csv`` (appended and flushed as each
+case finishes, so a restart skips finished cases), ``sweep.json`` (the settings the folder
+holds results of), ``results.parquet``, and the returned table.
+
+Files are written through :mod:`socp.io.atomic`, imported where they are written so that
+the application layer does not load the files-and-figures one at import time.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from pathlib import Path
+
+from ...model import InputError
+
+from ...errors import SocpError
+from .cases import RESULT_COLUMNS
+
+RESULTS_CSV = "results.csv"
+RESULTS_PARQUET = "results.parquet"
+MANIFEST = "sweep.json"
+_FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s", "cpu_time_s"}
+_BOOL_COLUMNS = {"converged", "verified", "reused"}
+
+
+def _csv_value(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return "" if math.isnan(value) else repr(value)
+    return str(value)
+
+
+def _parse(column: str, text: str, params: set[str]):
+    if column in ("case_id", "route", "status", "error"):
+        return text
+    if text == "":
+        return None
+    if column in params or column in _FLOAT_COLUMNS:
+        return float(text)
+    if column in _BOOL_COLUMNS:
+        return text == "True"
+    if column == "iterations":
+        return int(text)
+    return text
+
+
+class ResultStore:
+    """``out/results.csv``: one row per finished case, appended and flushed as it arrives."""
+
+    def __init__(self, out_dir: str | Path, param_keys: list[str], settings: dict):
+        self.dir = Path(out_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.dir / RESULTS_CSV
+        self._lock = open(self.dir / ".sweep.lock", "a")
+        try:
+            import fcntl
+
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except ImportError:
+            pass
+        except OSError:
+            self._lock.close()
+            raise SocpError(f"{self.dir}: another sweep is writing to this folder") from None
+        try:
+            self._open(param_keys, settings)
+        except BaseException:
+            self._lock.close()
+            raise
+
+    def _open(self, param_keys: list[str], settings: dict) -> None:
+        self._check_manifest(settings)
+        existing_cols, rows, clean = self._read()
+        params = [k for k in existing_cols if k not in RESULT_COLUMNS and k not in ("case_id", "route")]
+        params += [k for k in param_keys if k not in params]
+        self.columns = ["case_id", "route"] + params + RESULT_COLUMNS
+        self.rows: dict[str, dict] = {}
+        for row in rows:
+            self.rows[row["case_id"]] = row  # a duplicate (not written by us) keeps the last
+        if not clean or existing_cols != self.columns or len(self.rows) != len(rows):
+            self._rewrite()
+        new = not self.path.exists()
+        self._file = open(self.path, "a", newline="")
+        self._writer = csv.writer(self._file, lineterminator="\n")
+        if new:
+            self._writer.writerow(self.columns)
+            self._sync()
+
+    def _check_manifest(self, settings: dict) -> None:
+        from ...io.atomic import write_text
+
+        path = self.dir / MANIFEST
+        if path.exists():
+            try:
+                old = json.loads(path.read_text())
+            except ValueError:
+                old = None
+            if isinstance(old, dict):
+                diff = [k for k in sorted(set(old) | set(settings)) if old.get(k) != settings.get(k)]
+                if diff:
+                    k = diff[0]
+                    was, now = old.get(k), settings.get(k)
+                    if isinstance(was, dict) and isinstance(now, dict):
+                        sub = next(f for f in sorted(set(was) | set(now)) if was.get(f) != now.get(f))
+                        k, was, now = f"{k}.{sub}", was.get(sub), now.get(sub)
+                    raise InputError(
+                        f"{self.dir} holds results of a sweep with other settings ({k}: {was!r} there, "
+                        f"{now!r} now); use another output folder or the same settings")
+                return
+        write_text(path, json.dumps(settings, indent=2, sort_keys=True) + "\n")
+
+    def _read(self) -> tuple[list[str], list[dict], bool]:
+        if not self.path.exists():
+            return [], [], True
+        raw = self.path.read_bytes()
+        clean = raw.endswith(b"\n") or raw == b""
+        if not clean:  # a row cut off by a kill: drop it, the case runs again
+            raw = raw[: raw.rfind(b"\n") + 1]
+        lines = raw.decode().splitlines()
+        if not lines:
+            return [], [], clean
+        reader = csv.reader(lines)
+        header = next(reader)
+        params = {k for k in header if k not in RESULT_COLUMNS and k not in ("case_id", "route")}
+        rows = []
+        for fields in reader:
+            if len(fields) != len(header):
+                clean = False
+                continue
+            try:
+                rows.append({c: _parse(c, v, params) for c, v in zip(header, fields)})
+            except ValueError:
+                clean = False
+        return header, rows, clean
+
+    def _rewrite(self) -> None:
+        from ...io.atomic import write_text
+
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(self.columns)
+        for row in self.rows.values():
+            w.writerow([_csv_value(row.get(c)) for c in self.columns])
+        write_text(self.path, buf.getvalue())
+
+    def _sync(self) -> None:
+        self._file.flush()
+        os.fsync(self._file.fileno())
+
+    def append(self, row: dict) -> None:
+        self._writer.writerow([_csv_value(row.get(c)) for c in self.columns])
+        self._sync()
+        self.rows[row["case_id"]] = row
+
+    def close(self) -> None:
+        self._file.close()
+        self._lock.close()
+
+
+def write_parquet(rows: list[dict], columns: list[str], path: Path) -> bool:
+    """Write the table as Parquet (atomically) when pyarrow is installed; False otherwise."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    from ...io.atomic import open_atomic
+
+    table = pa.Table.from_pylist([{c: r.get(c) for c in columns} for r in rows])
+    with open_atomic(path, "wb") as f:
+        pq.write_table(table, f)
+    return True
+
+
+def as_table(rows: list[dict], columns: list[str], frame: bool | None = None):
+    """A pandas DataFrame when pandas is installed (or ``frame=True``), else the list of dicts."""
+    if frame is False:
+        return rows
+    try:
+        import pandas as pd
+    except ImportError:
+        if frame:
+            raise
+        return rows
+    df = pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
+    dtypes = {"iterations": "Int64", "reused": "boolean", "converged": "boolean", "verified": "boolean"}
+    return df.astype({c: t for c, t in dtypes.items() if c in df.columns})
+
+
+def as_records(table) -> list[dict]:
+    """The inverse of :func:`as_table`: a list of dicts, missing values as None."""
+    if hasattr(table, "to_dict"):
+        return [{k: (None if _isnan(v) else v) for k, v in r.items()} for r in table.to_dict("records")]
+    return list(table)
+
+
+def _isnan(v) -> bool:
+    try:
+        return v is None or v != v
+    except Exception:  # noqa: BLE001 - e.g. pandas.NA
+        return True
+
+
+__all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "as_records", "as_table", "write_parquet"]

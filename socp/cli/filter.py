@@ -1,0 +1,61 @@
+"""``socp filter CYCLE...``: a drivable cycle out of recorded ones, proven by backward simulation."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .options import solve_options
+
+
+def add_parser(subparsers):
+    p = subparsers.add_parser("filter", help="filter recorded cycle(s): a drivable cycle out, proven by backward simulation",
+                              parents=[solve_options()])
+    p.add_argument("cycles", nargs="+", metavar="CYCLE", help="cycle CSV (time_s,speed_kmh) or bundled cycle name; several = runs of one line")
+    p.add_argument("--stops", help="CSV stop_position_m,dwell_s: only these are stops")
+    p.add_argument("--vehicle", help="vehicle TOML file")
+    p.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
+    p.add_argument("--speed-margin-kmh", type=float, default=5.0, help="added to the speed envelope (default 5)")
+    p.add_argument("--envelope-m", type=float, default=25.0, help="window of the speed envelope (default 25 m)")
+    p.add_argument("--speed-cap-kmh", type=float, help="legal speed limit capping the envelope")
+    p.add_argument("--time-margin", type=float, default=0.02,
+                   help="relative slack on each interval's duration (default 0.02; 0 = the cycle's own times)")
+    p.add_argument("--budget-quantile", type=float, help="several runs: budget = this quantile of their durations (default: mean)")
+    p.add_argument("--standstill-kmh", type=float, default=1.0, help="speed below which the vehicle stands (default 1)")
+    p.add_argument("--min-standstill-s", type=float, default=2.0, help="shortest standstill that is a stop (default 2 s)")
+    p.add_argument("--stretch", action="store_true",
+                   help="relax budgets the vehicle cannot meet to its minimum time (+1 %%) instead of failing")
+    p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, m/s (default 1e-3)")
+    p.add_argument("--no-plot", action="store_true", help="do not write the figures")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    from ..model import CycleOptions, Vehicle, load_vehicle, read_stops, resolve_cycle
+
+    from ..apps.filtering import filter_cycles
+    from ..io.outputs import write_filter_outputs
+    from ..io.report import filter_text, summary_json
+
+    opts = CycleOptions(
+        standstill_kmh=args.standstill_kmh, min_standstill_s=args.min_standstill_s, envelope_m=args.envelope_m,
+        speed_margin_kmh=args.speed_margin_kmh, speed_cap_kmh=args.speed_cap_kmh, time_margin=args.time_margin,
+        budget_quantile=args.budget_quantile,
+    )
+    cycles = [resolve_cycle(c) for c in args.cycles]
+    stops, dwell = read_stops(args.stops) if args.stops else (None, None)
+    vehicle = load_vehicle(args.vehicle) if args.vehicle else Vehicle()
+    fr = filter_cycles(cycles, vehicle, ds=args.ds, stop_positions_m=stops, stop_dwell_s=dwell, options=opts,
+                       stretch=args.stretch, eps_mps=args.eps, max_iterations=args.max_iter)
+    written = write_filter_outputs(fr, Path(args.out), plot=not args.no_plot)
+    if args.json:
+        print(summary_json(fr.result, fr.summary()))
+    else:
+        print(filter_text(fr))
+        print("\nWrote " + ", ".join(str(p) for p in written))
+    if not (fr.result.ok and fr.filtered_report.followable):
+        print(f"socp: result is {fr.result.status}; filtered cycle "
+              f"{'followable' if fr.filtered_report.followable else 'NOT followable'}", file=sys.stderr)
+        return 2
+    return 0
