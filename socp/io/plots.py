@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model.vehicle import KWH_J
+from ..model.units import KWH_J
 
 from ..apps.sweep.store import as_records
 from ..core.result import Result

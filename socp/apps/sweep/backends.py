@@ -31,7 +31,7 @@ def run_inline(tasks: list[Task], record, runner) -> None:
         record(row)
 
 
-_started_queue = None
+_started_queue = None  # in a pool worker: where it says which case it starts
 
 
 def _watch_parent(pid: int, interval_s: float = 1.0) -> None:
@@ -41,9 +41,7 @@ def _watch_parent(pid: int, interval_s: float = 1.0) -> None:
         time.sleep(interval_s)
         try:
             os.kill(pid, 0)
-        except ProcessLookupError:
-            os._exit(1)
-        except PermissionError:  # a different process now has this pid: ours is gone
+        except (ProcessLookupError, PermissionError):  # gone, or its pid now belongs to another user
             os._exit(1)
 
 
@@ -62,7 +60,7 @@ def _pool_call(runner, task: Task):
     return runner(task)
 
 
-def mp_context():
+def _mp_context():
     import multiprocessing as mp
 
     methods = mp.get_all_start_methods()
@@ -136,7 +134,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
 
 
 def run_processes(tasks: list[Task], record, runner, workers: int) -> None:
-    ctx = mp_context()
+    ctx = _mp_context()
     todo = list(tasks)
     retry: list[tuple[Task, str]] = []
     by_id = {t.case_id: t for t in tasks}

@@ -33,11 +33,13 @@ class RouteSpec:
     label: str  # as the user wrote it; part of the case key
     kind: str  # "cycle" (bundled name or CSV path), "route" (TOML path) or "object"
     source: object  # absolute path string, bundled cycle name, or a Route
-    key: str = ""  # identifies the source for a worker's cache (path, name, or digest of a Route)
+    key: str  # identifies the source for a worker's cache (path, name, or digest of a Route)
 
 
 @dataclass(frozen=True)
 class Task:
+    """One case as it is sent (pickled) to a worker."""
+
     case_id: str
     route: RouteSpec
     params: tuple[tuple[str, float], ...]  # as given, file keys and units
@@ -45,7 +47,7 @@ class Task:
     vehicle: Vehicle  # base vehicle
     eps_mps: float
     max_iterations: int
-    reuse: bool = True
+    reuse: bool
 
 
 def case_key(route_label: str, params: Mapping[str, float]) -> str:
@@ -161,11 +163,13 @@ def case_vehicle(base: Vehicle, params: Mapping[str, float]) -> Vehicle:
 
 
 def file_value(vehicle: Vehicle, key: str) -> float:
+    """The vehicle's value of a file key, in the file's units."""
     name, factor = VEHICLE_FILE_KEYS[key]
     return getattr(vehicle, name) / factor
 
 
 def base_vehicle(vehicle) -> Vehicle:
+    """The vehicle a sweep's parameters modify: a Vehicle, a mapping of file keys or a TOML path."""
     if vehicle is None:
         return Vehicle()
     if isinstance(vehicle, Vehicle):
@@ -198,8 +202,7 @@ def load_sweep_file(path: str | Path) -> dict:
     if "cases" in data and not isinstance(params, list):
         raise InputError(f"{path}: cases must be an array of tables ([[cases]])")
     out = {"params": params, "routes": routes, "base_dir": base}
-    if "ds" in data:
-        out["ds"] = data["ds"]
+    out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations") if k in data})
     vehicle = data.get("vehicle")
     if isinstance(vehicle, str):
         vpath = Path(vehicle).expanduser()
@@ -212,12 +215,6 @@ def load_sweep_file(path: str | Path) -> dict:
         if not isinstance(data["scheduler"], str):
             raise InputError(f"{path}: scheduler must be an address or \"local-cluster\", got {data['scheduler']!r}")
         out["scheduler"] = data["scheduler"]
-    if "workers" in data:
-        out["workers"] = data["workers"]
-    if "eps_mps" in data:
-        out["eps_mps"] = data["eps_mps"]
-    if "max_iterations" in data:
-        out["max_iterations"] = data["max_iterations"]
     return out
 
 
