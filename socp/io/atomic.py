@@ -1,5 +1,7 @@
-"""Every file the package writes goes through here: a temporary file beside the target,
-renamed over it once complete (``os.replace``), so a reader or a kill never sees half a file."""
+"""Every file the package writes whole goes through here: a temporary file beside the
+target, renamed over it once complete (``os.replace``), so a reader or a kill never sees
+half a file. (A sweep's ``results.csv`` is appended to row by row instead, and a row cut
+off by a kill is dropped when the sweep resumes: :mod:`socp.apps.sweep.store`.)"""
 
 from __future__ import annotations
 
