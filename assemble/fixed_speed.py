@@ -27,7 +27,7 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     lay = FixedSpeedLayout.of(grid.ds_m)
     v_fast = np.maximum(v[:-1], v[1:])
     f_t = traction_force_n(vehicle, grid, v * v)
-    lo, hi = em_force_bounds_n(vehicle, v)
+    lo, hi = em_force_bounds_n(vehicle, grid, v)
     lay.traction_n, lay.em_min_n, lay.em_max_n = f_t, lo, hi
     t = Triplets(lay.n)
     rows = lay.blocks

@@ -4,7 +4,7 @@ Each kernel is a flat loop over preallocated arrays (numba), with a NumPy twin t
 tests compare against. Inputs: ``v_ref`` node speeds (m/s, >= 0); index arrays are int64.
 Outputs are written in place into ``a_data`` (``A.data``), ``b`` and ``p_data`` (``P.data``).
 
-- tangent rows  ``+-F + (P/(2 v^3) + offset) z_j <= 3 P / (2 v)``, ``v = max(v_ref[j], v_floor)``
+- tangent rows  ``+-F + (P/(2 v^3) + offset) z_j <= 3 P / (2 v) + rhs``, ``v = max(v_ref[j], v_floor)``
 - loss cone     entry ``-2 sqrt(c v)`` on ``F_B`` (times ``l_scale``: F_B is a difference of E),
                 ``v`` the faster node of the segment
 - fuel          ``P`` diagonal ``2 a2 ds vbar``, ``vbar`` the distance-mean segment speed
@@ -21,12 +21,12 @@ _jit = njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
-def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_pos_a, t_pos_b, l_seg, l_coef, l_scale, l_pos, f_seg, f_coef,
-                   f_pos, a_data, b, p_data):
+def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_rhs, t_pos_a, t_pos_b, l_seg, l_coef, l_scale, l_pos,
+                   f_seg, f_coef, f_pos, a_data, b, p_data):
     for i in range(t_node.size):
         v = max(v_ref[t_node[i]], v_floor)
         a_data[t_pos_a[i]] = t_power[i] / (2.0 * v * v * v) + t_offset[i]
-        b[t_pos_b[i]] = 1.5 * t_power[i] / v
+        b[t_pos_b[i]] = 1.5 * t_power[i] / v + t_rhs[i]
     for i in range(l_seg.size):
         k = l_seg[i]
         v = max(v_ref[k], v_ref[k + 1])
@@ -45,7 +45,7 @@ def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_pos_a, t_pos_b, 
 def update_numba(spec, v_ref, a_data, b, p_data) -> None:
     _update_kernel(
         np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor,
-        spec.t_node, spec.t_power, spec.t_offset, spec.t_pos_a, spec.t_pos_b,
+        spec.t_node, spec.t_power, spec.t_offset, spec.t_rhs, spec.t_pos_a, spec.t_pos_b,
         spec.l_seg, spec.l_coef, spec.l_scale, spec.l_pos,
         spec.f_seg, spec.f_coef, spec.f_pos,
         a_data, b, p_data,
@@ -56,7 +56,7 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
     """NumPy twin of the numba kernel (same results, used by the tests)."""
     v = np.maximum(v_ref[spec.t_node], spec.v_floor)
     a_data[spec.t_pos_a] = spec.t_power / (2.0 * v**3) + spec.t_offset
-    b[spec.t_pos_b] = 1.5 * spec.t_power / v
+    b[spec.t_pos_b] = 1.5 * spec.t_power / v + spec.t_rhs
     vm = np.maximum(v_ref[spec.l_seg], v_ref[spec.l_seg + 1])
     a_data[spec.l_pos] = -2.0 * spec.l_scale * np.sqrt(spec.l_coef * vm)
     v0, v1 = v_ref[spec.f_seg], v_ref[spec.f_seg + 1]
@@ -67,12 +67,13 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
 
 
 @_jit
-def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_max, accel_max):
+def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, drag, f_max, p_max, accel_max):
     """Fastest kinetic-energy profile under the traction limit, capped by ``z_cap``.
 
     Units are SI (N, W, m). Per segment, the largest z_k+1 whose EM force at the faster node
-    j, ``mass_half (z_k+1 - z_k)/ds + drag z_j + f_road`` (the segment mean plus half the drag
-    change, as the SCP limits it), stays within ``min(f_max, p_max / v_j)``. Brakes are
+    j, ``mass_half (z_k+1 - z_k)/ds + drag z_j + road_j`` (the node force the SCP limits:
+    ``road_start``/``road_end`` the largest road force at the segment's start/end node),
+    stays within ``min(f_max, p_max / v_j)``. Brakes are
     unlimited, so z may drop to the cap at once; it accelerates at most at ``accel_max``
     (m/s^2, inf for none). Stops restart from rest. Returns -1 at a node the vehicle cannot
     reach (it cannot move off, e.g. a grade too steep), and everything after it in the
@@ -95,9 +96,9 @@ def max_acceleration_pass(z_cap, ds, f_road, is_stop, mass_half, drag, f_max, p_
         # decelerating (force cap at the start node): m (z1 - z0) + drag z0 + road = cap0
         v0 = math.sqrt(z0)
         cap0 = f_max if v0 <= 0.0 else min(f_max, p_max / v0)
-        z1 = z0 + (cap0 - drag * z0 - f_road[k]) / m
+        z1 = z0 + (cap0 - drag * z0 - road_start[k]) / m
         a = m + drag  # accelerating: m (z1 - z0) + drag z1 + road <= cap(v1), i.e. a z1 - c
-        c = m * z0 - f_road[k]
+        c = m * z0 - road_end[k]
         if z1 > z0:
             # accelerating: the cap holds at the new node. Torque-limited if f_max fits there;
             # otherwise power-limited: a u^3 - c u - p = 0 with u = v1, solved by Newton from

@@ -146,8 +146,3 @@ class FixedSpeedLayout(_PowerSplitColumns):
         k = np.arange(n)
         E, FM, Y, FG, FB = (i * n + k for i in range(5))
         return cls(E=E, FM=FM, Y=Y, FG=FG, FB=FB, ds_m=ds_m, n=5 * n)
-
-    def battery_j(self, x: np.ndarray) -> np.ndarray:
-        """Battery energy at every node (N+1 values) of a solution."""
-        e0 = self.battery_start_j(x)
-        return e0 - np.concatenate([[0.0], np.cumsum(self.ds_m * self.battery_force_kn(x) * KN)])

@@ -26,6 +26,7 @@ class UpdateSpec:
     t_node: np.ndarray  # tangent rows: node of the speed state
     t_power: np.ndarray  # |P_limit| in kW
     t_offset: np.ndarray  # constant added to the z coefficient (node-force drag term)
+    t_rhs: np.ndarray  # constant added to the right-hand side (node-force road term, kN)
     t_pos_a: np.ndarray  # position in A.data of the z coefficient
     t_pos_b: np.ndarray  # row in b
     l_seg: np.ndarray  # loss cones: segment

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, road_force_n
+from ..model.physics import drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n
 from ..model.units import KN
 
 from . import kernels
@@ -61,14 +61,18 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     block("demand", t.n_rows, 3 * n_seg)  # y >= eta F_M, y >= F_M / eta, F_G >= 0
     block("battery_window", t.n_rows + 3 * n_seg, 2 * n_seg)
     demand_rows(t, vehicle, grid, lay)
-    # The EM force varies on a segment with the drag: F_M is its mean, and at end node j it
-    # is F_M + D (z_j - z_other) / 2. EM limits hold for that node force at both nodes.
+    # The EM force varies on a segment with the demanded force (F_M is its mean): at end
+    # node j it is F_M + D (z_j - z_other) / 2 plus the road force there less its segment
+    # mean (model.physics.em_node_forces_n; widened to a grade breakpoint inside the
+    # segment). EM limits hold for that node force at both nodes.
     seg = np.concatenate([k, k])
     node = np.concatenate([k, k + 1])
     other = np.concatenate([k + 1, k])
+    up0, up1, down0, down1 = road_deviation_n(vehicle, grid)
+    road_dev = {1.0: np.concatenate([up0, up1]) / KN, -1.0: -np.concatenate([down0, down1]) / KN}  # sign * deviation
     block("em_torque", t.n_rows, 2 * seg.size)
     for sign, limit in ((1.0, vehicle.em_force_max_n), (-1.0, -vehicle.em_force_min_n)):
-        r = t.rows(np.full(seg.size, limit / KN)) + np.arange(seg.size)
+        r = t.rows(limit / KN - road_dev[sign]) + np.arange(seg.size)
         t.add(r, lay.FM[seg], sign)
         t.add(r, zc[node], sign * 0.5 * drag)
         t.add(r, zc[other], -sign * 0.5 * drag)
@@ -76,6 +80,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     # tangent power limits at each moving end node of each segment
     moving = zc[node] >= 0
     seg, node, other = seg[moving], node[moving], other[moving]
+    road_dev = {sign: dev[moving] for sign, dev in road_dev.items()}
     limits = [  # (force column, sign, |P| in kW, node-force correction)
         ("FM", 1.0, vehicle.em_power_max_w, True),
         ("FM", -1.0, -vehicle.em_power_min_w, True),
@@ -83,7 +88,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         ("FB", 1.0, vehicle.battery_power_max_w, False),
         ("FB", -1.0, -vehicle.battery_power_min_w, False),
     ]
-    t_node, t_power, t_offset, t_entry, t_row = [], [], [], [], []
+    t_node, t_power, t_offset, t_entry, t_row, t_rhs = [], [], [], [], [], []
     block("power_limits", t.n_rows, len(limits) * seg.size)
     for name, sign, power_w, node_force in limits:
         r = t.rows(np.zeros(seg.size)) + np.arange(seg.size)
@@ -98,6 +103,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         t_node.append(node)
         t_power.append(np.full(seg.size, power_w / 1e3))
         t_offset.append(np.full(seg.size, offset))
+        t_rhs.append(-road_dev[sign] if node_force else np.zeros(seg.size))
         t_row.append(r)
 
     block("deceleration", t.n_rows, 0)
@@ -157,6 +163,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         t_node=np.concatenate(t_node).astype(np.int64),
         t_power=np.concatenate(t_power),
         t_offset=np.concatenate(t_offset),
+        t_rhs=np.concatenate(t_rhs),
         t_pos_a=position[np.concatenate(t_entry)],
         t_pos_b=np.concatenate(t_row).astype(np.int64),
         l_seg=np.concatenate([k, k]).astype(np.int64),  # F_B = (E_k - E_k+1)/ds: two entries

@@ -2,7 +2,8 @@
 
 Independent of ``assemble/``: written from DESIGN.md Sec. 3-4 with CVXPY atoms (the time
 as ``inv_pos(sqrt(z_k) + sqrt(z_k+1))``, the battery loss as a square, the EM force at the
-end nodes as the mean plus half the drag change), in the same scaled units (kN, kJ). The
+end nodes as the mean plus half the drag change plus the road force's deviation there from
+its segment mean), in the same scaled units (kN, kJ). The
 reference-speed dependent coefficients are constants, so every SCP iteration builds and
 compiles the problem anew: CVXPY Parameters (DPP) would compile once, but its parameter
 tensor for this problem needs tens of GiB already at ~2 000 nodes (measured: a 72 GiB
@@ -17,7 +18,7 @@ import time
 import cvxpy as cp
 import numpy as np
 
-from socp.model.physics import distance_mean_speed
+from socp.model.physics import distance_mean_speed, road_deviation_n, road_force_n
 
 V_FLOOR = 1.0
 
@@ -40,12 +41,13 @@ class PeerProblem:
         self.var = {"z": z, "fm": fm, "fg": fg, "fb": fb, "e": e}
         m_half = 0.5 * veh.effective_mass_kg / 1e3
         drag = 0.5 * veh.air_density_kgm3 * veh.drag_coefficient * veh.frontal_area_m2 / 1e3
-        alpha = np.arctan(grid.grade_percent / 100)
-        road = veh.mass_kg * veh.gravity_mps2 * (veh.rolling_resistance * np.cos(alpha) + np.sin(alpha)) / 1e3
+        road = road_force_n(veh, grid) / 1e3
+        up0, up1, down0, down1 = (d / 1e3 for d in road_deviation_n(veh, grid))
         eta = veh.em_efficiency
         f_t = m_half * (z[1:] - z[:-1]) / ds + drag * 0.5 * (z[:-1] + z[1:]) + road
         half = 0.5 * drag * (z[1:] - z[:-1])
-        f_node = (fm - half, fm + half)  # EM force at the start and end node of each segment
+        # largest and smallest EM force at the start and end node of each segment
+        f_hi, f_lo = (fm - half + up0, fm + half + up1), (fm - half + down0, fm + half + down1)
         vr = np.maximum(v_ref, V_FLOOR)
         v_fast = np.maximum(v_ref[:-1], v_ref[1:])
         loss = 1e3 * veh.battery_resistance_ohm * v_fast / veh.battery_voltage_v**2
@@ -72,8 +74,8 @@ class PeerProblem:
             e[1:] == e[:-1] - cp.multiply(ds, fb), e[0] == e[-1],
             e <= veh.battery_energy_max_j / 1e3, e >= veh.battery_energy_min_j / 1e3,
         ]
-        for f in f_node:
-            cons += [f <= veh.em_force_max_n / 1e3, f >= veh.em_force_min_n / 1e3]
+        for hi, lo in zip(f_hi, f_lo):
+            cons += [hi <= veh.em_force_max_n / 1e3, lo >= veh.em_force_min_n / 1e3]
         moving = np.flatnonzero(~grid.is_stop)
         cons += [z[moving] <= grid.v_max_mps[moving] ** 2]
         vmin = moving[grid.v_min_mps[moving] > 0]
@@ -86,7 +88,7 @@ class PeerProblem:
             seg = np.flatnonzero(~grid.is_stop[off:n + off])
             j = seg + off
             for force, power_w, sign in (
-                (f_node[off][seg], veh.em_power_max_w, 1), (f_node[off][seg], -veh.em_power_min_w, -1),
+                (f_hi[off][seg], veh.em_power_max_w, 1), (f_lo[off][seg], -veh.em_power_min_w, -1),
                 (fg[seg], veh.egu_power_max_w, 1),
                 (fb[seg], veh.battery_power_max_w, 1), (fb[seg], -veh.battery_power_min_w, -1),
             ):

@@ -15,7 +15,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError
-from .route import Route
+from .route import Route, SegmentGrades
+
+
+# About 19 KiB of solver memory per node (1.86 GiB measured at 100 424 nodes): beyond this a
+# grid would not fit a 24 GiB machine.
+MAX_NODES = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -27,7 +32,7 @@ class Grid:
     interval: np.ndarray  # (N,) interval index of each segment
     v_max_mps: np.ndarray  # (N+1,) at nodes (0 at stops)
     v_min_mps: np.ndarray  # (N+1,) at nodes (0 at stops)
-    grade_percent: np.ndarray  # (N,) at segment midpoints
+    grades: SegmentGrades  # the route's grade at the nodes and over each segment
     budget_s: np.ndarray  # (n_intervals,)
     dwell_s: np.ndarray  # (n_stops,)
     route: Route
@@ -43,6 +48,11 @@ class Grid:
     @property
     def n_intervals(self) -> int:
         return self.budget_s.size
+
+    @property
+    def positions_m(self) -> np.ndarray:
+        """Node positions on the route's own distance axis (the first stop need not be 0)."""
+        return self.s_m + self.route.stop_positions_m[0]
 
     @property
     def length_m(self) -> float:
@@ -71,6 +81,9 @@ def make_grid(route: Route, ds_m: float) -> Grid:
     stops = route.stop_positions_m - route.stop_positions_m[0]
     lengths = np.diff(stops)
     n_seg = np.maximum(2, np.ceil(lengths / ds_m - 1e-9).astype(np.int64))
+    if n_seg.sum() + 1 > MAX_NODES:
+        raise InputError(f"route '{route.name}': ds {ds_m:g} m gives {int(n_seg.sum()) + 1} nodes; at most {MAX_NODES} "
+                         f"(about 19 KiB of solver memory each); use a larger ds")
     interval = np.repeat(np.arange(lengths.size), n_seg)
     first = np.concatenate(([0], np.cumsum(n_seg)))  # first segment of each interval
     local = np.arange(interval.size) - first[interval]
@@ -99,7 +112,6 @@ def make_grid(route: Route, ds_m: float) -> Grid:
             f"route '{route.name}': minimum speed {v_min[k] * 3.6:g} km/h exceeds the speed limit "
             f"{v_max[k] * 3.6:g} km/h at {abs_s[k]:g} m"
         )
-    grade = route.grade_at(abs_s[:-1] + 0.5 * ds)
     return Grid(
         s_m=s,
         ds_m=ds,
@@ -108,7 +120,7 @@ def make_grid(route: Route, ds_m: float) -> Grid:
         interval=interval,
         v_max_mps=v_max,
         v_min_mps=v_min,
-        grade_percent=grade,
+        grades=route.grade_over(abs_s),
         budget_s=route.budget_s.copy(),
         dwell_s=route.dwell_s.copy(),
         route=route,

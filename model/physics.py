@@ -12,10 +12,36 @@ from .grid import Grid
 from .vehicle import Vehicle
 
 
-def road_force_n(vehicle: Vehicle, grid: Grid) -> np.ndarray:
-    """Rolling resistance plus grade force on each segment, m g (c_r cos a + sin a)."""
-    alpha = np.arctan(grid.grade_percent / 100.0)
+def road_force_at_n(vehicle: Vehicle, grade_percent) -> np.ndarray:
+    """Rolling resistance plus grade force at a grade, m g (c_r cos a + sin a); increasing
+    in the grade (for any grade below 1/c_r)."""
+    alpha = np.arctan(np.asarray(grade_percent, dtype=float) / 100.0)
     return vehicle.mass_kg * vehicle.gravity_mps2 * (vehicle.rolling_resistance * np.cos(alpha) + np.sin(alpha))
+
+
+def road_force_n(vehicle: Vehicle, grid: Grid) -> np.ndarray:
+    """Distance mean of the road force over each segment (exact for the route's grade)."""
+    g = grid.grades
+    return vehicle.mass_kg * vehicle.gravity_mps2 * (vehicle.rolling_resistance * g.mean_cos + g.mean_sin)
+
+
+def road_deviation_n(vehicle: Vehicle, grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """How far the road force at each end node may lie above and below the segment mean:
+    ``(up_start, up_end, down_start, down_end)`` per segment, N.
+
+    Where the grade is linear on a segment these are the node's own road force minus the
+    mean; a grade breakpoint inside the segment widens them to its extreme, so that limits
+    written at the two nodes hold at the breakpoint too (the demanded force is then largest
+    or smallest there)."""
+    g = grid.grades
+    mean = road_force_n(vehicle, grid)
+    at_node = road_force_at_n(vehicle, g.node_percent)
+    at_node_start, at_node_end = at_node[:-1] - mean, at_node[1:] - mean
+    finite_hi, finite_lo = np.isfinite(g.inner_max_percent), np.isfinite(g.inner_min_percent)
+    inner_hi = np.where(finite_hi, road_force_at_n(vehicle, np.where(finite_hi, g.inner_max_percent, 0.0)) - mean, -np.inf)
+    inner_lo = np.where(finite_lo, road_force_at_n(vehicle, np.where(finite_lo, g.inner_min_percent, 0.0)) - mean, np.inf)
+    return (np.maximum(at_node_start, inner_hi), np.maximum(at_node_end, inner_hi),
+            np.minimum(at_node_start, inner_lo), np.minimum(at_node_end, inner_lo))
 
 
 def drag_coefficient_n_per_m2s2(vehicle: Vehicle) -> float:
@@ -56,26 +82,31 @@ def distance_mean_speed(v: np.ndarray) -> np.ndarray:
     return np.where(total > 0, out, 0.0)
 
 
-def em_node_forces_n(vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """EM wheel force at the start and end node of each segment for its mean ``f_m``.
+def em_node_forces_n(vehicle: Vehicle, grid: Grid, v: np.ndarray, f_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The largest and smallest EM wheel force at the start and end node of each segment
+    for its mean ``f_m``: ``(hi_start, hi_end, lo_start, lo_end)``.
 
-    The drag varies along a segment with z = v^2 (linear in distance), so the force at end
-    node j is F_M + D (z_j - z_other) / 2; the EM limits hold there, at each node's omega."""
+    Brakes take a constant share of a segment, so the EM force follows the demanded force:
+    at end node j it is F_M + D (z_j - z_other) / 2 (drag varies with z = v^2, linear in
+    distance) plus the road force there less its segment mean (``road_deviation_n``: where a
+    grade breakpoint lies inside the segment, the extreme it reaches there). Limits written
+    for these hold at every point of the segment."""
     half = 0.5 * drag_coefficient_n_per_m2s2(vehicle) * np.diff(np.asarray(v, float) ** 2)
-    return f_m - half, f_m + half
+    up0, up1, down0, down1 = road_deviation_n(vehicle, grid)
+    return f_m - half + up0, f_m + half + up1, f_m - half + down0, f_m + half + down1
 
 
-def em_force_bounds_n(vehicle: Vehicle, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def em_force_bounds_n(vehicle: Vehicle, grid: Grid, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Exact range of the mean EM wheel force F_M on each segment for node speeds ``v``:
     the torque and power limits at the exact omega of both end nodes, for the node forces
     of :func:`em_node_forces_n`."""
     v = np.asarray(v, float)
-    lo, hi = np.full(v.size - 1, -np.inf), np.full(v.size - 1, np.inf)
-    start, end = em_node_forces_n(vehicle, v, np.zeros(v.size - 1))  # node force minus mean
-    for vj, shift in ((v[:-1], start), (v[1:], end)):
-        with np.errstate(divide="ignore"):
-            hi = np.minimum(hi, np.minimum(vehicle.em_force_max_n, vehicle.em_power_max_w / vj) - shift)
-            lo = np.maximum(lo, np.maximum(vehicle.em_force_min_n, vehicle.em_power_min_w / vj) - shift)
+    hi0, hi1, lo0, lo1 = em_node_forces_n(vehicle, grid, v, np.zeros(v.size - 1))  # node force minus mean
+    with np.errstate(divide="ignore"):
+        hi = np.minimum(np.minimum(vehicle.em_force_max_n, vehicle.em_power_max_w / v[:-1]) - hi0,
+                        np.minimum(vehicle.em_force_max_n, vehicle.em_power_max_w / v[1:]) - hi1)
+        lo = np.maximum(np.maximum(vehicle.em_force_min_n, vehicle.em_power_min_w / v[:-1]) - lo0,
+                        np.maximum(vehicle.em_force_min_n, vehicle.em_power_min_w / v[1:]) - lo1)
     return lo, hi
 
 

@@ -38,6 +38,12 @@ def _increasing(arr: np.ndarray, name: str, where: str, strict: bool = True) -> 
         raise InputError(f"{where}: {name} must increase; entry {i} is {arr[i]:g} after {arr[i - 1]:g}")
 
 
+# Bounds on what makes physical sense for a bus route; beyond them an input is a typo, and
+# accepting it costs minutes and gigabytes (the 1 Hz cycle has a row per second of dwell).
+MAX_TIME_S = 86400.0  # a dwell or an interval budget longer than a day
+MAX_LENGTH_M = 1.0e6  # a route longer than 1000 km
+
+
 @dataclass(frozen=True, eq=False)
 class Route:
     """Stops, speed limits, grade and the time budget of each interval between stops.
@@ -74,12 +80,23 @@ class Route:
         bad = np.flatnonzero(budget <= 0)
         if bad.size:
             raise InputError(f"{w}: budget of interval {bad[0]} must be > 0 s, got {budget[bad[0]]:g}")
+        bad = np.flatnonzero(budget > MAX_TIME_S)
+        if bad.size:
+            raise InputError(f"{w}: budget of interval {bad[0]} is {budget[bad[0]]:g} s; at most {MAX_TIME_S:g} s "
+                             f"(a day) makes sense for one interval of a bus route")
+        if stops[-1] - stops[0] > MAX_LENGTH_M:
+            raise InputError(f"{w}: length {stops[-1] - stops[0]:g} m; at most {MAX_LENGTH_M:g} m (1000 km) makes sense "
+                             f"for one route")
         set_("budget_s", budget)
         dwell = np.zeros(stops.size) if self.dwell_s is None else _array(self.dwell_s, "dwell times", w)
         if dwell.size != stops.size:
             raise InputError(f"{w}: {stops.size} stops need {stops.size} dwell times, got {dwell.size}")
         if np.any(dwell < 0):
             raise InputError(f"{w}: dwell of stop {np.flatnonzero(dwell < 0)[0]} must be >= 0 s")
+        bad = np.flatnonzero(dwell > MAX_TIME_S)
+        if bad.size:
+            raise InputError(f"{w}: dwell of stop {bad[0]} is {dwell[bad[0]]:g} s; at most {MAX_TIME_S:g} s (a day) "
+                             f"makes sense at a bus stop")
         set_("dwell_s", dwell)
         for kind in ("speed_limit", "speed_min"):
             pos_name = f"{kind}_positions_m"
@@ -134,10 +151,78 @@ class Route:
             return np.zeros_like(np.asarray(s, dtype=float))
         return np.interp(s, self.grade_positions_m, self.grade_percent)
 
+    def breakpoints_m(self) -> np.ndarray:
+        """Where the grade, the speed limit or the minimum speed changes (kinks and steps)."""
+        pts = [self.speed_limit_positions_m[1:]]
+        if self.speed_min_positions_m is not None:
+            pts.append(self.speed_min_positions_m[1:])
+        if self.grade_positions_m is not None:
+            pts.append(self.grade_positions_m)
+        return np.unique(np.concatenate(pts))
+
+    def grade_over(self, s_nodes: np.ndarray) -> "SegmentGrades":
+        """The grade on the segments between ``s_nodes`` (absolute positions, increasing),
+        from the route itself: at the nodes, its extremes at the breakpoints strictly inside
+        each segment, and the exact segment means of sin(alpha) and cos(alpha)."""
+        return segment_grades(self, np.asarray(s_nodes, dtype=float))
+
     def with_budgets(self, budget_s) -> "Route":
         import dataclasses
 
         return dataclasses.replace(self, budget_s=np.asarray(budget_s, dtype=float))
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentGrades:
+    """The route's grade seen by the segments of a node grid (see :meth:`Route.grade_over`)."""
+
+    node_percent: np.ndarray  # (N+1,) at the nodes
+    inner_min_percent: np.ndarray  # (N,) over breakpoints inside a segment (+inf if none)
+    inner_max_percent: np.ndarray  # (N,) (-inf if none)
+    mean_sin: np.ndarray  # (N,) distance mean of sin(alpha) over the segment
+    mean_cos: np.ndarray  # (N,)
+
+
+def _mean_over_piece(g0: np.ndarray, g1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Exact means of sin(alpha), cos(alpha) where tan(alpha) = g goes linearly g0 -> g1:
+    the integrals of g / sqrt(1 + g^2) and 1 / sqrt(1 + g^2) over g, divided by g1 - g0,
+    written without cancellation (equal grades included)."""
+    r0, r1 = np.sqrt(1 + g0 * g0), np.sqrt(1 + g1 * g1)
+    mean_sin = (g0 + g1) / (r0 + r1)
+    dg = g1 - g0
+    # asinh(g1) - asinh(g0) = asinh(g1 r0 - g0 r1); below 1e-6 the midpoint value is exact
+    # to 1e-12
+    num = np.arcsinh(g1 * r0 - g0 * r1)
+    mean_cos = np.where(np.abs(dg) > 1e-6, num / np.where(np.abs(dg) > 1e-6, dg, 1.0),
+                        1.0 / np.sqrt(1 + (0.5 * (g0 + g1)) ** 2))
+    return mean_sin, mean_cos
+
+
+def segment_grades(route: "Route", s_nodes: np.ndarray) -> SegmentGrades:
+    """See :meth:`Route.grade_over`."""
+    n_seg = s_nodes.size - 1
+    inner = np.array([]) if route.grade_positions_m is None else route.grade_positions_m
+    inner = inner[(inner > s_nodes[0]) & (inner < s_nodes[-1])]
+    inner = inner[~np.isin(inner, s_nodes)]
+    pts = np.union1d(s_nodes, inner)
+    g = route.grade_at(pts) / 100.0
+    seg_of_piece = np.searchsorted(s_nodes, pts[:-1], side="right") - 1
+    length = np.diff(pts)
+    ms, mc = _mean_over_piece(g[:-1], g[1:])
+    total = np.bincount(seg_of_piece, weights=length, minlength=n_seg)
+    empty = total <= 0  # a segment of zero length (e.g. a standstill step of a cycle)
+    at = np.arctan(route.grade_at(s_nodes[:-1]) / 100.0)
+    safe = np.where(empty, 1.0, total)
+    mean_sin = np.where(empty, np.sin(at), np.bincount(seg_of_piece, weights=length * ms, minlength=n_seg) / safe)
+    mean_cos = np.where(empty, np.cos(at), np.bincount(seg_of_piece, weights=length * mc, minlength=n_seg) / safe)
+    lo, hi = np.full(n_seg, np.inf), np.full(n_seg, -np.inf)
+    if inner.size:
+        k = np.searchsorted(s_nodes, inner, side="right") - 1
+        gi = route.grade_at(inner)
+        np.minimum.at(lo, k, gi)
+        np.maximum.at(hi, k, gi)
+    return SegmentGrades(node_percent=route.grade_at(s_nodes), inner_min_percent=lo, inner_max_percent=hi,
+                         mean_sin=mean_sin, mean_cos=mean_cos)
 
 
 _TOP_KEYS = {"name", "stops", "speed_limit", "speed_min", "grade", "description"}

@@ -1,6 +1,11 @@
-"""Pinned figures of the three reference runs, measured before the house was rebuilt
-(socp 0.1.0, commit 9263a80) and unchanged since: a change to any of them must be a
+"""Pinned figures of the three reference runs: a change to any of them must be a
 deliberate one, stated in the commit that updates this table.
+
+History: measured at socp 0.1.0 (commit 9263a80) and unchanged by the rebuild of the
+house; the built-in line and the DP line changed when the EM limits started to allow for
+the road force's change along a segment (node grade instead of midpoint grade): built-in
+line 143.6917755 -> 143.6908419 MJ, DP line (SCP) 12.9085116 -> 12.9082767 MJ in 6 SCP
+iterations instead of 5, DP 12.9702368 -> 12.9698210 MJ; Braunschweig (flat) unchanged.
 
 Fuel is pinned to ``FUEL_RTOL`` (far below any physical change, above round-off between
 machines); iterations exactly; the other figures to ``FIGURE_RTOL``."""
@@ -9,8 +14,8 @@ FUEL_RTOL = 1e-8
 FIGURE_RTOL = 1e-7
 
 BUILTIN_LINE_10M = {  # socp run
-    "fuel_mj": 143.6917754772669, "iterations": 5, "braking_energy_kwh": 0.4730281871442823,
-    "max_speed_kmh": 56.55692891066814, "driving_time_s": 2295.909816302168,
+    "fuel_mj": 143.69084191513454, "iterations": 5, "braking_energy_kwh": 0.47303872486566817,
+    "max_speed_kmh": 56.55817427057875, "driving_time_s": 2295.8961067117098,
 }
 BRAUNSCHWEIG_10M = {  # socp filter braunschweig
     "fuel_mj": 100.8861936068791, "iterations": 4, "braking_energy_kwh": 0.7022682745408833,
@@ -18,7 +23,7 @@ BRAUNSCHWEIG_10M = {  # socp filter braunschweig
     "original_unfollowable_samples": 86, "filtered_unfollowable_samples": 0,
 }
 DP_LINE_10M = {  # socp validate-dp (SCP, and the DP at 81 x 81)
-    "scp_fuel_mj": 12.90851157942377, "scp_iterations": 5, "dp_fuel_mj": 12.97023679997362,
+    "scp_fuel_mj": 12.90827672537494, "scp_iterations": 6, "dp_fuel_mj": 12.969820954734384,
 }
 
 

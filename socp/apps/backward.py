@@ -14,8 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..model import Cycle, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2
+from ..model import Cycle, Route, Vehicle
+from ..model.physics import drag_coefficient_n_per_m2s2, road_force_at_n
 
 # Relative slack of the limits, so that round-off in a trace written with 4 decimals does
 # not count as a miss (1e-4 of a limit is 1.8 N of force, 20 W of power).
@@ -64,16 +64,22 @@ class BackwardReport:
                 f"worst at {s['worst_time_s']:.0f} s, {s['worst_limit']} exceeded by {s['worst_excess_percent']:.1f} %")
 
 
-def backward_simulate(cycle: Cycle, vehicle: Vehicle, grade_percent: np.ndarray | None = None) -> BackwardReport:
-    """Check every step of ``cycle``; ``grade_percent`` per step (default flat)."""
+def backward_simulate(cycle: Cycle, vehicle: Vehicle, grade_percent: np.ndarray | None = None,
+                      route: Route | None = None) -> BackwardReport:
+    """Check every step of ``cycle``: on ``route`` (its grade under the bus, the cycle's
+    distance measured from the route's first stop, the road force the exact mean over each
+    step's distance), or with ``grade_percent`` per step (default flat)."""
     veh = vehicle
     t, v = cycle.time_s, cycle.speed_mps
     dt = np.diff(t)
     a = np.diff(v) / dt
     n = dt.size
-    grade = np.zeros(n) if grade_percent is None else np.asarray(grade_percent, dtype=float)
-    alpha = np.arctan(grade / 100)
-    road = veh.mass_kg * veh.gravity_mps2 * (veh.rolling_resistance * np.cos(alpha) + np.sin(alpha))
+    if route is not None:
+        g = route.grade_over(route.stop_positions_m[0] + cycle.distance_m)
+        road = veh.mass_kg * veh.gravity_mps2 * (veh.rolling_resistance * g.mean_cos + g.mean_sin)
+    else:
+        grade = np.zeros(n) if grade_percent is None else np.asarray(grade_percent, dtype=float)
+        road = road_force_at_n(veh, grade)
     force = veh.effective_mass_kg * a + road + drag_coefficient_n_per_m2s2(veh) * 0.5 * (v[:-1] ** 2 + v[1:] ** 2)
     power = force * 0.5 * (v[:-1] + v[1:])
     checks = [  # (name, demanded, limit) with the step unfollowable when demanded > limit

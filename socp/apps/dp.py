@@ -77,7 +77,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Grid, Route, Vehicle, make_grid
-from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n, segment_times_s
 from ..model.units import KWH_J
 
 from . import dp_kernels as K
@@ -278,7 +278,8 @@ class _Dp:
         self.b0 = (n_battery - 1) // 2  # index of Delta = 0
         self.penalty = charge_penalty(vehicle)
         self.ds = np.ascontiguousarray(grid.ds_m, dtype=float)
-        self.froad = np.ascontiguousarray(road_force_n(vehicle, grid), dtype=float)
+        # per segment: the mean road force and its deviations at the nodes (dp_kernels.ROAD_*)
+        self.froad = np.ascontiguousarray(np.column_stack([road_force_n(vehicle, grid), *road_deviation_n(vehicle, grid)]))
         self.value = np.empty((grid.n_nodes, self.levels.shape[1], n_battery))
         self.n_threads = max(1, int(n_threads))
         self._pool = ThreadPoolExecutor(self.n_threads) if self.n_threads > 1 else None

@@ -33,6 +33,24 @@ N_PARAMS = 15
 N_TARGETS = 4  # off-grid next-speed targets per state: coast, traction limit, deceleration limit, hold
 
 INF = np.inf
+# columns of the per-segment road-force array: its mean, and how far it lies above (UP) and
+# below (DOWN) the mean at the start (0) and end (1) node (model.physics.road_deviation_n)
+ROAD_MEAN, ROAD_UP0, ROAD_UP1, ROAD_DOWN0, ROAD_DOWN1 = range(5)
+
+
+@_jit
+def _em_cap(v0, v1, hd, froad, p):
+    """Largest mean EM force whose node forces (mean -+ hd plus the road's deviation) stay
+    within the torque and power limits at both nodes."""
+    return min(min(p[FM_MAX], p[PM_MAX] / v0) + hd - froad[ROAD_UP0],
+               min(p[FM_MAX], p[PM_MAX] / v1) - hd - froad[ROAD_UP1])
+
+
+@_jit
+def _em_floor(v0, v1, hd, froad, p):
+    """Smallest mean EM force allowed by the lower torque and power limits at both nodes."""
+    return max(max(p[FM_MIN], p[PM_MIN] / v0) + hd - froad[ROAD_DOWN0],
+               max(p[FM_MIN], p[PM_MIN] / v1) - hd - froad[ROAD_DOWN1])
 
 
 @_jit
@@ -56,13 +74,14 @@ def segment(v0, v1, ds, froad, p):
     if z0 - z1 > 2.0 * ds * p[DECEL]:
         return False, nan, nan, nan, nan, nan, nan, nan, nan
     vf = max(v0, v1)
-    ft = p[M_EFF] * (z1 - z0) / (2.0 * ds) + froad + p[DRAG] * 0.5 * (z0 + z1)
+    ft = p[M_EFF] * (z1 - z0) / (2.0 * ds) + froad[ROAD_MEAN] + p[DRAG] * 0.5 * (z0 + z1)
     # F_M is the segment mean; the EM force at end node j is F_M + D (z_j - z_other) / 2
-    # (drag varies on the segment), and torque and power limits hold there at the exact
-    # omega of the node (as model.physics.em_force_bounds_n and socp.core.verify)
+    # (drag varies on the segment) plus the road force's deviation there, and torque and
+    # power limits hold there at the exact omega of the node (as
+    # model.physics.em_force_bounds_n and socp.core.verify)
     hd = 0.5 * p[DRAG] * (z1 - z0)
-    fm_hi = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / v1) - hd)
-    fm_lo = max(max(p[FM_MIN], p[PM_MIN] / v0) + hd, max(p[FM_MIN], p[PM_MIN] / v1) - hd)
+    fm_hi = _em_cap(v0, v1, hd, froad, p)
+    fm_lo = _em_floor(v0, v1, hd, froad, p)
     if ft > fm_hi or fm_lo > fm_hi:
         return False, nan, nan, nan, nan, nan, nan, nan, nan
     fm = max(ft, fm_lo)
@@ -273,7 +292,7 @@ def targets(z0, ds, froad, p, zmin, zmax, hold, out):
     for t in range(N_TARGETS):
         out[t] = np.nan
     a = p[M_EFF] / (2.0 * ds) + 0.5 * p[DRAG]
-    b = -p[M_EFF] * z0 / (2.0 * ds) + froad + 0.5 * p[DRAG] * z0  # F_t = a z1 + b
+    b = -p[M_EFF] * z0 / (2.0 * ds) + froad[ROAD_MEAN] + 0.5 * p[DRAG] * z0  # F_t = a z1 + b
     zc = -b / a
     if zmin <= zc <= zmax:
         out[0] = zc
@@ -284,17 +303,17 @@ def targets(z0, ds, froad, p, zmin, zmax, hold, out):
     if lo < hi:
         vh = math.sqrt(hi)
         hd = 0.5 * p[DRAG] * (hi - z0)
-        cap = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / vh) - hd)
+        cap = _em_cap(v0, vh, hd, froad, p)
         if a * hi + b > cap:  # the limit binds below zmax
             vl = math.sqrt(lo)
             hd = 0.5 * p[DRAG] * (lo - z0)
-            cap = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / vl) - hd)
+            cap = _em_cap(v0, vl, hd, froad, p)
             if a * lo + b <= cap:
                 for _ in range(50):
                     mid = 0.5 * (lo + hi)
                     vm = math.sqrt(mid)
                     hd = 0.5 * p[DRAG] * (mid - z0)
-                    cap = min(min(p[FM_MAX], p[PM_MAX] / v0) + hd, min(p[FM_MAX], p[PM_MAX] / vm) - hd)
+                    cap = _em_cap(v0, vm, hd, froad, p)
                     if a * mid + b <= cap:
                         lo = mid
                     else:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -53,19 +54,21 @@ class FilterResult:
         return s
 
 
-def _stretch(grid, vehicle) -> list[dict]:
+def _stretch(route, ds: float, vehicle):
+    """The route with every budget the vehicle cannot meet relaxed to its minimum time plus
+    ``STRETCH_SLACK`` (the route is what the result is verified against), and the list."""
     try:
-        check_schedule(grid, vehicle)
-        return []
+        check_schedule(make_grid(route, ds), vehicle)
+        return route, []
     except ScheduleError as exc:
-        relaxed = []
+        relaxed, budget = [], route.budget_s.copy()
         for d in exc.intervals:
             if not np.isfinite(d["min_time_s"]):
                 raise
             new = d["min_time_s"] * (1 + STRETCH_SLACK)
-            grid.budget_s[d["interval"]] = new
+            budget[d["interval"]] = new
             relaxed.append({**d, "relaxed_budget_s": new})
-        return relaxed
+        return route.with_budgets(budget), relaxed
 
 
 def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float = 10.0, *,
@@ -81,8 +84,11 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
     """
     vehicle = vehicle or Vehicle()
     cr = cycles_to_route(cycles, stop_positions_m, stop_dwell_s, options)
+    relaxations = []
+    if stretch:
+        route, relaxations = _stretch(cr.route, ds, vehicle)
+        cr = dataclasses.replace(cr, route=route)
     grid = make_grid(cr.route, ds)
-    relaxations = _stretch(grid, vehicle) if stretch else []
     solver = ScpSolver(grid, vehicle, v_ref=cr.reference_on(grid))
     result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
     t, v = time_cycle(grid, result.speed_mps, keep_schedule=True)
@@ -90,5 +96,5 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
     return FilterResult(
         result=result, cycle_route=cr, filtered=filtered,
         original_reports=[backward_simulate(c, vehicle) for c in cycles],
-        filtered_report=backward_simulate(filtered, vehicle), relaxations=relaxations,
+        filtered_report=backward_simulate(filtered, vehicle, route=cr.route), relaxations=relaxations,
     )

@@ -14,7 +14,6 @@ import numpy as np
 
 from ..assemble import ConicProblem
 
-from ..errors import SolverError
 
 # Settings that keep in-place data updates possible (presolve would drop rows).
 BASE_SETTINGS = {"verbose": False, "presolve_enable": False, "input_sparse_dropzeros": False}
@@ -62,6 +61,7 @@ class ConicSolution:
     ipm_iterations: int
     solve_time_s: float  # wall time of solve()
     setup_time_s: float = 0.0  # solve_once: Clarabel's set-up of the solver (outside solve())
+    gap: float = float("nan")  # |primal - dual objective| (scaled units)
 
     @property
     def solved(self) -> bool:
@@ -160,15 +160,13 @@ class ConicSolver:
         wall = time.perf_counter() - start
         return ConicSolution(
             x=np.asarray(sol.x), status=sol.status, objective=float(sol.obj_val) + self.problem.constant_kj,
-            ipm_iterations=int(sol.iterations), solve_time_s=wall,
+            ipm_iterations=int(sol.iterations), solve_time_s=wall, gap=abs(float(sol.obj_val) - float(sol.obj_val_dual)),
         )
 
 
-def solve_once(problem: ConicProblem, what: str, **settings) -> ConicSolution:
-    """Solve a one-off problem; statuses other than Solved/PrimalInfeasible raise SolverError."""
+def solve_once(problem: ConicProblem, **settings) -> ConicSolution:
+    """Solve a one-off problem (a failure retried once, as always); the status is the caller's."""
     solver = ConicSolver(problem, **settings)
     sol = solver.solve()
     sol.setup_time_s = solver.setup_time_s
-    if not (sol.solved or sol.infeasible):
-        raise SolverError(f"{what}: Clarabel stopped with status {sol.status_name}", sol.status_name)
     return sol

@@ -14,9 +14,10 @@ import numpy as np
 
 from ..assemble import build_fixed_speed_problem
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, segment_times_s, traction_force_n
+from ..model.physics import drag_coefficient_n_per_m2s2, em_node_forces_n, segment_times_s, traction_force_n
 from ..model.units import KWH_J
 
+from ..errors import SolverError
 from .conic import solve_once
 from .verify import REL_TOL, Verification, verify
 
@@ -37,6 +38,7 @@ class Evaluation:
     solve_time_s: float = 0.0  # wall time of the whole evaluation
     clarabel_time_s: float = 0.0  # of which Clarabel's solve()
     clarabel_setup_time_s: float = 0.0  # and Clarabel's set-up of the solver
+    note: str = ""  # how the power split was obtained, when not by a clean fixed-speed solve
 
     @property
     def verified(self) -> bool:
@@ -102,8 +104,8 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     if over.size:
         k = over[0]
         if f_t[k] > hi[k]:
-            half_drag = 0.5 * drag_coefficient_n_per_m2s2(vehicle) * abs(v[k + 1] ** 2 - v[k] ** 2)
-            what = "EM torque" if f_t[k] > vehicle.em_force_max_n - half_drag + slack else "EM power"
+            hi0, hi1, _, _ = em_node_forces_n(vehicle, grid, v, np.zeros(grid.n_segments))  # node force minus mean
+            what = "EM torque" if f_t[k] > vehicle.em_force_max_n - max(hi0[k], hi1[k]) + slack else "EM power"
         else:
             what = "EGU + battery power"
         return (f"{what} limit: the profile demands {f_t[k] / 1e3:.1f} kN at the wheels at {s[k]:.0f} m, "
@@ -111,27 +113,55 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     return ""
 
 
-def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray) -> Evaluation:
-    """Drive node speeds ``v_mps`` exactly with the fuel-optimal power split."""
+# A fixed-speed solve that stalls (InsufficientProgress, MaxIterations) short of Clarabel's
+# 1e-8 is kept when its duality gap is below this fraction of the fuel (on a route that
+# regenerates nearly all it needs the fuel term Clarabel sees is ~1e-6 of the total, and
+# its relative gap cannot close) and the split passes the exact re-check.
+STALLED_GAP_FRACTION = 1e-6
+
+
+def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=None) -> Evaluation:
+    """Drive node speeds ``v_mps`` exactly with the fuel-optimal power split.
+
+    ``fallback = (f_m, f_g, f_b, battery_start_j)`` (N, J): a split known for this profile
+    (the SCP's own at convergence), kept if the fixed-speed solve fails and it passes the
+    exact re-check; the evaluation's ``note`` then says so."""
     start = time.perf_counter()
     v = np.asarray(v_mps, dtype=float).copy()
     if v.shape != (grid.n_nodes,):
         raise ValueError(f"speed profile must have one value per node ({grid.n_nodes}), got shape {v.shape}")
     problem = build_fixed_speed_problem(grid, vehicle, v)
+    lay = problem.layout
     reason = _local_reason(grid, vehicle, v, problem)
     if reason:
         return Evaluation(v_mps=v, drivable=False, reason=reason, solve_time_s=time.perf_counter() - start)
-    sol = solve_once(problem, "fixed-speed power split")
-    if not sol.solved:
+    sol = solve_once(problem)
+    if sol.infeasible:
         return Evaluation(
             v_mps=v, drivable=False, solve_time_s=time.perf_counter() - start,
             reason="no power split keeps the battery inside its energy window with equal start and end charge",
         )
-    lay = problem.layout
-    f_m, f_g, f_b = lay.forces_n(sol.x)
-    check = verify(grid, vehicle, v, f_m, f_g, f_b, lay.battery_start_j(sol.x))
+    note = ""
+    split = None
+    if sol.solved:
+        split = (*lay.forces_n(sol.x), lay.battery_start_j(sol.x))
+    elif np.all(np.isfinite(sol.x)) and sol.gap <= STALLED_GAP_FRACTION * abs(sol.objective):
+        split = (*lay.forces_n(sol.x), lay.battery_start_j(sol.x))
+        note = (f"fixed-speed power split: Clarabel stopped with {sol.status_name} at a duality gap of "
+                f"{sol.gap * 1e3:.3g} J of fuel; kept because the split passed the exact re-check")
+    check = verify(grid, vehicle, v, *split) if split is not None else None
+    if (check is None or not check.ok) and fallback is not None:
+        fb_check = verify(grid, vehicle, v, *fallback)
+        if fb_check.ok:
+            split, check = tuple(fallback), fb_check
+            note = (f"fixed-speed power split: Clarabel stopped with {sol.status_name}; the SCP's own power split "
+                    f"at convergence is kept (it passed the exact re-check)")
+    if split is None:
+        raise SolverError(f"fixed-speed power split: Clarabel stopped with status {sol.status_name}", sol.status_name)
+    f_m, f_g, f_b, e0 = split
     return Evaluation(
-        v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b,
-        f_t_n=lay.traction_n, battery_j=lay.battery_j(sol.x), verification=check, solve_time_s=time.perf_counter() - start,
-        clarabel_time_s=sol.solve_time_s, clarabel_setup_time_s=sol.setup_time_s,
+        v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b, f_t_n=lay.traction_n,
+        battery_j=e0 - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b)]), verification=check,
+        solve_time_s=time.perf_counter() - start, clarabel_time_s=sol.solve_time_s,
+        clarabel_setup_time_s=sol.setup_time_s, note=note,
     )

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..assemble.kernels import max_acceleration_pass
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, road_force_n, segment_times_s
+from ..model.physics import drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n, segment_times_s
 
 from ..errors import ScheduleError
 
@@ -29,8 +29,14 @@ def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
 
 def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float = np.inf) -> np.ndarray:
     """Max-acceleration kinetic energy profile under ``z_cap``; -1 where it cannot move."""
+    # the road force the limits see at each node: its own where it lies above the segment
+    # mean, else the mean, because the supply side (EGU + battery) pays for the mean force
+    # (a node force below the mean does not lower the power drawn on the segment)
+    mean = road_force_n(vehicle, grid)
+    up_start, up_end, _, _ = road_deviation_n(vehicle, grid)
     return max_acceleration_pass(
-        np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, road_force_n(vehicle, grid), grid.is_stop,
+        np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, mean + np.maximum(up_start, 0.0),
+        mean + np.maximum(up_end, 0.0), grid.is_stop,
         0.5 * vehicle.effective_mass_kg, drag_coefficient_n_per_m2s2(vehicle),
         vehicle.em_force_max_n, vehicle.wheel_power_max_w, float(accel_max),
     )

@@ -186,11 +186,14 @@ class ScpSolver:
                 solve_time_s=self.assembly_time_s + (time.perf_counter() - begin), eps_mps=eps_mps,
                 max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
             )
-        optimum = evaluate_profile(self.grid, self.vehicle, v)
+        own = (*self.layout.forces_n(sol.x), self.layout.battery_start_j(sol.x))  # the SCP's power split
+        optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
+        if optimum.note:
+            notes.append(optimum.note)
         if not optimum.drivable:
             # keep the SCP's own power split so the failure is visible in the verification
-            f_m, f_g, f_b = self.layout.forces_n(sol.x)
-            check = verify(self.grid, self.vehicle, v, f_m, f_g, f_b, self.layout.battery_start_j(sol.x))
+            f_m, f_g, f_b, e0 = own
+            check = verify(self.grid, self.vehicle, v, f_m, f_g, f_b, e0)
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, verification=check)
         total = self.assembly_time_s + (time.perf_counter() - begin)

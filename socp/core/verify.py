@@ -1,7 +1,7 @@
 """Independent re-check of a result against the exact nonlinear model (DESIGN.md Sec. 5).
 
-Given node speeds and per-segment forces (SI), it recomputes at the *true* speed: omega at
-every node, EM torque and power limits, EGU and battery power limits, the power balance
+Given node speeds and per-segment forces (SI), it recomputes from the route itself at the
+*true* speed: omega at every node and breakpoint, EM torque and power limits, EGU and battery power limits, the power balance
 with the true battery loss, the battery energy by exact integration (window and charge
 balance), the schedule and the speed limits, and the fuel. Every check reports its largest
 violation, where it occurs and its tolerance; a result passes only if all of them hold.
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Grid, Vehicle
-from ..model.physics import distance_mean_speed, em_node_forces_n, segment_times_s, traction_force_n
+from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_at_n, segment_times_s
 
 # One table of tolerances, relative to the rating named with each (DESIGN.md: a result the
 # check rejects is never reported as a success). Interior-point tolerance is 1e-8 in scaled
@@ -71,11 +71,36 @@ def _worst(values: np.ndarray, s: np.ndarray) -> tuple[float, float | None]:
     return max(float(values[i]), 0.0), float(s[i])
 
 
+def _around(positions: np.ndarray, values: np.ndarray, s: np.ndarray, tightest) -> np.ndarray:
+    """A right-continuous step function's values just before and at ``s``, the tighter."""
+    right = values[np.clip(np.searchsorted(positions, s, side="right") - 1, 0, None)]
+    left = values[np.clip(np.searchsorted(positions, s, side="left") - 1, 0, None)]
+    return tightest(left, right)
+
+
+def _segment_points(grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where the route is checked on each segment: both end nodes and every breakpoint of
+    the route (grade, speed limits) strictly inside it. Returns (segment, fraction, position)."""
+    s_node = grid.positions_m
+    k = np.arange(grid.n_segments)
+    bp = grid.route.breakpoints_m()
+    bp = bp[(bp > s_node[0]) & (bp < s_node[-1]) & ~np.isin(bp, s_node)]
+    k_bp = np.searchsorted(s_node, bp, side="right") - 1
+    seg = np.concatenate([k, k, k_bp])
+    frac = np.concatenate([np.zeros(k.size), np.ones(k.size), (bp - s_node[k_bp]) / grid.ds_m[k_bp]])
+    pos = np.concatenate([s_node[:-1], s_node[1:], bp])
+    return seg, frac, pos
+
+
 def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np.ndarray, f_b: np.ndarray,
            battery_start_j: float) -> Verification:
-    """Check node speeds ``v`` (m/s) and segment forces ``f_m, f_g, f_b`` (N) exactly."""
-    veh = vehicle
-    s_node = grid.s_m + grid.route.stop_positions_m[0]
+    """Check node speeds ``v`` (m/s) and segment forces ``f_m, f_g, f_b`` (N) exactly.
+
+    The route is evaluated itself, never the grid's copy of it: its speed limits, grade
+    and budgets at every node and at every breakpoint inside a segment, where the speed
+    and the demanded force follow from z = v^2 linear along the segment."""
+    veh, route = vehicle, grid.route
+    s_node = grid.positions_m
     s_seg = s_node[:-1] + 0.5 * grid.ds_m
     checks: list[Check] = []
 
@@ -83,34 +108,51 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
         viol, at = _worst(np.asarray(excess, float), where)
         checks.append(Check(name, viol, unit, REL_TOL * scale, at))
 
-    moving = ~grid.is_stop
-    vmax_scale = float(np.max(grid.v_max_mps))
+    z = v * v
+    seg, frac, pos = _segment_points(grid)
+    z_pt = z[seg] + frac * (z[seg + 1] - z[seg])
+    v_pt = np.sqrt(np.maximum(z_pt, 0.0))
+    moving_seg = ~grid.is_stop[:-1] & ~grid.is_stop[1:]
+    vmax_pt = _around(route.speed_limit_positions_m, route.speed_limit_mps, pos, np.minimum)
+    vmax_scale = float(np.max(route.speed_limit_mps))
     add("stops (speed at a stop)", np.abs(v[grid.is_stop]), "m/s", vmax_scale, s_node[grid.is_stop])
-    add("speed limit", (v - grid.v_max_mps)[moving], "m/s", vmax_scale, s_node[moving])
-    add("minimum speed", (grid.v_min_mps - v)[moving], "m/s", vmax_scale, s_node[moving])
+    add("speed limit", v_pt - vmax_pt, "m/s", vmax_scale, pos)
+    if route.speed_min_mps is not None:
+        # the minimum speed holds at moving nodes and inside segments between them (on a
+        # segment that ends at a stop the speed must fall to 0)
+        node_moving = np.concatenate([~grid.is_stop[:-1], ~grid.is_stop[1:]])
+        check = np.concatenate([node_moving, moving_seg[seg[2 * grid.n_segments:]]])
+        vmin_pt = _around(route.speed_min_positions_m, route.speed_min_mps, pos, np.maximum)
+        add("minimum speed", np.where(check, vmin_pt - v_pt, 0.0), "m/s", vmax_scale, pos)
 
     if np.isfinite(veh.decel_max_mps2):
         decel = (v[:-1] ** 2 - v[1:] ** 2) / (2 * grid.ds_m)
         add("deceleration limit", decel - veh.decel_max_mps2, "m/s^2", veh.decel_max_mps2, s_seg)
-    f_t = traction_force_n(veh, grid, v * v)
+    # the demanded wheel force from the route's grade: its segment mean (exact) and its
+    # value at every node and breakpoint; the EM force follows it (brakes a constant share)
+    grades = route.grade_over(s_node)
+    road_mean = veh.mass_kg * veh.gravity_mps2 * (veh.rolling_resistance * grades.mean_cos + grades.mean_sin)
+    drag = drag_coefficient_n_per_m2s2(veh)
+    inertia = veh.effective_mass_kg * np.diff(z) / (2 * grid.ds_m)
+    f_t = inertia + road_mean + drag * 0.5 * (z[:-1] + z[1:])
+    f_t_pt = inertia[seg] + road_force_at_n(veh, route.grade_at(pos)) + drag * z_pt
+    f_em_pt = f_m[seg] + f_t_pt - f_t[seg]
     f_scale = veh.em_force_max_n
     add("brake force >= 0 (F_M >= F_t)", f_t - f_m, "N", f_scale, s_seg)
-    f_m_nodes = em_node_forces_n(veh, v, f_m)  # the EM force at both end nodes
     ratio = veh.wheel_radius_m / veh.final_gear_ratio
-    torque_hi = np.maximum(*f_m_nodes) * ratio
-    torque_lo = np.minimum(*f_m_nodes) * ratio
-    add("EM torque max", torque_hi - veh.em_torque_max_nm, "Nm", veh.em_torque_max_nm, s_seg)
-    add("EM torque min", veh.em_torque_min_nm - torque_lo, "Nm", veh.em_torque_max_nm, s_seg)
-
-    # pointwise limits at both end nodes of every segment, at the exact omega
-    v0, v1 = v[:-1], v[1:]
+    add("EM torque max", f_em_pt * ratio - veh.em_torque_max_nm, "Nm", veh.em_torque_max_nm, pos)
+    add("EM torque min", veh.em_torque_min_nm - f_em_pt * ratio, "Nm", veh.em_torque_max_nm, pos)
     rated = max(veh.egu_power_max_w, veh.battery_power_max_w, veh.em_power_max_w)
-    for name, f0, f1, lo, hi in (
-        ("EM power", f_m_nodes[0], f_m_nodes[1], veh.em_power_min_w, veh.em_power_max_w),
-        ("EGU power", f_g, f_g, 0.0, veh.egu_power_max_w),
-        ("battery power", f_b, f_b, veh.battery_power_min_w, veh.battery_power_max_w),
+    add("EM power max", f_em_pt * v_pt - veh.em_power_max_w, "W", rated, pos)
+    add("EM power min", veh.em_power_min_w - f_em_pt * v_pt, "W", rated, pos)
+
+    # forces constant on a segment: their power is extreme at an end node (v is monotone)
+    v0, v1 = v[:-1], v[1:]
+    for name, force, lo, hi in (
+        ("EGU power", f_g, 0.0, veh.egu_power_max_w),
+        ("battery power", f_b, veh.battery_power_min_w, veh.battery_power_max_w),
     ):
-        p = np.maximum(f0 * v0, f1 * v1), np.minimum(f0 * v0, f1 * v1)
+        p = np.maximum(force * v0, force * v1), np.minimum(force * v0, force * v1)
         add(f"{name} max", p[0] - hi, "W", rated, s_seg)
         add(f"{name} min", lo - p[1], "W", rated, s_seg)
     add("EGU force >= 0", -f_g, "N", f_scale, s_seg)
@@ -131,7 +173,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
 
     dt = segment_times_s(grid, v)
     t_int = grid.interval_sums(dt)
-    add("schedule", t_int - grid.budget_s, "s", float(np.max(grid.budget_s)), s_node[grid.stop_nodes[1:]])
+    add("schedule", t_int - route.budget_s, "s", float(np.max(route.budget_s)), s_node[grid.stop_nodes[1:]])
 
     fuel = (veh.fuel_a0_w * dt + veh.fuel_a1 * f_g * grid.ds_m
             + veh.fuel_a2_per_w * f_g**2 * grid.ds_m * distance_mean_speed(v))

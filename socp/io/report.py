@@ -80,13 +80,24 @@ def summary_json(result: Result, summary: dict | None = None) -> str:
     return json.dumps(clean(summary if summary is not None else result.summary()), indent=2, default=_json_default)
 
 
-def csv_text(columns: dict[str, np.ndarray], fmt: str = "{:.6g}") -> str:
+def _round_trip(x) -> str:
+    """The shortest text that reads back as the same float (integers as integers), so a
+    result can be re-checked from the file at the tolerances the project claims."""
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    return repr(float(x))
+
+
+def csv_text(columns: dict[str, np.ndarray], fmt: str | None = None) -> str:
+    """CSV of equal-length columns; ``fmt`` (e.g. ``"{:.4f}"``) or round-trip floats; NaN
+    as an empty cell."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     names = list(columns)
     writer.writerow(names)
+    text = _round_trip if fmt is None else fmt.format
     for row in zip(*(columns[n] for n in names)):
-        writer.writerow(["" if (isinstance(x, float) and np.isnan(x)) else fmt.format(x) for x in row])
+        writer.writerow(["" if (isinstance(x, float) and np.isnan(x)) else text(x) for x in row])
     return buf.getvalue()
 
 
