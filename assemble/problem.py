@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
-from ..model.units import KJ, KN  # noqa: F401 (the scaled units, re-exported)
 
 V_FLOOR_MPS = 1.0  # reference speeds are floored here before a tangent is taken
 

@@ -23,6 +23,12 @@ TOL = {
     "update_vs_fresh": 1e-6,
     "kernel_twin": 1e-12,
     "physics_residual": 1e-9,
+    # the verification's own tolerance (socp.core.verify.REL_TOL, of a rating): limits
+    # re-checked independently in the tests are held to what the project claims
+    "verification": 1e-5,
+    # pinned figures (golden.py): far below any physical change, above round-off between machines
+    "golden_fuel": 1e-8,
+    "golden_figure": 1e-7,
 }
 
 

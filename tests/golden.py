@@ -7,11 +7,10 @@ the road force's change along a segment (node grade instead of midpoint grade): 
 line 143.6917755 -> 143.6908419 MJ, DP line (SCP) 12.9085116 -> 12.9082767 MJ in 6 SCP
 iterations instead of 5, DP 12.9702368 -> 12.9698210 MJ; Braunschweig (flat) unchanged.
 
-Fuel is pinned to ``FUEL_RTOL`` (far below any physical change, above round-off between
-machines); iterations exactly; the other figures to ``FIGURE_RTOL``."""
+Fuel is pinned to ``TOL["golden_fuel"]``, iterations exactly, the other figures to
+``TOL["golden_figure"]`` (the one tolerance table, conftest.py)."""
 
-FUEL_RTOL = 1e-8
-FIGURE_RTOL = 1e-7
+from conftest import TOL
 
 BUILTIN_LINE_10M = {  # socp run
     "fuel_mj": 143.69084191513454, "iterations": 5, "braking_energy_kwh": 0.47303872486566817,
@@ -35,7 +34,7 @@ def check(summary: dict, golden: dict) -> list[str]:
         if isinstance(want, int):
             ok = got == want
         else:
-            rtol = FUEL_RTOL if "fuel" in key else FIGURE_RTOL
+            rtol = TOL["golden_fuel"] if "fuel" in key else TOL["golden_figure"]
             ok = abs(got - want) <= rtol * abs(want)
         if not ok:
             bad.append(f"{key}: {got!r}, pinned {want!r}")

@@ -16,7 +16,8 @@ DEFAULT_DS_M = 10.0
 
 def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
           v_ref: np.ndarray | None = None, eps_mps: float = DEFAULT_EPS_MPS,
-          max_iterations: int = DEFAULT_MAX_ITERATIONS, continuation: bool = True, **clarabel_settings) -> Result:
+          max_iterations: int = DEFAULT_MAX_ITERATIONS, continuation: bool = True, progress=None,
+          **clarabel_settings) -> Result:
     """Filter ``route`` for ``vehicle``: the fuel-optimal profile the vehicle follows exactly.
 
     Parameters
@@ -35,6 +36,9 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
         On grids of more than ``continuation.CONTINUATION_MIN_NODES`` nodes, start from the
         optimum of a coarser grid (its result is ``result.coarse``); the table's reference
         column stays the automatic reference of the requested grid.
+    progress : callable, optional
+        ``progress(stage, iteration)`` after every SCP iteration of every level (see
+        :meth:`ScpSolver.run`); e.g. the CLI's progress line.
 
     Returns
     -------
@@ -45,19 +49,19 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
     grid = make_grid(route, ds)
     if v_ref is not None or not continuation or not wants_continuation(grid):
         solver = ScpSolver(grid, vehicle, v_ref=v_ref, **clarabel_settings)
-        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True)
+        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress)
     try:
-        start = coarse_start(route, vehicle, grid, eps_mps, max_iterations, clarabel_settings)
+        start = coarse_start(route, vehicle, grid, eps_mps, max_iterations, clarabel_settings, progress)
     except SocpError as exc:
         # a coarse grid can be infeasible where the fine one is not (a short interval on
         # too few nodes): solve the requested grid directly
         result = ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps=eps_mps, max_iterations=max_iterations,
-                                                                  release=True)
+                                                                  release=True, progress=progress)
         result.notes.append(f"continuation skipped: the coarser grid failed ({exc})")
         return result
     solver = ScpSolver(grid, vehicle, start=start, table_reference=initial_reference(grid, vehicle),
                        **clarabel_settings)
-    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True)
+    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress)
     result.coarse = start.source
     result.solve_time_s += start.source.solve_time_s
     return result

@@ -42,22 +42,22 @@ def _coarse_grid(route: Route, vehicle: Vehicle, ds: float) -> Grid:
 
 
 def coarse_start(route: Route, vehicle: Vehicle, fine: Grid, eps_mps: float, max_iterations: int,
-                 clarabel_settings: dict) -> Start:
+                 clarabel_settings: dict, progress=None) -> Start:
     """Solve the coarser levels (SCP only, no exact evaluation) and hand ``fine`` its start;
     raises :class:`SocpError` if a coarse level fails."""
     coarse = _level(route, vehicle, CONTINUATION_FACTOR * float(np.mean(fine.ds_m)), eps_mps, max_iterations,
-                    clarabel_settings)
+                    clarabel_settings, progress)
     return _start_on(coarse, fine)
 
 
-def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings) -> Result:
+def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
     grid = _coarse_grid(route, vehicle, ds)
     start = None
     if wants_continuation(grid):
         start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
-                                 clarabel_settings), grid)
+                                 clarabel_settings, progress), grid)
     result = ScpSolver(grid, vehicle, start=start, **clarabel_settings).run(
-        eps_mps, max_iterations, evaluate=False, release=True)
+        eps_mps, max_iterations, evaluate=False, release=True, progress=progress)
     if start is not None:
         result.coarse = start.source
         result.solve_time_s += start.source.solve_time_s

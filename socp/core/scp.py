@@ -83,6 +83,11 @@ class ScpSolver:
         self.assembly_time_s = time.perf_counter() - begin
         self._weights = node_weights(grid)
 
+    @property
+    def stage(self) -> str:
+        """The grid, as progress reports name it."""
+        return f"ds {float(np.mean(self.grid.ds_m)):.2f} m ({self.grid.n_nodes} nodes)"
+
     def _checked(self, v_ref) -> np.ndarray:
         v = np.asarray(v_ref, dtype=float)
         if v.shape != (self.grid.n_nodes,):
@@ -124,12 +129,14 @@ class ScpSolver:
         return sol, (self.layout.speeds_mps(sol.x) if sol.solved else None)
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
-            evaluate: bool = True, release: bool = False) -> Result:
+            evaluate: bool = True, release: bool = False, progress=None) -> Result:
         """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
         when ``result.reference`` is first read). ``evaluate=False`` (a continuation level,
         only its speed is used) skips that step and the result is never ``ok``.
         ``release=True`` (one-shot solves) frees the Clarabel solver before the exact
-        re-drive, so the two never hold memory at once; this solver cannot run again."""
+        re-drive, so the two never hold memory at once; this solver cannot run again.
+        ``progress(stage, iteration)`` is called after every SCP iteration (``stage`` names
+        the grid) and once before the exact re-drive (``iteration`` None)."""
         if not eps_mps > 0:
             raise ValueError(f"eps must be > 0 m/s, got {eps_mps!r}")
         if int(max_iterations) < 1:
@@ -161,6 +168,8 @@ class ScpSolver:
             history.append(Iteration(it, delta, sol.objective / 1e3, sol.status_name, sol.ipm_iterations,
                                      sol.solve_time_s, update_s + solver.take_overhead_s(),
                                      "final" if final else "loose", solver.rows))
+            if progress is not None:
+                progress(self.stage, history[-1])
             v = v_new
             if delta <= eps_mps and final:
                 converged = True
@@ -187,6 +196,8 @@ class ScpSolver:
                 max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
             )
         own = (*self.layout.forces_n(sol.x), self.layout.battery_start_j(sol.x))  # the SCP's power split
+        if progress is not None:
+            progress(self.stage, None)
         optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
         if optimum.note:
             notes.append(optimum.note)

@@ -10,11 +10,6 @@ import json
 import numpy as np
 
 from ..core.result import Result
-from . import atomic as _atomic
-
-# tests/test_reliability.py still reaches the atomic writer through this module (as
-# report.write_atomic, patching report.os); tests/test_io.py tests socp.io.atomic itself.
-os, write_atomic = _atomic.os, _atomic.write_text
 
 TABLE_ROWS = [  # (label, key, format)
     ("Fuel (MJ)", "fuel_mj", "{:.2f}"),

@@ -4,7 +4,7 @@ and the vehicle's parameters, with a quadrature of our own, never socp's grid ar
 
 import numpy as np
 import pytest
-from conftest import DATA
+from conftest import DATA, TOL
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -19,9 +19,9 @@ GRADE_STEP = {  # the issue's reproducer: 0 -> 8 % in 40 m
     "speed_limit": {"position_m": [0.0], "kmh": [50.0]},
     "grade": {"position_m": [0.0, 40.0], "percent": [0.0, 8.0]},
 }
-# of the limit: the verification's own tolerance (socp.core.verify.REL_TOL, 1e-5 of a
-# rating): the claim is drivability to it; the defect it guards against was a 15.9 % excess
-FORCE_RTOL = 1e-5
+# of the limit: the claim is drivability to the verification's tolerance; the defect this
+# guards against was a 15.9 % excess
+FORCE_RTOL = TOL["verification"]
 
 
 def _road(veh, route, s):

@@ -199,7 +199,7 @@ def test_solver_fault_is_retried_once_then_reported():
 
 
 def test_results_are_written_atomically(tmp_path, monkeypatch):
-    from socp.io import report
+    from socp.io import atomic
 
     target = tmp_path / "summary.json"
     target.write_text("old\n")
@@ -217,9 +217,9 @@ def test_results_are_written_atomically(tmp_path, monkeypatch):
         f.write = fail
         return f
 
-    monkeypatch.setattr(report.os, "fdopen", fdopen)
+    monkeypatch.setattr(atomic.os, "fdopen", fdopen)
     with pytest.raises(Boom):
-        report.write_atomic(target, "new\n")
+        atomic.write_text(target, "new\n")
     assert target.read_text() == "old\n"
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]  # no temporary left
 

@@ -21,7 +21,6 @@ from socp.errors import SocpError
 from socp.apps.filtering import filter_cycles
 from socp.apps.sweep import Task, case_key, run_case, sweep
 
-REPO = Path(__file__).resolve().parents[1]
 SHORT = DATA / "short_line.toml"
 # (egu 60 kW, battery 5 kW) cannot meet the 80 s budget of the first interval: ScheduleError
 GRID = {"egu_power_max_kw": [180.0, 60.0], "battery_power_max_kw": [79.2, 5.0]}
