@@ -30,7 +30,7 @@ import numpy as np
 from ._toml import did_you_mean
 from .errors import InputError
 from .resources import bundled_cycles
-from .route import Route
+from .route import Route, interval_name
 from .units import KMH
 
 
@@ -382,7 +382,7 @@ def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = N
         dwell = np.mean([rs.departure_s - rs.arrival_s for rs in run_stops], axis=0)
     bad = np.flatnonzero(budget <= 0)
     if bad.size:
-        raise InputError(f"interval {bad[0]} has no driving time in the cycle")
+        raise InputError(f"{interval_name(bad[0], target)} has no driving time in the cycle")
     route = Route(
         stop_positions_m=target, budget_s=budget, dwell_s=dwell,
         speed_limit_positions_m=np.arange(n_bins) * opts.envelope_m, speed_limit_mps=vmax,

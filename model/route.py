@@ -44,6 +44,11 @@ MAX_TIME_S = 86400.0  # a dwell or an interval budget longer than a day
 MAX_LENGTH_M = 1.0e6  # a route longer than 1000 km
 
 
+def interval_name(j: int, stop_positions_m) -> str:
+    """Interval ``j`` (0-based) as people count it: 1-based, with the stops it joins."""
+    return f"interval {int(j) + 1} ({stop_positions_m[j]:g} m -> {stop_positions_m[j + 1]:g} m)"
+
+
 @dataclass(frozen=True, eq=False)
 class Route:
     """Stops, speed limits, grade and the time budget of each interval between stops.
@@ -79,10 +84,10 @@ class Route:
             raise InputError(f"{w}: {stops.size} stops need {stops.size - 1} interval budgets, got {budget.size}")
         bad = np.flatnonzero(budget <= 0)
         if bad.size:
-            raise InputError(f"{w}: budget of interval {bad[0]} must be > 0 s, got {budget[bad[0]]:g}")
+            raise InputError(f"{w}: budget of {interval_name(bad[0], stops)} must be > 0 s, got {budget[bad[0]]:g}")
         bad = np.flatnonzero(budget > MAX_TIME_S)
         if bad.size:
-            raise InputError(f"{w}: budget of interval {bad[0]} is {budget[bad[0]]:g} s; at most {MAX_TIME_S:g} s "
+            raise InputError(f"{w}: budget of {interval_name(bad[0], stops)} is {budget[bad[0]]:g} s; at most {MAX_TIME_S:g} s "
                              f"(a day) makes sense for one interval of a bus route")
         if stops[-1] - stops[0] > MAX_LENGTH_M:
             raise InputError(f"{w}: length {stops[-1] - stops[0]:g} m; at most {MAX_LENGTH_M:g} m (1000 km) makes sense "
@@ -165,6 +170,11 @@ class Route:
         from the route itself: at the nodes, its extremes at the breakpoints strictly inside
         each segment, and the exact segment means of sin(alpha) and cos(alpha)."""
         return segment_grades(self, np.asarray(s_nodes, dtype=float))
+
+    def interval_name(self, j: int) -> str:
+        """How messages and tables name interval ``j`` (0-based inside): 1-based, by its
+        stops, e.g. ``interval 3 (1290 m -> 2210 m)``."""
+        return interval_name(j, self.stop_positions_m)
 
     def with_budgets(self, budget_s) -> "Route":
         import dataclasses

@@ -133,8 +133,9 @@ def _file_keys() -> dict[str, tuple[str, float]]:
 VEHICLE_FILE_KEYS = _file_keys()
 
 
-def vehicle_from_mapping(data: dict, where: str = "vehicle") -> Vehicle:
-    """Build a vehicle from file-style keys (``battery_energy_max_kwh = 1.2``); the rest default."""
+def vehicle_from_mapping(data: dict, where: str = "vehicle", base: Vehicle | None = None) -> Vehicle:
+    """Build a vehicle from file-style keys (``battery_energy_max_kwh = 1.2``), on ``base``
+    (default: the default bus) for the rest. Errors name ``where`` (the file) and the key."""
     keys = VEHICLE_FILE_KEYS
     values = {}
     for key, value in data.items():
@@ -144,7 +145,16 @@ def vehicle_from_mapping(data: dict, where: str = "vehicle") -> Vehicle:
             raise InputError(f"{where}: {key} must be a number, got {value!r}")
         name, factor = keys[key]
         values[name] = float(value) * factor
-    return Vehicle(**values)
+    try:
+        return (base or Vehicle()).replace(**values)
+    except InputError as exc:
+        raise InputError(f"{where}: {str(exc).removeprefix('vehicle: ')}") from None
+
+
+def vehicle(**file_keys) -> Vehicle:
+    """The Python API in the vehicle file's units: ``socp.vehicle(battery_energy_max_kwh=2.4,
+    egu_power_max_kw=150)``; the same keys, validation and "did you mean" as a TOML file."""
+    return vehicle_from_mapping(file_keys, where="vehicle")
 
 
 def load_vehicle(path: str | Path) -> Vehicle:

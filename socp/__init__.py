@@ -6,7 +6,7 @@ exact re-check. ``ScpSolver`` is the lower layer (assemble once, update, solve).
 """
 
 from ._version import __version__
-from .model import InputError, Route, Vehicle, builtin_route, load_route, load_vehicle, make_grid
+from .model import InputError, Route, Vehicle, builtin_route, load_route, load_vehicle, make_grid, vehicle
 
 from .core.api import DEFAULT_DS_M, solve
 from .errors import InfeasibleError, ScheduleError, SocpError, SolverError
@@ -19,5 +19,5 @@ __all__ = [
     "__version__",
     "DEFAULT_DS_M", "Evaluation", "InfeasibleError", "InputError", "Result", "Route", "ScheduleError",
     "ScpSolver", "SocpError", "SolverError", "Vehicle", "builtin_route", "evaluate_profile", "load_route",
-    "load_vehicle", "make_grid", "solve", "sweep", "time_cycle",
+    "load_vehicle", "make_grid", "solve", "sweep", "time_cycle", "vehicle",
 ]

@@ -83,7 +83,7 @@ def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
         for d in info[:5]:
             what = ("the vehicle cannot climb it (grade too steep for its traction)" if not np.isfinite(d["min_time_s"])
                     else f"the minimum achievable time is {d['min_time_s']:.2f} s")
-            parts.append(f"interval {d['interval']} ({d['from_m']:g} m -> {d['to_m']:g} m): budget {d['budget_s']:.2f} s, {what}")
+            parts.append(f"{grid.route.interval_name(d['interval'])}: budget {d['budget_s']:.2f} s, {what}")
         more = f" (and {len(info) - 5} more)" if len(info) > 5 else ""
         raise ScheduleError("time budget infeasible: " + "; ".join(parts) + more, info)
     return t_min

@@ -236,8 +236,7 @@ class ScpSolver:
         short = np.flatnonzero(extra > 1e-3 * np.maximum(self.grid.budget_s, 1.0))
         if not short.size:
             return ""
-        stops = self.grid.route.stop_positions_m
-        parts = [f"interval {j} ({stops[j]:g} m -> {stops[j + 1]:g} m) needs about {self.grid.budget_s[j] + extra[j]:.1f} s "
+        parts = [f"{self.grid.route.interval_name(j)} needs about {self.grid.budget_s[j] + extra[j]:.1f} s "
                  f"(budget {self.grid.budget_s[j]:g} s)" for j in short[:5]]
         more = f" and {short.size - 5} more" if short.size > 5 else ""
         return ("; with this vehicle's battery window and power limits (at this linearisation) "

@@ -103,7 +103,7 @@ def filter_text(fr) -> str:
         lines.append(f"  original '{c.name}': {rep.describe()}")
     lines.append(f"  filtered: {fr.filtered_report.describe()}")
     for d in s["relaxations"]:
-        lines.append(f"  stretched interval {d['interval']} ({d['from_m']:.0f} m -> {d['to_m']:.0f} m): budget "
+        lines.append(f"  stretched interval {d['interval'] + 1} ({d['from_m']:.0f} m -> {d['to_m']:.0f} m): budget "
                      f"{d['budget_s']:.1f} s -> {d['relaxed_budget_s']:.1f} s (minimum {d['min_time_s']:.1f} s)")
     arr_f, arr_o = s["filtered_stop_arrival_times_s"], s["original_stop_arrival_times_s"]
     late = max(a - b for a, b in zip(arr_f, arr_o))
