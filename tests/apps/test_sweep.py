@@ -58,7 +58,7 @@ def test_api_grid_rows_and_infeasible_case(short_sweep):
     assert set(rows) == {(180.0, 79.2), (180.0, 5.0), (60.0, 79.2), (60.0, 5.0)}
     bad = rows[(60.0, 5.0)]
     assert bad["status"] == "infeasible" and not bad["converged"] and not bad["verified"]
-    assert bad["error"].startswith("ScheduleError:") and "interval 0" in bad["error"]
+    assert bad["error"].startswith("ScheduleError:") and "interval 1 (0 m -> 640 m)" in bad["error"]
     assert np.isnan(bad["fuel_mj"])
     for key, r in rows.items():
         if key == (60.0, 5.0):

@@ -56,7 +56,7 @@ def test_infeasible_budget_is_one_line_error(tmp_path, capsys):
     f.write_text(text)
     code = main(["run", str(f), "--out", str(tmp_path / "out")])
     err = capsys.readouterr().err
-    assert code == 1 and "interval 1" in err and "minimum achievable time" in err
+    assert code == 1 and "interval 2 (640 m -> 1400 m)" in err and "minimum achievable time" in err
     assert len(err.strip().splitlines()) == 1
 
 

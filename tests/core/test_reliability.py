@@ -163,7 +163,7 @@ def test_budget_exactly_at_minimum_time():
     assert res.verified
     assert res.summary()["driving_time_s"] <= t_min[0] + 1e-3
     below = route.with_budgets(t_min * (1 - 1e-3))
-    with pytest.raises(ScheduleError, match="interval 0"):
+    with pytest.raises(ScheduleError, match=r"interval 1 \(0 m ->"):
         socp.solve(below, ds=10.0)
 
 
@@ -252,7 +252,7 @@ def test_battery_limited_schedule_names_the_interval():
     r = _one(length=4000.0, budget=1.0, kmh=60.0, grade=7.0)
     veh = Vehicle(battery_energy_min_j=0.1 * 3.6e6, battery_energy_max_j=0.3 * 3.6e6, egu_power_max_w=100e3)
     _, t_min = minimum_time_profile(make_grid(r, 10.0), veh)
-    with pytest.raises(InfeasibleError, match=r"interval 0 \(0 m -> 4000 m\) needs about \d+\.\d s") as exc:
+    with pytest.raises(InfeasibleError, match=r"interval 1 \(0 m -> 4000 m\) needs about \d+\.\d s") as exc:
         socp.solve(r.with_budgets(t_min * 1.01), veh, ds=10.0)
     needed = float(str(exc.value).split("needs about ")[1].split(" s")[0])
     assert needed > t_min[0] * 1.01

@@ -75,7 +75,7 @@ def test_builtin_budgets_are_achievable():
 
 def test_budget_below_minimum_time_names_the_interval(short_route):
     tight = short_route.with_budgets([80.0, 30.0])
-    with pytest.raises(socp.ScheduleError, match=r"interval 1 \(640 m -> 1400 m\): budget 30.00 s, the minimum achievable time is \d+\.\d\d s") as exc:
+    with pytest.raises(socp.ScheduleError, match=r"interval 2 \(640 m -> 1400 m\): budget 30.00 s, the minimum achievable time is \d+\.\d\d s") as exc:
         socp.solve(tight, ds=10.0)
     info = exc.value.intervals
     assert [d["interval"] for d in info] == [1] and info[0]["min_time_s"] > 30

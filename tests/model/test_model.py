@@ -68,7 +68,7 @@ def test_short_interval_gets_two_segments():
         ({"speed_limit": {"position_m": [0.0, 10.0], "kmh": [50.0]}}, "as many positions"),
         ({"speed_limit": {"position_m": [0.0], "kmh": [0.0]}}, "must be > 0"),
         ({"stops": [{"position_m": 0.0}, {"position_m": 640.0, "max_time_s": "fast"}]}, "must be a number"),
-        ({"stops": [{"position_m": 0.0}, {"position_m": 640.0, "max_time_s": -1.0}]}, "budget of interval 0"),
+        ({"stops": [{"position_m": 0.0}, {"position_m": 640.0, "max_time_s": -1.0}]}, "budget of interval 1 \\(0 m -> 640 m\\)"),
     ],
 )
 def test_bad_route_data_names_the_field(change, message):
