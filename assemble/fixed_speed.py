@@ -1,9 +1,10 @@
 """The power split for a speed profile that is fixed: exact, no approximation.
 
-With v known at every node, the limits P/v, the battery loss and the EGU quadratic are
-evaluated exactly (at the faster node of each segment for pointwise limits, at the
-distance-mean speed for the fuel integral). This is the classical backward approach with
-an optimised power split, and the exact re-solve of the SCP optimum.
+With v known at every node, the limits P/v, the battery loss and the generator's quadratic
+are evaluated exactly (at the faster node of each segment for pointwise limits, at the
+distance-mean speed for the fuel integral), and the auxiliary load is a known power over a
+known time. This is the classical backward approach with an optimised power split, and the
+exact re-solve of the SCP optimum.
 """
 
 from __future__ import annotations
@@ -16,7 +17,10 @@ from ..model.units import KN
 
 from .csc import Triplets
 from .layout import FixedSpeedLayout
-from .power_split import battery_rows, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows
+from .power_split import (
+    battery_rows, battery_value, battery_window_rows, demand_rows, dwell_drain_kj, fuel_coefficients,
+    loss_coefficient, loss_cone_rows, start_charge_row,
+)
 from .problem import ConicProblem, diagonal_p
 
 
@@ -24,8 +28,10 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     """Power-split problem along node speeds ``v`` (m/s). Columns: E, F_M, y, F_G, F_B."""
     n = grid.n_segments
     k = np.arange(n)
-    lay = FixedSpeedLayout.of(grid.ds_m)
+    drain_stop, drain_seg = dwell_drain_kj(vehicle, grid)
+    lay = FixedSpeedLayout.of(grid.ds_m, drain_seg, vehicle.charge_sustaining, vehicle.has_generator)
     v_fast = np.maximum(v[:-1], v[1:])
+    dt = segment_times_s(grid, v)
     f_t = traction_force_n(vehicle, grid, v * v)
     lo, hi = em_force_bounds_n(vehicle, grid, v)
     lay.traction_n, lay.em_min_n, lay.em_max_n = f_t, lo, hi
@@ -33,6 +39,7 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     rows = lay.blocks
     rows["battery"] = slice(0, n)
     battery_rows(t, grid, lay)
+    start_charge_row(t, vehicle, lay)
     n_zero = t.n_rows
     rows["force_balance"] = slice(t.n_rows, t.n_rows + n)
     # where F_t exceeds hi by round-off only (the caller rejects real excess), F_M = hi and
@@ -42,25 +49,36 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     rows["em_limit"] = slice(t.n_rows, t.n_rows + n)
     r = t.rows(hi / KN)
     t.add(r + k, lay.FM, 1.0)
-    rows["demand"] = slice(t.n_rows, t.n_rows + 5 * n)
+    first = t.n_rows
     demand_rows(t, vehicle, grid, lay)
-    rows["power_limits"] = slice(t.n_rows, t.n_rows + 3 * n)
-    for column, sign, power_w in (
-        (lay.FG, 1.0, vehicle.egu_power_max_w),
-        (lay.FB, 1.0, vehicle.battery_power_max_w),
-        (lay.FB, -1.0, -vehicle.battery_power_min_w),
-    ):
+    battery_window_rows(t, vehicle, grid, lay, drain_stop)
+    rows["demand"] = slice(first, t.n_rows)
+    first = t.n_rows
+    limits = [(lay.FB, 1.0, vehicle.battery_power_max_w), (lay.FB, -1.0, -vehicle.battery_power_min_w)]
+    if lay.FG is not None:
+        limits.insert(0, (lay.FG, 1.0, vehicle.egu_power_max_w))
+    for column, sign, power_w in limits:
         r = t.rows(power_w / v_fast / KN)
         t.add(r + k, column, sign)
+    rows["power_limits"] = slice(first, t.n_rows)
     n_nonneg = t.n_rows - n_zero
     rows["loss_cone"] = slice(t.n_rows, t.n_rows + 3 * n)
-    loss_cone_rows(t, grid, lay, -2.0 * np.sqrt(loss_coefficient(vehicle) * v_fast))
+    aux_kn = vehicle.auxiliary_power_w * dt / grid.ds_m / KN if vehicle.auxiliary_power_w else None
+    loss_cone_rows(t, grid, lay, -2.0 * np.sqrt(loss_coefficient(vehicle) * v_fast), aux_const_kn=aux_kn)
     A, b, _ = t.build()
     lay.m = A.shape[0]
-    a0, lin, quad = fuel_coefficients(vehicle, grid)
     q = np.zeros(lay.n)
-    q[lay.FG] = lin
-    P, _ = diagonal_p(lay.n, lay.FG, quad * distance_mean_speed(v))
-    constant = a0 * float(np.sum(segment_times_s(grid, v)))
+    constant = 0.0
+    if lay.FG is not None:
+        a0, lin, quad = fuel_coefficients(vehicle, grid)
+        q[lay.FG] = lin
+        P, _ = diagonal_p(lay.n, lay.FG, quad * distance_mean_speed(v))
+        constant = a0 * float(np.sum(dt))
+    else:
+        P, _ = diagonal_p(lay.n, np.zeros(0, dtype=np.int64), np.zeros(0))
+    w = battery_value(vehicle)
+    if w:
+        q[lay.E[-1]] -= w
+        constant += w * (vehicle.battery_start_j / 1e3 + drain_stop[-1])
     return ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n,
-                        layout=lay, constant_kj=constant)
+                        layout=lay, constant_kj=constant, update=None)

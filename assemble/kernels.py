@@ -70,7 +70,7 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
 def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, drag, f_max, p_max, accel_max):
     """Fastest kinetic-energy profile under the traction limit, capped by ``z_cap``.
 
-    Units are SI (N, W, m). Per segment, the largest z_k+1 whose EM force at the faster node
+    Units are SI (N, W, m); ``mass_half`` per segment. Per segment, the largest z_k+1 whose EM force at the faster node
     j, ``mass_half (z_k+1 - z_k)/ds + drag z_j + road_j`` (the node force the SCP limits:
     ``road_start``/``road_end`` the largest road force at the segment's start/end node),
     stays within ``min(f_max, p_max / v_j)``. Brakes are
@@ -92,7 +92,7 @@ def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, d
             stalled = True
             continue
         z0 = z[k]
-        m = mass_half / ds[k]
+        m = mass_half[k] / ds[k]
         # decelerating (force cap at the start node): m (z1 - z0) + drag z0 + road = cap0
         v0 = math.sqrt(z0)
         cap0 = f_max if v0 <= 0.0 else min(f_max, p_max / v0)

@@ -19,29 +19,42 @@ from ..model.units import KJ, KN
 @dataclass(eq=False)
 class _PowerSplitColumns:
     """Per segment: EM wheel force F_M (mean over the segment), its electric demand y,
-    EGU force F_G; per node: battery energy E (node N is node 0, charge balance). The
-    battery force F_B has a column (``FB``) or is eliminated (``FB is None``):
-    F_B,k = (E_k - E_k+1) / ds_k."""
+    generator force F_G (``FG is None`` for a battery-electric bus); per node: battery energy
+    E on arrival (before a stop's dwell). Charge-sustaining (``cyclic``): N columns, node N
+    is node 0; else N + 1, with E_0 the start charge.
+
+    The battery force F_B,k = (E_k - E_next - c_k) / ds_k, ``c_k`` the dwell drain at the
+    segment's start stop (the auxiliary load at standstill; for a cyclic closure also the
+    last stop's). It is eliminated where c_k = 0 and a column of its own, with the battery
+    dynamics as a zero-cone row, where not (``FB[k] >= 0``)."""
 
     E: np.ndarray
     FM: np.ndarray
     Y: np.ndarray
-    FG: np.ndarray
-    FB: np.ndarray | None
+    FG: np.ndarray | None
+    FB: np.ndarray  # (N,) column of F_B, -1 where eliminated
     ds_m: np.ndarray = field(repr=False)
+    drain_kj: np.ndarray = field(repr=False)  # (N,) c_k
+    cyclic: bool
     n: int
     blocks: dict[str, slice] = field(default_factory=dict, repr=False)
     m: int = 0  # number of rows, set when the problem is built
 
+    @property
+    def E_next(self) -> np.ndarray:
+        """Column of the battery energy at each segment's end node."""
+        k = np.arange(self.ds_m.size)
+        return self.E[(k + 1) % self.E.size]
+
     def battery_force_kn(self, x: np.ndarray) -> np.ndarray:
-        if self.FB is not None:
-            return x[self.FB]
         e = x[self.E]
-        return (e - np.roll(e, -1)) / self.ds_m
+        eliminated = (e[: self.ds_m.size] - x[self.E_next] - self.drain_kj) / self.ds_m
+        return np.where(self.FB >= 0, x[np.maximum(self.FB, 0)], eliminated)
 
     def forces_n(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Segment forces (F_M, F_G, F_B) of a solution, in N."""
-        return x[self.FM] * KN, x[self.FG] * KN, self.battery_force_kn(x) * KN
+        """Segment forces (F_M, F_G, F_B) of a solution, in N (F_G zero without generator)."""
+        f_g = np.zeros(self.ds_m.size) if self.FG is None else x[self.FG] * KN
+        return x[self.FM] * KN, f_g, self.battery_force_kn(x) * KN
 
     def battery_start_j(self, x: np.ndarray) -> float:
         return float(x[self.E[0]]) * KJ
@@ -56,6 +69,23 @@ class _PowerSplitColumns:
         for name in families:
             mask[self.blocks[name]] = True
         return mask
+
+
+def power_split_columns(start: int, ds_m: np.ndarray, drain_kj: np.ndarray, cyclic: bool, generator: bool,
+                        explicit_fb: bool = False) -> tuple[dict, int]:
+    """Column indices of E, F_M, y, F_G (if any) and F_B (where a column), from ``start``."""
+    n = ds_m.size
+    cols = {"E": start + np.arange(n if cyclic else n + 1)}
+    start += cols["E"].size
+    for name in ("FM", "Y") + (("FG",) if generator else ()):
+        cols[name] = start + np.arange(n)
+        start += n
+    cols["FG"] = cols.get("FG")
+    fb = np.full(n, -1, dtype=np.int64)
+    has = np.ones(n, dtype=bool) if explicit_fb else drain_kj != 0
+    fb[has] = start + np.arange(int(has.sum()))
+    cols["FB"] = fb
+    return cols, start + int(has.sum())
 
 
 @dataclass(eq=False)
@@ -74,24 +104,23 @@ class ScpLayout(_PowerSplitColumns):
     extra_s: np.ndarray | None = None
 
     @classmethod
-    def of(cls, is_stop: np.ndarray, ds_m: np.ndarray, n_intervals: int, elastic: bool = False) -> "ScpLayout":
+    def of(cls, is_stop: np.ndarray, ds_m: np.ndarray, n_intervals: int, drain_kj: np.ndarray, cyclic: bool,
+           generator: bool, elastic: bool = False) -> "ScpLayout":
         n = ds_m.size
         free = np.flatnonzero(~is_stop)
         nf = free.size
         z_of_node = np.full(is_stop.size, -1, dtype=np.int64)
         z_of_node[free] = np.arange(nf)
-        cols = {}
-        start = 2 * nf
-        for name in ("E", "FM", "Y", "FG", "dt"):
-            cols[name] = start + np.arange(n)
-            start += n
+        cols, start = power_split_columns(2 * nf, ds_m, drain_kj, cyclic, generator)
+        dt = start + np.arange(n)
+        start += n
         extra = None
         if elastic:
             extra = start + np.arange(n_intervals)
             start += n_intervals
-        return cls(E=cols["E"], FM=cols["FM"], Y=cols["Y"], FG=cols["FG"], FB=None, ds_m=ds_m, n=start,
-                   z=np.arange(nf), w=nf + np.arange(nf), dt=cols["dt"], free_nodes=free, z_of_node=z_of_node,
-                   w_of_node=np.where(z_of_node >= 0, z_of_node + nf, -1), n_nodes=is_stop.size, extra_s=extra)
+        return cls(**cols, ds_m=ds_m, drain_kj=drain_kj, cyclic=cyclic, n=start, z=np.arange(nf), w=nf + np.arange(nf),
+                   dt=dt, free_nodes=free, z_of_node=z_of_node, w_of_node=np.where(z_of_node >= 0, z_of_node + nf, -1),
+                   n_nodes=is_stop.size, extra_s=extra)
 
     # Limit rows that bind at few nodes (a fraction of a percent on the built-in line): a
     # solver may leave out those far from binding, provided it checks them on every
@@ -126,23 +155,25 @@ class ScpLayout(_PowerSplitColumns):
             if f.shape != (n_seg,):
                 raise ValueError(f"a segment force must have one value per segment ({n_seg}), got shape {f.shape}")
         x[self.z] = np.asarray(v_mps, dtype=float)[self.free_nodes] ** 2
-        x[self.FM], x[self.FG] = f_m, f_g
-        x[self.E] = -np.concatenate([[0.0], np.cumsum(self.ds_m * f_b)[:-1]])
+        x[self.FM] = f_m
+        if self.FG is not None:
+            x[self.FG] = f_g
+        e = -np.concatenate([[0.0], np.cumsum(self.ds_m * f_b + self.drain_kj)])
+        x[self.E] = e[: self.E.size]
+        x[self.FB[self.FB >= 0]] = f_b[self.FB >= 0]
         return x
 
 
 @dataclass(eq=False)
 class FixedSpeedLayout(_PowerSplitColumns):
-    """The power split along a fixed speed profile: columns E, F_M, y, F_G, F_B per
-    segment, and the exact wheel-side data it was built from (SI)."""
+    """The power split along a fixed speed profile: columns E, F_M, y, F_G, F_B (every
+    segment's a column), and the exact wheel-side data it was built from (SI)."""
 
     traction_n: np.ndarray = field(default=None, repr=False)  # demanded wheel force per segment
     em_min_n: np.ndarray = field(default=None, repr=False)  # exact range of F_M per segment
     em_max_n: np.ndarray = field(default=None, repr=False)
 
     @classmethod
-    def of(cls, ds_m: np.ndarray) -> "FixedSpeedLayout":
-        n = ds_m.size
-        k = np.arange(n)
-        E, FM, Y, FG, FB = (i * n + k for i in range(5))
-        return cls(E=E, FM=FM, Y=Y, FG=FG, FB=FB, ds_m=ds_m, n=5 * n)
+    def of(cls, ds_m: np.ndarray, drain_kj: np.ndarray, cyclic: bool, generator: bool) -> "FixedSpeedLayout":
+        cols, n = power_split_columns(0, ds_m, drain_kj, cyclic, generator, explicit_fb=True)
+        return cls(**cols, ds_m=ds_m, drain_kj=drain_kj, cyclic=cyclic, n=n)

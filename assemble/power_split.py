@@ -1,12 +1,12 @@
 """Rows shared by the SCP problem and the fixed-speed problem: the power split.
 
-Per segment k: EM wheel force F_M, its electric demand y >= max(eta F_M, F_M / eta), EGU
-force F_G >= 0, battery force F_B (chemical power over speed); per node: battery energy
-E_B, with the last node identified with the first (charge balance E_B(0) = E_B(s_f)).
-F_B is a column of its own with the battery dynamics as equalities, or (``lay.FB is None``)
-eliminated: F_B,k = (E_B,k - E_B,k+1) / ds, one column and row fewer.
-Power balance with battery loss: F_G + F_B - y >= c(v) F_B^2, a rotated cone written as
-the 3-d second-order cone (u + 1, u - 1, 2 sqrt(c) F_B), u = F_G + F_B - y.
+Per segment k: EM wheel force F_M, its electric demand y >= max(eta F_M, F_M / eta), the
+generator force F_G >= 0 (EGU or fuel cell; none on a battery-electric bus), the battery
+force F_B (chemical power over speed); per node: battery energy E_B on arrival. See
+``layout.py`` for where F_B is a column and where it is the difference of energies.
+Power balance with battery loss and auxiliary load a (P_aux dt / ds, per unit distance):
+F_G + F_B - y - a >= c(v) F_B^2, a rotated cone written as the 3-d second-order cone
+(u + 1, u - 1, 2 sqrt(c) F_B), u = F_G + F_B - y - a.
 """
 
 from __future__ import annotations
@@ -14,36 +14,46 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Grid, Vehicle
+from ..model.physics import dwell_drain_j
 from ..model.units import KJ, KN
 
 from .csc import Triplets
 
 
 def battery_rows(t: Triplets, grid: Grid, lay) -> None:
-    """Zero cone: E_B,k+1 - E_B,k + ds F_B,k = 0 (kJ), cyclic."""
-    n = grid.n_segments
-    k = np.arange(n)
-    r = t.rows(np.zeros(n))
-    t.add(r + k, lay.E[(k + 1) % n], 1.0)
-    t.add(r + k, lay.E[k], -1.0)
-    t.add(r + k, lay.FB[k], grid.ds_m)
+    """Zero cone, where F_B is a column: E_next - E_k + ds F_B,k = -c_k (kJ)."""
+    k = np.flatnonzero(lay.FB >= 0)
+    if not k.size:
+        return
+    r = t.rows(-lay.drain_kj[k]) + np.arange(k.size)
+    t.add(r, lay.E_next[k], 1.0)
+    t.add(r, lay.E[k], -1.0)
+    t.add(r, lay.FB[k], grid.ds_m[k])
 
 
-def add_battery_force(t: Triplets, rows: np.ndarray, seg: np.ndarray, vals, grid: Grid, lay) -> np.ndarray:
-    """Add ``vals * F_B[seg]`` to ``rows``; returns the entry numbers (two per row, E_B,k
-    first then E_B,k+1, where F_B is eliminated)."""
-    if lay.FB is not None:
-        return t.add(rows, lay.FB[seg], vals)
-    n = grid.n_segments
-    vals = np.broadcast_to(np.asarray(vals, float), np.shape(rows))
+def add_battery_force(t: Triplets, rows: np.ndarray, seg: np.ndarray, vals, grid: Grid, lay):
+    """Add ``vals * F_B[seg]`` to ``rows``: on the F_B column where it is one, else on
+    (E_k - E_next) / ds. Returns ``(entries, segment, scale)`` with one item per entry
+    added: the entry holds ``scale`` times the value given for that row. The constant part
+    of an eliminated F_B (-c_k / ds) is zero by construction (only drained segments keep
+    a column)."""
+    rows, seg = np.broadcast_arrays(np.asarray(rows, np.int64), np.asarray(seg, np.int64))
+    vals = np.broadcast_to(np.asarray(vals, float), rows.shape)
+    col = lay.FB[seg]
+    explicit = col >= 0
     ds = grid.ds_m[seg]
-    here = t.add(rows, lay.E[seg], vals / ds)
-    there = t.add(rows, lay.E[(seg + 1) % n], -vals / ds)
-    return np.concatenate([here, there])
+    e_here, e_next = lay.E[seg], lay.E_next[seg]
+    ids = [t.add(rows[explicit], col[explicit], vals[explicit]),
+           t.add(rows[~explicit], e_here[~explicit], vals[~explicit] / ds[~explicit]),
+           t.add(rows[~explicit], e_next[~explicit], -vals[~explicit] / ds[~explicit])]
+    segs = [seg[explicit], seg[~explicit], seg[~explicit]]
+    scale = [np.ones(int(explicit.sum())), 1.0 / ds[~explicit], -1.0 / ds[~explicit]]
+    return np.concatenate(ids), np.concatenate(segs), np.concatenate(scale)
 
 
 def demand_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay) -> None:
-    """Nonnegative cone: y >= eta F_M, y >= F_M / eta, F_G >= 0, battery window."""
+    """Nonnegative cone: y >= eta F_M, y >= F_M / eta, F_G >= 0 (with a generator); then
+    :func:`battery_window_rows`."""
     n = grid.n_segments
     eta = vehicle.em_efficiency
     k = np.arange(n)
@@ -51,24 +61,61 @@ def demand_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay) -> None:
         r = t.rows(np.zeros(n))
         t.add(r + k, lay.FM, factor)
         t.add(r + k, lay.Y, -1.0)
-    r = t.rows(np.zeros(n))
-    t.add(r + k, lay.FG, -1.0)
-    r = t.rows(np.full(n, vehicle.battery_energy_max_j / KJ))
-    t.add(r + k, lay.E, 1.0)
-    r = t.rows(np.full(n, -vehicle.battery_energy_min_j / KJ))
-    t.add(r + k, lay.E, -1.0)
+    if lay.FG is not None:
+        r = t.rows(np.zeros(n))
+        t.add(r + k, lay.FG, -1.0)
 
 
-def loss_cone_rows(t: Triplets, grid: Grid, lay, fb_coef: np.ndarray) -> np.ndarray:
-    """Second-order cones (u + 1, u - 1, -fb_coef F_B); returns the entry numbers of the
-    F_B coefficients (they depend on the speed; see ``add_battery_force``). ``fb_coef`` = -2 sqrt(c)."""
+def battery_window_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay, drain_at_stop_kj: np.ndarray) -> None:
+    """Nonnegative cone: the window on arrival at every node, after each stop's dwell, and
+    (not charge-sustaining) the end floor after the last dwell."""
+    e_max, e_min = vehicle.battery_energy_max_j / KJ, vehicle.battery_energy_min_j / KJ
+    m = lay.E.size
+    r = t.rows(np.full(m, e_max)) + np.arange(m)
+    t.add(r, lay.E, 1.0)
+    r = t.rows(np.full(m, -e_min)) + np.arange(m)
+    t.add(r, lay.E, -1.0)
+    stops = grid.stop_nodes
+    drain = drain_at_stop_kj
+    after = np.flatnonzero(drain[:-1] > 0)  # E_j - D_j >= min after a dwell (not the last stop)
+    if after.size:
+        r = t.rows(-e_min - drain[after]) + np.arange(after.size)
+        t.add(r, lay.E[stops[after]], -1.0)
+    if lay.cyclic:
+        if drain[-1] > 0:  # arrival at the last stop is E_0 + D_last
+            r = t.rows(np.array([e_max - drain[-1]]))
+            t.add(r, lay.E[:1], 1.0)
+    else:
+        floor = max(vehicle.battery_end_min_j, vehicle.battery_energy_min_j) / KJ
+        r = t.rows(np.array([-floor - drain[-1]]))
+        t.add(r, lay.E[-1:], -1.0)
+
+
+def start_charge_row(t: Triplets, vehicle: Vehicle, lay) -> None:
+    """Zero cone (not charge-sustaining): E_0 is the start charge."""
+    if not lay.cyclic:
+        r = t.rows(np.array([vehicle.battery_start_j / KJ]))
+        t.add(r, lay.E[:1], 1.0)
+
+
+def loss_cone_rows(t: Triplets, grid: Grid, lay, fb_coef: np.ndarray, aux_const_kn=None, aux_per_dt=None):
+    """Second-order cones (u + 1, u - 1, -fb_coef F_B); the auxiliary load enters u as a
+    constant (``aux_const_kn`` per segment, speed fixed) or on the time column
+    (``aux_per_dt``: P_aux / ds, kN per s). Returns ``add_battery_force``'s triple for the
+    F_B coefficients (they depend on the speed). ``fb_coef`` = -2 sqrt(c)."""
     n = grid.n_segments
     k = np.arange(n)
-    r = t.rows(np.tile([1.0, -1.0, 0.0], n)) + 3 * k
+    b = np.tile([1.0, -1.0, 0.0], n).reshape(n, 3)
+    if aux_const_kn is not None:
+        b[:, :2] -= np.asarray(aux_const_kn)[:, None]
+    r = t.rows(b.ravel()) + 3 * k
     for off in (0, 1):
-        t.add(r + off, lay.FG, -1.0)
+        if lay.FG is not None:
+            t.add(r + off, lay.FG, -1.0)
         add_battery_force(t, r + off, k, -1.0, grid, lay)
         t.add(r + off, lay.Y, 1.0)
+        if aux_per_dt is not None:
+            t.add(r + off, lay.dt, aux_per_dt)
     return add_battery_force(t, r + 2, k, fb_coef, grid, lay)
 
 
@@ -86,3 +133,28 @@ def fuel_coefficients(vehicle: Vehicle, grid: Grid) -> tuple[float, np.ndarray, 
     lin = vehicle.fuel_a1 * grid.ds_m
     quad = 2.0 * vehicle.fuel_a2_per_w * KN * grid.ds_m
     return a0, lin, quad
+
+
+def battery_value(vehicle: Vehicle) -> float:
+    """What a kJ of battery energy left at the end is worth, in the objective's kJ: the
+    battery energy itself (battery-electric), the fuel that buys as much as its grid charge
+    costs (plug-in), nothing (charge-sustaining: the end equals the start)."""
+    if vehicle.charge_sustaining:
+        return 0.0
+    if not vehicle.has_generator:
+        return 1.0
+    eur_per_j_fuel = vehicle.fuel_price_eur_per_l / vehicle.fuel_heating_value_j_per_l
+    eur_per_j_grid = vehicle.electricity_price_eur_per_kwh / 3.6e6 / vehicle.charger_efficiency
+    return eur_per_j_grid / eur_per_j_fuel
+
+
+def dwell_drain_kj(vehicle: Vehicle, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """The auxiliary load's battery drain during each stop's dwell (kJ, per stop), and per
+    segment the ``c_k`` of ``layout.py`` (the drain at its start stop; the cyclic closure
+    adds the last stop's to the last segment)."""
+    per_stop = dwell_drain_j(vehicle, grid) / KJ
+    seg = np.zeros(grid.n_segments)
+    seg[grid.stop_nodes[:-1]] = per_stop[:-1]
+    if vehicle.charge_sustaining:
+        seg[-1] += per_stop[-1]
+    return per_stop, seg

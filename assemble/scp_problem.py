@@ -21,13 +21,16 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n
-from ..model.units import KN
+from ..model.physics import drag_coefficient_n_per_m2s2, effective_mass_kg, road_deviation_n, road_force_n
+from ..model.units import KJ, KN
 
 from . import kernels
 from .csc import Triplets
 from .layout import ScpLayout
-from .power_split import add_battery_force, demand_rows, fuel_coefficients, loss_coefficient, loss_cone_rows
+from .power_split import (
+    add_battery_force, battery_rows, battery_value, battery_window_rows, demand_rows, dwell_drain_kj, fuel_coefficients,
+    loss_coefficient, loss_cone_rows, start_charge_row,
+)
 from .problem import V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
 
 
@@ -37,7 +40,9 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
 
     ``elastic``: each interval may take ``extra_s >= 0`` more than its budget, at a cost that
     dominates the fuel; the solution then says how much time each interval lacks."""
-    lay = ScpLayout.of(grid.is_stop, grid.ds_m, grid.n_intervals, elastic)
+    drain_stop, drain_seg = dwell_drain_kj(vehicle, grid)
+    lay = ScpLayout.of(grid.is_stop, grid.ds_m, grid.n_intervals, drain_seg, vehicle.charge_sustaining,
+                       vehicle.has_generator, elastic)
     n_seg = grid.n_segments
     k = np.arange(n_seg)
     zc, wc = lay.z_of_node, lay.w_of_node
@@ -47,20 +52,28 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     def block(name, first, count):
         rows[name] = slice(first, first + count)
 
-    n_zero = 0  # the battery dynamics are eliminated with F_B
+    # -- zero cone: the battery dynamics where F_B is a column (a dwell drain), the start charge
+    if np.any(lay.FB >= 0):
+        block("battery", t.n_rows, int(np.sum(lay.FB >= 0)))
+    battery_rows(t, grid, lay)
+    start_charge_row(t, vehicle, lay)
+    n_zero = t.n_rows
 
     # -- nonnegative cone
     block("force_balance", t.n_rows, n_seg)
-    m_half = 0.5 * vehicle.effective_mass_kg / KN
+    m_half = 0.5 * effective_mass_kg(vehicle, grid) / KN
     drag = drag_coefficient_n_per_m2s2(vehicle) / KN
     r = t.rows(-road_force_n(vehicle, grid) / KN) + k
     t.add(r, zc[k], -m_half / grid.ds_m + 0.5 * drag)
     t.add(r, zc[k + 1], m_half / grid.ds_m + 0.5 * drag)
     t.add(r, lay.FM, -1.0)
 
-    block("demand", t.n_rows, 3 * n_seg)  # y >= eta F_M, y >= F_M / eta, F_G >= 0
-    block("battery_window", t.n_rows + 3 * n_seg, 2 * n_seg)
-    demand_rows(t, vehicle, grid, lay)
+    first = t.n_rows
+    demand_rows(t, vehicle, grid, lay)  # y >= eta F_M, y >= F_M / eta, F_G >= 0
+    block("demand", first, t.n_rows - first)
+    first = t.n_rows
+    battery_window_rows(t, vehicle, grid, lay, drain_stop)
+    block("battery_window", first, t.n_rows - first)
     # The EM force varies on a segment with the demanded force (F_M is its mean): at end
     # node j it is F_M + D (z_j - z_other) / 2 plus the road force there less its segment
     # mean (model.physics.em_node_forces_n; widened to a grade breakpoint inside the
@@ -88,6 +101,8 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         ("FB", 1.0, vehicle.battery_power_max_w, False),
         ("FB", -1.0, -vehicle.battery_power_min_w, False),
     ]
+    if lay.FG is None:
+        limits = [lim for lim in limits if lim[0] != "FG"]
     t_node, t_power, t_offset, t_entry, t_row, t_rhs = [], [], [], [], [], []
     block("power_limits", t.n_rows, len(limits) * seg.size)
     for name, sign, power_w, node_force in limits:
@@ -132,7 +147,8 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
 
     # -- second-order cones
     block("loss_cone", t.n_rows, 3 * n_seg)
-    l_entry = loss_cone_rows(t, grid, lay, np.zeros(n_seg))
+    aux = vehicle.auxiliary_power_w / 1e3 / grid.ds_m if vehicle.auxiliary_power_w else None  # kN per s of dt
+    l_entry, l_seg, l_scale = loss_cone_rows(t, grid, lay, np.zeros(n_seg), aux_per_dt=aux)
     block("speed_cone", t.n_rows, 3 * free.size)
     r = t.rows(np.tile([1.0, -1.0, 0.0], free.size)) + 3 * np.arange(free.size)
     t.add(r, lay.z, -1.0)
@@ -150,13 +166,9 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     n_soc = (t.n_rows - n_zero - n_nonneg) // 3
 
     A, b, position = t.build()
-    a0, lin, quad = fuel_coefficients(vehicle, grid)
-    q = np.zeros(lay.n)
-    q[lay.dt] = a0
-    q[lay.FG] = lin
-    if elastic:
-        q[lay.extra_s] = 1e3 * max(a0, 1.0)  # a second of lateness costs more than any fuel
-    P, f_pos = diagonal_p(lay.n, lay.FG, np.zeros(n_seg))
+    q, P, f_pos, f_seg, f_coef, constant = objective(vehicle, grid, lay, drain_stop)
+    if elastic:  # a second of lateness costs more than any fuel or energy
+        q[lay.extra_s] = 1e3 * max(vehicle.fuel_a0_w / 1e3, 1.0)
 
     spec = UpdateSpec(
         v_floor=V_FLOOR_MPS,
@@ -166,19 +178,43 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         t_rhs=np.concatenate(t_rhs),
         t_pos_a=position[np.concatenate(t_entry)],
         t_pos_b=np.concatenate(t_row).astype(np.int64),
-        l_seg=np.concatenate([k, k]).astype(np.int64),  # F_B = (E_k - E_k+1)/ds: two entries
-        l_coef=np.full(2 * n_seg, loss_coefficient(vehicle)),
-        l_scale=np.concatenate([1.0 / grid.ds_m, -1.0 / grid.ds_m]),
+        l_seg=l_seg.astype(np.int64),  # F_B eliminated: two entries (E_k, E_next), else its column
+        l_coef=np.full(l_seg.size, loss_coefficient(vehicle)),
+        l_scale=l_scale,
         l_pos=position[l_entry],
-        f_seg=k.astype(np.int64),
-        f_coef=quad,
+        f_seg=f_seg,
+        f_coef=f_coef,
         f_pos=f_pos,
     )
     lay.m = A.shape[0]
     problem = ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n_soc,
-                           layout=lay, constant_kj=0.0, update=spec, screenable=lay.screenable())
+                           layout=lay, constant_kj=constant, update=spec, screenable=lay.screenable())
     relinearise(problem, v_ref, use_numba=use_numba)
     return problem
+
+
+def objective(vehicle: Vehicle, grid: Grid, lay, drain_stop_kj: np.ndarray):
+    """The objective in kJ: fuel (a0 dt + a1 ds F_G + a2 ds vbar F_G^2, ``P`` holding the
+    last term's coefficients per unit vbar: f_seg, f_coef at P.data[f_pos]) plus the
+    battery energy used, valued by ``battery_value`` (not charge-sustaining: E_0 - E_N +
+    the last dwell's drain, whose constant part is ``constant``)."""
+    q = np.zeros(lay.n)
+    if lay.FG is not None:
+        a0, lin, quad = fuel_coefficients(vehicle, grid)
+        q[lay.dt] = a0
+        q[lay.FG] = lin
+        P, f_pos = diagonal_p(lay.n, lay.FG, np.zeros(grid.n_segments))
+        f_seg = np.arange(grid.n_segments, dtype=np.int64)
+    else:
+        P, _ = diagonal_p(lay.n, np.zeros(0, dtype=np.int64), np.zeros(0))
+        f_pos = f_seg = np.zeros(0, dtype=np.int64)
+        quad = np.zeros(0)
+    w = battery_value(vehicle)
+    constant = 0.0
+    if w:
+        q[lay.E[-1]] -= w
+        constant = w * (vehicle.battery_start_j / KJ + drain_stop_kj[-1])
+    return q, P, f_pos, f_seg, quad, constant
 
 
 def relinearise(problem: ConicProblem, v_ref: np.ndarray, use_numba: bool = True) -> None:

@@ -39,12 +39,12 @@ class PeerProblem:
         fm, fg, fb = cp.Variable(n, name="fm"), cp.Variable(n, name="fg"), cp.Variable(n, name="fb")
         e = cp.Variable(n + 1, name="e")
         self.var = {"z": z, "fm": fm, "fg": fg, "fb": fb, "e": e}
-        m_half = 0.5 * veh.effective_mass_kg / 1e3
+        m_half = 0.5 * (veh.effective_mass_kg + grid.payload_kg) / 1e3
         drag = 0.5 * veh.air_density_kgm3 * veh.drag_coefficient * veh.frontal_area_m2 / 1e3
         road = road_force_n(veh, grid) / 1e3
         up0, up1, down0, down1 = (d / 1e3 for d in road_deviation_n(veh, grid))
         eta = veh.em_efficiency
-        f_t = m_half * (z[1:] - z[:-1]) / ds + drag * 0.5 * (z[:-1] + z[1:]) + road
+        f_t = cp.multiply(m_half / ds, z[1:] - z[:-1]) + drag * 0.5 * (z[:-1] + z[1:]) + road
         half = 0.5 * drag * (z[1:] - z[:-1])
         # largest and smallest EM force at the start and end node of each segment
         f_hi, f_lo = (fm - half + up0, fm + half + up1), (fm - half + down0, fm + half + down1)

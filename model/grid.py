@@ -33,6 +33,7 @@ class Grid:
     v_max_mps: np.ndarray  # (N+1,) at nodes (0 at stops)
     v_min_mps: np.ndarray  # (N+1,) at nodes (0 at stops)
     grades: SegmentGrades  # the route's grade at the nodes and over each segment
+    payload_kg: np.ndarray  # (N,) on board over each segment (the route's per interval)
     budget_s: np.ndarray  # (n_intervals,)
     dwell_s: np.ndarray  # (n_stops,)
     route: Route
@@ -121,6 +122,7 @@ def make_grid(route: Route, ds_m: float) -> Grid:
         v_max_mps=v_max,
         v_min_mps=v_min,
         grades=route.grade_over(abs_s),
+        payload_kg=route.payload_kg[interval],
         budget_s=route.budget_s.copy(),
         dwell_s=route.dwell_s.copy(),
         route=route,

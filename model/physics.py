@@ -12,17 +12,28 @@ from .grid import Grid
 from .vehicle import Vehicle
 
 
-def road_force_at_n(vehicle: Vehicle, grade_percent) -> np.ndarray:
-    """Rolling resistance plus grade force at a grade, m g (c_r cos a + sin a); increasing
-    in the grade (for any grade below 1/c_r)."""
+def mass_kg(vehicle: Vehicle, grid: Grid) -> np.ndarray:
+    """Mass on each segment: the vehicle and the payload on board there."""
+    return vehicle.mass_kg + grid.payload_kg
+
+
+def effective_mass_kg(vehicle: Vehicle, grid: Grid) -> np.ndarray:
+    """Mass plus the rotational inertia seen at the wheels, per segment."""
+    return vehicle.effective_mass_kg + grid.payload_kg
+
+
+def road_force_at_n(vehicle: Vehicle, grade_percent, mass=None) -> np.ndarray:
+    """Rolling resistance plus grade force at a grade, m g (c_r cos a + sin a) (``mass``
+    default the vehicle's); increasing in the grade (for any grade below 1/c_r)."""
     alpha = np.arctan(np.asarray(grade_percent, dtype=float) / 100.0)
-    return vehicle.mass_kg * vehicle.gravity_mps2 * (vehicle.rolling_resistance * np.cos(alpha) + np.sin(alpha))
+    m = vehicle.mass_kg if mass is None else mass
+    return m * vehicle.gravity_mps2 * (vehicle.rolling_resistance * np.cos(alpha) + np.sin(alpha))
 
 
 def road_force_n(vehicle: Vehicle, grid: Grid) -> np.ndarray:
     """Distance mean of the road force over each segment (exact for the route's grade)."""
     g = grid.grades
-    return vehicle.mass_kg * vehicle.gravity_mps2 * (vehicle.rolling_resistance * g.mean_cos + g.mean_sin)
+    return mass_kg(vehicle, grid) * vehicle.gravity_mps2 * (vehicle.rolling_resistance * g.mean_cos + g.mean_sin)
 
 
 def road_deviation_n(vehicle: Vehicle, grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -34,12 +45,15 @@ def road_deviation_n(vehicle: Vehicle, grid: Grid) -> tuple[np.ndarray, np.ndarr
     written at the two nodes hold at the breakpoint too (the demanded force is then largest
     or smallest there)."""
     g = grid.grades
+    m = mass_kg(vehicle, grid)
     mean = road_force_n(vehicle, grid)
-    at_node = road_force_at_n(vehicle, g.node_percent)
-    at_node_start, at_node_end = at_node[:-1] - mean, at_node[1:] - mean
+    at_node_start = road_force_at_n(vehicle, g.node_percent[:-1], m) - mean
+    at_node_end = road_force_at_n(vehicle, g.node_percent[1:], m) - mean
     finite_hi, finite_lo = np.isfinite(g.inner_max_percent), np.isfinite(g.inner_min_percent)
-    inner_hi = np.where(finite_hi, road_force_at_n(vehicle, np.where(finite_hi, g.inner_max_percent, 0.0)) - mean, -np.inf)
-    inner_lo = np.where(finite_lo, road_force_at_n(vehicle, np.where(finite_lo, g.inner_min_percent, 0.0)) - mean, np.inf)
+    inner_hi = np.where(finite_hi, road_force_at_n(vehicle, np.where(finite_hi, g.inner_max_percent, 0.0), m) - mean,
+                        -np.inf)
+    inner_lo = np.where(finite_lo, road_force_at_n(vehicle, np.where(finite_lo, g.inner_min_percent, 0.0), m) - mean,
+                        np.inf)
     return (np.maximum(at_node_start, inner_hi), np.maximum(at_node_end, inner_hi),
             np.minimum(at_node_start, inner_lo), np.minimum(at_node_end, inner_lo))
 
@@ -57,7 +71,7 @@ def traction_force_n(vehicle: Vehicle, grid: Grid, z: np.ndarray) -> np.ndarray:
     """
     dz = np.diff(z)
     return (
-        vehicle.effective_mass_kg * dz / (2 * grid.ds_m)
+        effective_mass_kg(vehicle, grid) * dz / (2 * grid.ds_m)
         + road_force_n(vehicle, grid)
         + drag_coefficient_n_per_m2s2(vehicle) * 0.5 * (z[:-1] + z[1:])
     )
@@ -113,3 +127,17 @@ def em_force_bounds_n(vehicle: Vehicle, grid: Grid, v: np.ndarray) -> tuple[np.n
 def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
     """Driving time of each interval along node speeds ``v`` (exact segment times summed)."""
     return grid.interval_sums(segment_times_s(grid, v))
+
+
+def dwell_drain_j(vehicle: Vehicle, grid: Grid) -> np.ndarray:
+    """Battery energy (chemical, J) the auxiliary load takes during each stop's dwell, when
+    the battery alone supplies it (the generator is off at standstill)."""
+    return vehicle.dwell_battery_power_w * grid.dwell_s
+
+
+def battery_energy_j(vehicle: Vehicle, grid: Grid, start_j: float, f_b: np.ndarray) -> np.ndarray:
+    """Battery energy on arrival at every node for battery forces ``f_b`` (N): dE/ds = -F_B
+    exactly on a segment (F_B is constant there), less each stop's dwell drain after it."""
+    drain = np.zeros(grid.n_segments)
+    drain[grid.stop_nodes[:-1]] = dwell_drain_j(vehicle, grid)[:-1]
+    return start_j - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b + drain)])

@@ -68,6 +68,7 @@ class Route:
     speed_min_mps: np.ndarray | None = None
     grade_positions_m: np.ndarray | None = None
     grade_percent: np.ndarray | None = None
+    payload_kg: np.ndarray | None = None  # on board over each interval (passengers), default 0
     name: str = "route"
     source: str = field(default="", compare=False)
 
@@ -103,6 +104,14 @@ class Route:
             raise InputError(f"{w}: dwell of stop {bad[0]} is {dwell[bad[0]]:g} s; at most {MAX_TIME_S:g} s (a day) "
                              f"makes sense at a bus stop")
         set_("dwell_s", dwell)
+        payload = np.zeros(stops.size - 1) if self.payload_kg is None else _array(self.payload_kg, "payload", w)
+        if payload.size != stops.size - 1:
+            raise InputError(f"{w}: {stops.size - 1} intervals need {stops.size - 1} payloads, got {payload.size}")
+        if np.any(payload < 0):
+            j = int(np.flatnonzero(payload < 0)[0])
+            raise InputError(f"{w}: load_kg of stop {j + 1} (payload over {interval_name(j, stops)}) must be >= 0 kg, "
+                             f"got {payload[j]:g}")
+        set_("payload_kg", payload)
         for kind in ("speed_limit", "speed_min"):
             pos_name = f"{kind}_positions_m"
             val_name = "speed_limit_mps" if kind == "speed_limit" else "speed_min_mps"
@@ -236,7 +245,7 @@ def segment_grades(route: "Route", s_nodes: np.ndarray) -> SegmentGrades:
 
 
 _TOP_KEYS = {"name", "stops", "speed_limit", "speed_min", "grade", "description"}
-_STOP_KEYS = {"position_m", "dwell_s", "max_time_s", "name"}
+_STOP_KEYS = {"position_m", "dwell_s", "max_time_s", "load_kg", "name"}
 _TABLE_KEYS = {"speed_limit": {"position_m", "kmh"}, "speed_min": {"position_m", "kmh"}, "grade": {"position_m", "percent"}}
 
 
@@ -246,7 +255,7 @@ def route_from_mapping(data: dict, where: str = "route") -> Route:
     stops = data.get("stops")
     if not isinstance(stops, list) or len(stops) < 2:
         raise InputError(f"{where}: needs at least two [[stops]] tables")
-    pos, dwell, budget = [], [], []
+    pos, dwell, budget, load = [], [], [], []
     for i, stop in enumerate(stops):
         w = f"{where}: stops[{i}]"
         if not isinstance(stop, dict):
@@ -254,11 +263,15 @@ def route_from_mapping(data: dict, where: str = "route") -> Route:
         check_keys(stop, _STOP_KEYS, w)
         if "position_m" not in stop:
             raise InputError(f"{w}: position_m is missing")
-        for key in ("position_m", "dwell_s", "max_time_s"):
+        for key in ("position_m", "dwell_s", "max_time_s", "load_kg"):
             if key in stop and (isinstance(stop[key], bool) or not isinstance(stop[key], (int, float))):
                 raise InputError(f"{w}: {key} must be a number, got {stop[key]!r}")
         pos.append(float(stop["position_m"]))
+        if i == len(stops) - 1 and stop.get("load_kg", 0.0) != 0:
+            raise InputError(f"{w}: load_kg on the last stop has no interval after it (a stop's load is on board "
+                             f"from that stop to the next)")
         dwell.append(float(stop.get("dwell_s", 0.0)))
+        load.append(float(stop.get("load_kg", 0.0)))
         if i == 0:
             if "max_time_s" in stop:
                 raise InputError(f"{w}: the first stop has no interval ending at it; remove max_time_s")
@@ -288,6 +301,7 @@ def route_from_mapping(data: dict, where: str = "route") -> Route:
         name=str(data.get("name", "route")),
         stop_positions_m=np.array(pos),
         dwell_s=np.array(dwell),
+        payload_kg=np.array(load[:-1]),
         budget_s=np.array(budget),
         speed_limit_positions_m=tables[("speed_limit", "position_m")],
         speed_limit_mps=kmh("speed_limit"),

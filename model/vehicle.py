@@ -1,8 +1,13 @@
-"""The series-HEV vehicle of DESIGN.md Sec. 2, with the default city bus.
+"""The vehicle: an electric machine drives the wheels; the sources behind it differ.
 
-Every field carries its unit in its name; SI inside, except that TOML vehicle files use
-the units an engineer uses (kWh, kW) as their key names say. Values marked *assumed* in
-the field comments are not printed in the paper (its Fig. 2 shows them only as curves).
+Four powertrains share the wheel side (docs/method.md): the charge-sustaining series hybrid
+of the paper (default, a diesel engine-generator unit, EGU), the fuel-cell bus (the
+generator is a fuel-cell system burning hydrogen, charge-sustaining), the plug-in series
+hybrid (start charge given, end free above a floor, grid electricity paid for) and the
+battery-electric bus (no generator). Every field carries its unit in its name; SI inside,
+except that TOML vehicle files use the units an engineer uses (kWh, kW) as their key names
+say. Values marked *assumed* in the field comments are not printed in the paper (its Fig. 2
+shows them only as curves).
 """
 
 from __future__ import annotations
@@ -17,9 +22,16 @@ from .errors import InputError
 from .units import KWH_J
 
 
+POWERTRAINS = ("series-hybrid", "battery-electric", "fuel-cell", "plug-in-series")
+GENERATOR_FIELDS = ("egu_power_max_w", "fuel_a0_w", "fuel_a1", "fuel_a2_per_w")
+
+
 @dataclass(frozen=True)
 class Vehicle:
-    """A series hybrid: engine-generator unit (EGU), battery, electric machine (EM), brakes."""
+    """An electric bus: battery, electric machine (EM), brakes and, but for the
+    battery-electric bus, a generator (diesel EGU or fuel cell, ``egu_*``/``fuel_*`` keys)."""
+
+    powertrain: str = "series-hybrid"  # one of POWERTRAINS
 
     mass_kg: float = 15000.0
     frontal_area_m2: float = 7.54
@@ -50,23 +62,90 @@ class Vehicle:
     # in single seconds, 2.1 at their 99th percentile): without it the
     # brakes are unbounded and a tight schedule is met by emergency stops. inf removes it.
     decel_max_mps2: float = 3.0
+    # Auxiliary load (HVAC, compressors, doors), drawn while driving and during every dwell,
+    # when only the battery supplies it (the generator is off at standstill).
+    auxiliary_power_w: float = 0.0
+    # Start and end charge of the powertrains that are not charge-sustaining (battery-electric,
+    # plug-in): None means the window's top (start) and bottom (end floor).
+    battery_energy_start_j: float | None = None
+    battery_energy_end_min_j: float | None = None
+    hydrogen_heating_value_j_per_kg: float = 120e6  # lower heating value (fuel cell)
+    fuel_price_eur_per_l: float = 1.6  # plug-in: diesel price, assumed
+    electricity_price_eur_per_kwh: float = 0.25  # plug-in: grid price, assumed
+    charger_efficiency: float = 0.92  # plug-in: grid to battery, assumed
+
+    @property
+    def battery_start_j(self) -> float:
+        """Charge at the start (not charge-sustaining powertrains): given, or the window's top."""
+        v = self.battery_energy_start_j
+        return self.battery_energy_max_j if v is None else v
+
+    @property
+    def battery_end_min_j(self) -> float:
+        """Lowest charge allowed at the end: given, or the window's bottom."""
+        v = self.battery_energy_end_min_j
+        return self.battery_energy_min_j if v is None else v
+
+    @property
+    def has_generator(self) -> bool:
+        return self.powertrain != "battery-electric"
+
+    @property
+    def charge_sustaining(self) -> bool:
+        """End charge equal to the start charge (hybrid, fuel cell); else start given and the
+        end free above a floor (battery-electric, plug-in)."""
+        return self.powertrain in ("series-hybrid", "fuel-cell")
+
+    @property
+    def fuel(self) -> str:
+        """What the generator burns: "diesel", "hydrogen" or "" (none)."""
+        return {"battery-electric": "", "fuel-cell": "hydrogen"}.get(self.powertrain, "diesel")
+
+    def _check_powertrain(self) -> None:
+        if self.powertrain not in POWERTRAINS:
+            raise InputError(f"vehicle: powertrain must be one of {', '.join(POWERTRAINS)}, got {self.powertrain!r}")
+        if not self.has_generator:
+            given = [n for n in GENERATOR_FIELDS if getattr(self, n) != 0]
+            if given:
+                raise InputError(f"vehicle: a battery-electric bus has no generator: {given[0]} must be 0 (not set), "
+                                 f"got {getattr(self, given[0])!r}; socp.vehicle(powertrain='battery-electric') "
+                                 f"gives that powertrain's defaults")
+        if self.charge_sustaining:
+            for name in ("battery_energy_start_j", "battery_energy_end_min_j"):
+                if getattr(self, name) is not None:
+                    raise InputError(f"vehicle: {name} is for the battery-electric and plug-in buses; a "
+                                     f"{self.powertrain} bus is charge-sustaining (end charge = start charge)")
+            return
+        lo, hi = self.battery_energy_min_j, self.battery_energy_max_j
+        for name, value in (("battery_energy_start_j", self.battery_start_j),
+                            ("battery_energy_end_min_j", self.battery_end_min_j)):
+            if not lo <= value <= hi:
+                raise InputError(f"vehicle: {name} {value / KWH_J:g} kWh is outside the battery window "
+                                 f"{lo / KWH_J:g}-{hi / KWH_J:g} kWh")
 
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "powertrain":
+                if not isinstance(value, str):
+                    raise InputError(f"vehicle: powertrain must be a string, got {value!r}")
+                continue
+            if f.name in ("battery_energy_start_j", "battery_energy_end_min_j") and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise InputError(f"vehicle: {f.name} must be a number, got {value!r}")
             if not math.isfinite(value) and not (f.name == "decel_max_mps2" and value == math.inf):
                 raise InputError(f"vehicle: {f.name} must be finite, got {value!r}")
         positive = (
             "mass_kg frontal_area_m2 drag_coefficient wheel_radius_m final_gear_ratio "
-            "battery_power_max_w battery_voltage_v egu_power_max_w em_torque_max_nm "
-            "em_power_max_w fuel_a1 decel_max_mps2 air_density_kgm3 gravity_mps2 fuel_heating_value_j_per_l"
-        ).split()
+            "battery_power_max_w battery_voltage_v em_torque_max_nm hydrogen_heating_value_j_per_kg "
+            "em_power_max_w decel_max_mps2 air_density_kgm3 gravity_mps2 fuel_heating_value_j_per_l"
+        ).split() + (["egu_power_max_w", "fuel_a1"] if self.powertrain != "battery-electric" else [])
         for name in positive:
             if getattr(self, name) <= 0:
                 raise InputError(f"vehicle: {name} must be > 0, got {getattr(self, name)!r}")
-        nonneg = "rolling_resistance wheel_inertia_kgm2 battery_resistance_ohm fuel_a0_w fuel_a2_per_w".split()
+        nonneg = ("rolling_resistance wheel_inertia_kgm2 battery_resistance_ohm fuel_a0_w fuel_a2_per_w "
+                  "auxiliary_power_w fuel_price_eur_per_l electricity_price_eur_per_kwh").split()
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise InputError(f"vehicle: {name} must be >= 0, got {getattr(self, name)!r}")
@@ -80,6 +159,21 @@ class Vehicle:
                 "vehicle: battery energy window must satisfy 0 <= min < max, got "
                 f"min {self.battery_energy_min_j / KWH_J:g} kWh, max {self.battery_energy_max_j / KWH_J:g} kWh"
             )
+        if not 0 < self.charger_efficiency <= 1:
+            raise InputError(f"vehicle: charger_efficiency must be in (0, 1], got {self.charger_efficiency!r}")
+        if self.auxiliary_power_w > self.battery_power_best_w * (1 - 1e-9):
+            raise InputError(f"vehicle: auxiliary_power {self.auxiliary_power_w / 1e3:g} kW is more than the battery "
+                             f"can supply at a stop ({self.battery_power_best_w / 1e3:g} kW)")
+        self._check_powertrain()
+
+    @property
+    def dwell_battery_power_w(self) -> float:
+        """Chemical battery power that supplies the auxiliary load at standstill, with the
+        battery's loss: the smaller root of P - R P^2 / V^2 = P_aux."""
+        p_aux, r, v2 = self.auxiliary_power_w, self.battery_resistance_ohm, self.battery_voltage_v**2
+        if p_aux == 0 or r == 0:
+            return p_aux
+        return 2 * p_aux / (1 + math.sqrt(1 - 4 * r * p_aux / v2))
 
     # Derived quantities used throughout (SI).
     @property
@@ -118,9 +212,11 @@ class Vehicle:
 _FILE_UNITS = {"_kwh": ("_j", KWH_J), "_kw": ("_w", 1e3)}
 
 
-def _file_keys() -> dict[str, tuple[str, float]]:
-    keys: dict[str, tuple[str, float]] = {}
+def _file_keys() -> dict[str, tuple[str, float | None]]:
+    keys: dict[str, tuple[str, float | None]] = {"powertrain": ("powertrain", None)}
     for f in fields(Vehicle):
+        if f.name == "powertrain":
+            continue
         for file_suffix, (si_suffix, factor) in _FILE_UNITS.items():
             if f.name.endswith(si_suffix):
                 keys[f.name[: -len(si_suffix)] + file_suffix] = (f.name, factor)
@@ -141,14 +237,51 @@ def vehicle_from_mapping(data: dict, where: str = "vehicle", base: Vehicle | Non
     for key, value in data.items():
         if key not in keys:
             raise unknown_key_error(key, keys, where)
+        name, factor = keys[key]
+        if factor is None:  # the powertrain
+            if value not in POWERTRAINS:
+                raise InputError(f"{where}: powertrain must be one of {', '.join(POWERTRAINS)}, got {value!r}")
+            values[name] = value
+            continue
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"{where}: {key} must be a number, got {value!r}")
-        name, factor = keys[key]
         values[name] = float(value) * factor
+    if base is None:  # the powertrain's defaults, then the file's values
+        powertrain = values.get("powertrain", "series-hybrid")
+        base = Vehicle(**POWERTRAIN_DEFAULTS.get(powertrain, {}))
+    elif "powertrain" in values and values["powertrain"] != base.powertrain:
+        # another powertrain on a given base: its generator and charge keys must change too
+        values = {**POWERTRAIN_DEFAULTS.get(values["powertrain"], {}), **values}
     try:
-        return (base or Vehicle()).replace(**values)
+        return base.replace(**values)
     except InputError as exc:
-        raise InputError(f"{where}: {str(exc).removeprefix('vehicle: ')}") from None
+        message = str(exc).removeprefix("vehicle: ")
+        for key, (name, _) in keys.items():  # say it in the file's keys
+            message = message.replace(name, key) if key != name else message
+        raise InputError(f"{where}: {message}") from None
+
+
+# Defaults of each powertrain other than the hybrid (assumed, typical of 12 m city buses;
+# examples/vehicles/ gives each value with its source). Fields not named keep the hybrid's.
+POWERTRAIN_DEFAULTS = {
+    "battery-electric": {
+        "powertrain": "battery-electric", "mass_kg": 14000.0, "egu_power_max_w": 0.0, "fuel_a0_w": 0.0,
+        "fuel_a1": 0.0, "fuel_a2_per_w": 0.0, "battery_energy_min_j": 35 * KWH_J, "battery_energy_max_j": 315 * KWH_J,
+        "battery_power_min_w": -250e3, "battery_power_max_w": 350e3, "battery_voltage_v": 650.0,
+        "battery_resistance_ohm": 0.08, "em_power_min_w": -250e3, "em_power_max_w": 250e3,
+    },
+    "fuel-cell": {
+        "powertrain": "fuel-cell", "mass_kg": 14500.0, "egu_power_max_w": 85e3, "fuel_a0_w": 2e3, "fuel_a1": 1.8,
+        "fuel_a2_per_w": 3e-6, "battery_energy_min_j": 6 * KWH_J, "battery_energy_max_j": 24 * KWH_J,
+        "battery_power_min_w": -100e3, "battery_power_max_w": 120e3, "battery_voltage_v": 600.0,
+        "battery_resistance_ohm": 0.15,
+    },
+    "plug-in-series": {
+        "powertrain": "plug-in-series", "battery_energy_min_j": 4 * KWH_J, "battery_energy_max_j": 16 * KWH_J,
+        "battery_power_min_w": -150e3, "battery_power_max_w": 150e3, "battery_voltage_v": 600.0,
+        "battery_resistance_ohm": 0.12,
+    },
+}
 
 
 def vehicle(**file_keys) -> Vehicle:

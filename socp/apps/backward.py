@@ -74,13 +74,18 @@ def backward_simulate(cycle: Cycle, vehicle: Vehicle, grade_percent: np.ndarray 
     dt = np.diff(t)
     a = np.diff(v) / dt
     n = dt.size
+    payload = np.zeros(n)
     if route is not None:
-        g = route.grade_over(route.stop_positions_m[0] + cycle.distance_m)
-        road = veh.mass_kg * veh.gravity_mps2 * (veh.rolling_resistance * g.mean_cos + g.mean_sin)
+        s = route.stop_positions_m[0] + cycle.distance_m
+        g = route.grade_over(s)
+        j = np.clip(np.searchsorted(route.stop_positions_m, 0.5 * (s[:-1] + s[1:]), side="right") - 1, 0,
+                    route.n_intervals - 1)
+        payload = route.payload_kg[j]  # on board over the interval the step is in
+        road = (veh.mass_kg + payload) * veh.gravity_mps2 * (veh.rolling_resistance * g.mean_cos + g.mean_sin)
     else:
         grade = np.zeros(n) if grade_percent is None else np.asarray(grade_percent, dtype=float)
         road = road_force_at_n(veh, grade)
-    force = veh.effective_mass_kg * a + road + drag_coefficient_n_per_m2s2(veh) * 0.5 * (v[:-1] ** 2 + v[1:] ** 2)
+    force = (veh.effective_mass_kg + payload) * a + road + drag_coefficient_n_per_m2s2(veh) * 0.5 * (v[:-1] ** 2 + v[1:] ** 2)
     power = force * 0.5 * (v[:-1] + v[1:])
     checks = [  # (name, demanded, limit) with the step unfollowable when demanded > limit
         ("EM torque", force, np.full(n, veh.em_force_max_n)),

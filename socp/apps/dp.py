@@ -82,7 +82,7 @@ from ..model.units import KWH_J
 
 from . import dp_kernels as K
 from ..core.api import solve
-from ..errors import InfeasibleError
+from ..errors import InfeasibleError, InputError
 from ..core.evaluate import Evaluation, evaluate_profile
 from ..core.reference import check_schedule
 from ..core.verify import Verification, verify
@@ -507,6 +507,11 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     start = time.perf_counter()
     vehicle = vehicle or Vehicle()
     grid = route_or_grid if isinstance(route_or_grid, Grid) else make_grid(route_or_grid, ds)
+    # the DP is the check of the paper's convexification: its model is the series hybrid
+    if vehicle.powertrain != "series-hybrid" or vehicle.auxiliary_power_w or np.any(grid.payload_kg):
+        raise InputError("validate-dp checks the charge-sustaining series hybrid without auxiliary load or "
+                         f"payload; got powertrain {vehicle.powertrain!r}, auxiliary_power "
+                         f"{vehicle.auxiliary_power_w / 1e3:g} kW, payload up to {float(np.max(grid.payload_kg)):g} kg")
     check_schedule(grid, vehicle)
     dp = _Dp(grid, vehicle, n_speed, n_battery, n_threads or os.cpu_count() or 1, battery_range_j, targets)
     try:

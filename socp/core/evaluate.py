@@ -66,16 +66,34 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
         "drivable": ev.drivable,
     }
     if ev.drivable:
-        fuel = ev.verification.fuel_j
+        ver = ev.verification
+        per_100km = 1e5 / dist
+        used_j = float(ev.battery_j[0]) - ver.battery_end_j  # chemical, dwell drains included
+        eta = vehicle.em_efficiency
+        regen = -np.minimum(eta * ev.f_m_n, 0.0)  # electric force the EM gives back when braking
         out.update(
-            fuel_mj=fuel / 1e6,
-            fuel_l_per_100km=fuel / vehicle.fuel_heating_value_j_per_l / (dist / 1e5),
             braking_energy_kwh=float(np.sum((ev.f_m_n - f_t) * grid.ds_m)) / KWH_J,
-            egu_energy_kwh=float(np.sum(ev.f_g_n * grid.ds_m)) / KWH_J,
+            regenerated_energy_kwh=float(np.sum(regen * grid.ds_m)) / KWH_J,
+            auxiliary_energy_kwh=vehicle.auxiliary_power_w * (driving + float(grid.dwell_s.sum())) / KWH_J,
             battery_energy_start_kwh=float(ev.battery_j[0]) / KWH_J,
-            verified=ev.verification.ok,
-            max_violation=ev.verification.max_violation,
+            battery_energy_used_kwh=used_j / KWH_J,
+            energy_kwh_per_km=(ver.fuel_j + used_j) / KWH_J / (dist / 1e3),
+            verified=ver.ok,
+            max_violation=ver.max_violation,
         )
+        if vehicle.has_generator:
+            fuel = ver.fuel_j
+            out.update(fuel_mj=fuel / 1e6, egu_energy_kwh=float(np.sum(ev.f_g_n * grid.ds_m)) / KWH_J)
+            if vehicle.fuel == "hydrogen":
+                kg = fuel / vehicle.hydrogen_heating_value_j_per_kg
+                out.update(hydrogen_kg=kg, hydrogen_kg_per_100km=kg * per_100km)
+            else:
+                out.update(fuel_l_per_100km=fuel / vehicle.fuel_heating_value_j_per_l * per_100km)
+        if vehicle.powertrain == "plug-in-series":
+            grid_kwh = max(used_j, 0.0) / KWH_J / vehicle.charger_efficiency
+            litres = ver.fuel_j / vehicle.fuel_heating_value_j_per_l
+            out.update(electricity_kwh=grid_kwh, cost_eur=litres * vehicle.fuel_price_eur_per_l
+                       + grid_kwh * vehicle.electricity_price_eur_per_kwh)
     else:
         out["reason"] = ev.reason
     return out
@@ -161,7 +179,7 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
     f_m, f_g, f_b, e0 = split
     return Evaluation(
         v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b, f_t_n=lay.traction_n,
-        battery_j=e0 - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b)]), verification=check,
+        battery_j=check.battery_j, verification=check,
         solve_time_s=time.perf_counter() - start, clarabel_time_s=sol.solve_time_s,
         clarabel_setup_time_s=sol.setup_time_s, note=note,
     )

@@ -11,7 +11,7 @@ import numpy as np
 
 from ..assemble.kernels import max_acceleration_pass
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n, segment_times_s
+from ..model.physics import drag_coefficient_n_per_m2s2, effective_mass_kg, road_deviation_n, road_force_n, segment_times_s
 
 from ..errors import ScheduleError
 
@@ -37,7 +37,7 @@ def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float 
     return max_acceleration_pass(
         np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, mean + np.maximum(up_start, 0.0),
         mean + np.maximum(up_end, 0.0), grid.is_stop,
-        0.5 * vehicle.effective_mass_kg, drag_coefficient_n_per_m2s2(vehicle),
+        0.5 * effective_mass_kg(vehicle, grid), drag_coefficient_n_per_m2s2(vehicle),
         vehicle.em_force_max_n, vehicle.wheel_power_max_w, float(accel_max),
     )
 

@@ -14,7 +14,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Grid, Vehicle
-from ..model.physics import distance_mean_speed, drag_coefficient_n_per_m2s2, road_force_at_n, segment_times_s
+from ..model.physics import (
+    battery_energy_j, distance_mean_speed, drag_coefficient_n_per_m2s2, dwell_drain_j, road_force_at_n, segment_times_s,
+)
 
 # One table of tolerances, relative to the rating named with each (DESIGN.md: a result the
 # check rejects is never reported as a success). Interior-point tolerance is 1e-8 in scaled
@@ -42,8 +44,10 @@ class Check:
 @dataclass
 class Verification:
     checks: list[Check]
-    fuel_j: float  # fuel energy recomputed exactly
+    fuel_j: float  # fuel (diesel or hydrogen) energy recomputed exactly; 0 without generator
     time_s: np.ndarray = field(repr=False)  # exact segment times
+    battery_j: np.ndarray = field(default=None, repr=False)  # battery energy on arrival at each node
+    battery_end_j: float = float("nan")  # after the last stop's dwell
 
     @property
     def ok(self) -> bool:
@@ -131,11 +135,12 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     # the demanded wheel force from the route's grade: its segment mean (exact) and its
     # value at every node and breakpoint; the EM force follows it (brakes a constant share)
     grades = route.grade_over(s_node)
-    road_mean = veh.mass_kg * veh.gravity_mps2 * (veh.rolling_resistance * grades.mean_cos + grades.mean_sin)
+    payload = route.payload_kg[grid.interval]  # the route's, per segment of its interval
+    road_mean = (veh.mass_kg + payload) * veh.gravity_mps2 * (veh.rolling_resistance * grades.mean_cos + grades.mean_sin)
     drag = drag_coefficient_n_per_m2s2(veh)
-    inertia = veh.effective_mass_kg * np.diff(z) / (2 * grid.ds_m)
+    inertia = (veh.effective_mass_kg + payload) * np.diff(z) / (2 * grid.ds_m)
     f_t = inertia + road_mean + drag * 0.5 * (z[:-1] + z[1:])
-    f_t_pt = inertia[seg] + road_force_at_n(veh, route.grade_at(pos)) + drag * z_pt
+    f_t_pt = inertia[seg] + road_force_at_n(veh, route.grade_at(pos), veh.mass_kg + payload[seg]) + drag * z_pt
     f_em_pt = f_m[seg] + f_t_pt - f_t[seg]
     f_scale = veh.em_force_max_n
     add("brake force >= 0 (F_M >= F_t)", f_t - f_m, "N", f_scale, s_seg)
@@ -148,34 +153,46 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
 
     # forces constant on a segment: their power is extreme at an end node (v is monotone)
     v0, v1 = v[:-1], v[1:]
-    for name, force, lo, hi in (
-        ("EGU power", f_g, 0.0, veh.egu_power_max_w),
-        ("battery power", f_b, veh.battery_power_min_w, veh.battery_power_max_w),
-    ):
+    powers = [("battery power", f_b, veh.battery_power_min_w, veh.battery_power_max_w)]
+    if veh.has_generator:
+        powers.insert(0, ("EGU power", f_g, 0.0, veh.egu_power_max_w))
+        add("EGU force >= 0", -f_g, "N", f_scale, s_seg)
+    elif np.any(f_g != 0):
+        add("no generator (F_G = 0)", np.abs(f_g), "N", f_scale, s_seg)
+    for name, force, lo, hi in powers:
         p = np.maximum(force * v0, force * v1), np.minimum(force * v0, force * v1)
         add(f"{name} max", p[0] - hi, "W", rated, s_seg)
         add(f"{name} min", lo - p[1], "W", rated, s_seg)
-    add("EGU force >= 0", -f_g, "N", f_scale, s_seg)
     eta = veh.em_efficiency
-    demand = np.maximum(eta * f_m, f_m / eta)
+    dt = segment_times_s(grid, v)
+    # the auxiliary load over the segment, per metre: P_aux dt / ds (its energy over the distance)
+    demand = np.maximum(eta * f_m, f_m / eta) + veh.auxiliary_power_w * dt / grid.ds_m
     shortfall = np.zeros_like(f_m)
     for vn in (v0, v1):
         loss = veh.battery_resistance_ohm * vn * f_b**2 / veh.battery_voltage_v**2
         shortfall = np.maximum(shortfall, vn * (demand + loss - f_g - f_b))
-    add("power balance (EGU + battery >= EM + loss)", shortfall, "W", rated, s_seg)
+    add("power balance (generator + battery >= EM + auxiliary + loss)", shortfall, "W", rated, s_seg)
 
-    # battery energy: dE_B/ds = -F_B exactly, since F_B is constant on a segment
-    e_b = battery_start_j - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b)])
+    # battery energy on arrival at every node (dE_B/ds = -F_B exactly, F_B constant on a
+    # segment), less each dwell's drain; the window holds on arrival and after each dwell
+    e_b = battery_energy_j(veh, grid, battery_start_j, f_b)
+    drain = dwell_drain_j(veh, grid)
+    after = e_b[grid.stop_nodes] - drain
     e_scale = veh.battery_energy_max_j
     add("battery energy max", e_b - veh.battery_energy_max_j, "J", e_scale, s_node)
-    add("battery energy min", veh.battery_energy_min_j - e_b, "J", e_scale, s_node)
-    add("battery charge balance", np.array([abs(e_b[-1] - e_b[0])]), "J", e_scale, s_node[-1:])
+    add("battery energy min", veh.battery_energy_min_j - np.concatenate([e_b, after]), "J", e_scale,
+        np.concatenate([s_node, s_node[grid.stop_nodes]]))
+    end = after[-1]  # after the last stop's dwell
+    if veh.charge_sustaining:
+        add("battery charge balance", np.array([abs(end - e_b[0])]), "J", e_scale, s_node[-1:])
+    else:
+        add("battery start charge", np.array([abs(e_b[0] - veh.battery_start_j)]), "J", e_scale, s_node[:1])
+        add("battery end floor", np.array([veh.battery_end_min_j - end]), "J", e_scale, s_node[-1:])
 
-    dt = segment_times_s(grid, v)
     t_int = grid.interval_sums(dt)
     add("schedule", t_int - route.budget_s, "s", float(np.max(route.budget_s)), s_node[grid.stop_nodes[1:]])
 
     fuel = (veh.fuel_a0_w * dt + veh.fuel_a1 * f_g * grid.ds_m
-            + veh.fuel_a2_per_w * f_g**2 * grid.ds_m * distance_mean_speed(v))
+            + veh.fuel_a2_per_w * f_g**2 * grid.ds_m * distance_mean_speed(v)) if veh.has_generator else np.zeros(1)
     fuel_j = float(np.sum(fuel)) if np.all(np.isfinite(fuel)) else float("inf")
-    return Verification(checks=checks, fuel_j=fuel_j, time_s=dt)
+    return Verification(checks=checks, fuel_j=fuel_j, time_s=dt, battery_j=e_b, battery_end_j=float(end))

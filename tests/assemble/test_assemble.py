@@ -46,7 +46,7 @@ def test_matrices_reproduce_the_physics(short_grid, vehicle):
     tol = TOL["physics_residual"]
     # the battery force is the eliminated difference of battery energies (cyclic)
     lay = prob.layout
-    assert lay.FB is None and prob.n_zero == 0
+    assert np.all(lay.FB < 0) and prob.n_zero == 0
     assert np.allclose(lay.forces_n(x)[2], f_b, rtol=1e-9, atol=1e-6)
     assert lay.battery_start_j(x) == pytest.approx(e[0], rel=1e-12)
     assert np.allclose(lay.speeds_mps(x), v, rtol=1e-12)

@@ -44,10 +44,13 @@ def independent_excess(result) -> dict:
         s0, s1 = s[k], s[k + 1]
         inner = bps[(bps > s0) & (bps < s1)]
         pts = np.concatenate([[s0, s1], inner])
-        quad = np.linspace(s0, s1, 401)  # Simpson on a fine grid for the segment mean
-        road_q = _road(veh, route, quad)
-        h = (s1 - s0) / 400
-        road_mean = h / 3 * (road_q[0] + road_q[-1] + 4 * road_q[1:-1:2].sum() + 2 * road_q[2:-1:2].sum()) / (s1 - s0)
+        # the segment mean: Simpson on each piece between grade breakpoints (smooth there)
+        edges = np.unique(np.concatenate([[s0, s1], inner]))
+        road_int = 0.0
+        for a, b in zip(edges[:-1], edges[1:]):
+            road_q = _road(veh, route, np.linspace(a, b, 41))
+            road_int += (b - a) / 120 * (road_q[0] + road_q[-1] + 4 * road_q[1:-1:2].sum() + 2 * road_q[2:-1:2].sum())
+        road_mean = road_int / (s1 - s0)
         inertia = veh.effective_mass_kg * (z[k + 1] - z[k]) / (2 * (s1 - s0))
         theta = (pts - s0) / (s1 - s0)
         z_pt = z[k] + theta * (z[k + 1] - z[k])
