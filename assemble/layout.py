@@ -59,6 +59,13 @@ class _PowerSplitColumns:
     def battery_start_j(self, x: np.ndarray) -> float:
         return float(x[self.E[0]]) * KJ
 
+    def battery_on_arrival_j(self, x: np.ndarray) -> np.ndarray:
+        """Battery energy on arrival at every node (N + 1 values) of a layout that is not
+        cyclic (start charge given)."""
+        if self.cyclic:
+            raise ValueError("a cyclic layout holds no arrival value at the last node")
+        return x[self.E] * KJ
+
     def block(self, name: str) -> slice:
         """Rows of one family (e.g. ``"power_limits"``; the names are assemble's own)."""
         return self.blocks[name]

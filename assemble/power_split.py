@@ -66,13 +66,17 @@ def demand_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay) -> None:
         t.add(r + k, lay.FG, -1.0)
 
 
-def battery_window_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay, drain_at_stop_kj: np.ndarray) -> None:
+def battery_window_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay, drain_at_stop_kj: np.ndarray,
+                        floor: bool = True) -> None:
     """Nonnegative cone: the window on arrival at every node, after each stop's dwell, and
-    (not charge-sustaining) the end floor after the last dwell."""
+    (not charge-sustaining) the end floor after the last dwell. ``floor=False`` leaves out
+    every lower bound (to find where a pack too small runs empty)."""
     e_max, e_min = vehicle.battery_energy_max_j / KJ, vehicle.battery_energy_min_j / KJ
     m = lay.E.size
     r = t.rows(np.full(m, e_max)) + np.arange(m)
     t.add(r, lay.E, 1.0)
+    if not floor:
+        return
     r = t.rows(np.full(m, -e_min)) + np.arange(m)
     t.add(r, lay.E, -1.0)
     stops = grid.stop_nodes

@@ -35,11 +35,13 @@ from .problem import V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
 
 
 def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True,
-                      elastic: bool = False) -> ConicProblem:
+                      elastic: bool = False, battery_floor: bool = True) -> ConicProblem:
     """Assemble the convex problem linearised at node speeds ``v_ref`` (m/s, shape (N+1,)).
 
     ``elastic``: each interval may take ``extra_s >= 0`` more than its budget, at a cost that
-    dominates the fuel; the solution then says how much time each interval lacks."""
+    dominates the fuel; the solution then says how much time each interval lacks.
+    ``battery_floor=False`` leaves out the battery's lower bounds (for the diagnosis of a
+    pack that cannot complete the route)."""
     drain_stop, drain_seg = dwell_drain_kj(vehicle, grid)
     lay = ScpLayout.of(grid.is_stop, grid.ds_m, grid.n_intervals, drain_seg, vehicle.charge_sustaining,
                        vehicle.has_generator, elastic)
@@ -72,7 +74,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     demand_rows(t, vehicle, grid, lay)  # y >= eta F_M, y >= F_M / eta, F_G >= 0
     block("demand", first, t.n_rows - first)
     first = t.n_rows
-    battery_window_rows(t, vehicle, grid, lay, drain_stop)
+    battery_window_rows(t, vehicle, grid, lay, drain_stop, floor=battery_floor)
     block("battery_window", first, t.n_rows - first)
     # The EM force varies on a segment with the demanded force (F_M is its mean): at end
     # node j it is F_M + D (z_j - z_other) / 2 plus the road force there less its segment

@@ -36,8 +36,10 @@ class PeerProblem:
         n = grid.n_segments
         ds = grid.ds_m
         z = cp.Variable(n + 1, name="z")
-        fm, fg, fb = cp.Variable(n, name="fm"), cp.Variable(n, name="fg"), cp.Variable(n, name="fb")
-        e = cp.Variable(n + 1, name="e")
+        fm, fb = cp.Variable(n, name="fm"), cp.Variable(n, name="fb")
+        # no generator on a battery-electric bus: its force is the constant 0
+        fg = cp.Variable(n, name="fg") if veh.has_generator else cp.Constant(np.zeros(n))
+        e = cp.Variable(n + 1, name="e")  # battery energy on arrival at each node (kJ)
         self.var = {"z": z, "fm": fm, "fg": fg, "fb": fb, "e": e}
         m_half = 0.5 * (veh.effective_mass_kg + grid.payload_kg) / 1e3
         drag = 0.5 * veh.air_density_kgm3 * veh.drag_coefficient * veh.frontal_area_m2 / 1e3
@@ -52,12 +54,14 @@ class PeerProblem:
         v_fast = np.maximum(v_ref[:-1], v_ref[1:])
         loss = 1e3 * veh.battery_resistance_ohm * v_fast / veh.battery_voltage_v**2
         fuel_quad = veh.fuel_a2_per_w * 1e3 * ds * distance_mean_speed(v_ref)
+        aux_kw = veh.auxiliary_power_w / 1e3  # drawn while driving: P_aux dt / ds per metre (kN)
         if formulation == "atoms":
             dt = 2 * cp.multiply(ds, cp.inv_pos(cp.sqrt(z[:-1]) + cp.sqrt(z[1:])))
-            cons = [fg + fb >= cp.maximum(eta * fm, fm / eta) + cp.multiply(loss, cp.square(fb)), z >= 0]
+            cons = [fg + fb >= cp.maximum(eta * fm, fm / eta) + cp.multiply(loss, cp.square(fb))
+                    + cp.multiply(aux_kw / ds, dt), z >= 0]
         elif formulation == "cones":
             w, dt, y = cp.Variable(n + 1, name="w"), cp.Variable(n, name="dt"), cp.Variable(n, name="y")
-            u = fg + fb - y
+            u = fg + fb - y - cp.multiply(aux_kw / ds, dt)
             wsum = w[:-1] + w[1:]
             cons = [
                 w[grid.is_stop] == 0, y >= eta * fm, y >= fm / eta,
@@ -70,8 +74,6 @@ class PeerProblem:
         cons += [
             z[grid.is_stop] == 0,
             fm >= f_t,
-            fg >= 0,
-            e[1:] == e[:-1] - cp.multiply(ds, fb), e[0] == e[-1],
             e <= veh.battery_energy_max_j / 1e3, e >= veh.battery_energy_min_j / 1e3,
         ]
         for hi, lo in zip(f_hi, f_lo):
@@ -89,7 +91,7 @@ class PeerProblem:
             j = seg + off
             for force, power_w, sign in (
                 (f_hi[off][seg], veh.em_power_max_w, 1), (f_lo[off][seg], -veh.em_power_min_w, -1),
-                (fg[seg], veh.egu_power_max_w, 1),
+                *(((fg[seg], veh.egu_power_max_w, 1),) if veh.has_generator else ()),
                 (fb[seg], veh.battery_power_max_w, 1), (fb[seg], -veh.battery_power_min_w, -1),
             ):
                 p = power_w / 1e3
@@ -99,9 +101,32 @@ class PeerProblem:
 
         member = sp.csr_matrix((np.ones(n), (grid.interval, np.arange(n))), shape=(grid.n_intervals, n))
         cons.append(member @ dt <= grid.budget_s)
-        fuel = (veh.fuel_a0_w / 1e3 * cp.sum(dt) + veh.fuel_a1 * cp.sum(cp.multiply(ds, fg))
-                + cp.sum(cp.multiply(fuel_quad, cp.square(fg))))
-        self.problem = cp.Problem(cp.Minimize(fuel), cons)
+        # the battery: each stop's dwell drains P_B(aux) dwell (the battery alone at standstill)
+        drain = veh.dwell_battery_power_w * grid.dwell_s / 1e3
+        drain_at = np.zeros(n)
+        drain_at[grid.stop_nodes[:-1]] = drain[:-1]
+        cons += [e[1:] == e[:-1] - drain_at - cp.multiply(ds, fb)]
+        cons += [e[grid.stop_nodes[:-1]] - drain[:-1] >= veh.battery_energy_min_j / 1e3]
+        end = e[-1] - drain[-1]  # after the last dwell
+        if veh.charge_sustaining:
+            cons += [end == e[0]]
+        else:
+            cons += [e[0] == veh.battery_start_j / 1e3, end >= veh.battery_end_min_j / 1e3,
+                     end >= veh.battery_energy_min_j / 1e3]
+        objective = 0
+        if veh.has_generator:
+            cons += [fg >= 0]
+            objective = (veh.fuel_a0_w / 1e3 * cp.sum(dt) + veh.fuel_a1 * cp.sum(cp.multiply(ds, fg))
+                         + cp.sum(cp.multiply(fuel_quad, cp.square(fg))))
+        if not veh.charge_sustaining:
+            used = e[0] - end  # kJ of battery energy, valued as fuel (plug-in) or itself (battery-electric)
+            if veh.has_generator:
+                value = (veh.electricity_price_eur_per_kwh / 3.6e6 / veh.charger_efficiency) / (
+                    veh.fuel_price_eur_per_l / veh.fuel_heating_value_j_per_l)
+            else:
+                value = 1.0
+            objective = objective + value * used
+        self.problem = cp.Problem(cp.Minimize(objective), cons)
 
     def solve(self, **settings):
         """Objective (kJ) and node speeds of the convex problem."""

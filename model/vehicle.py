@@ -218,7 +218,9 @@ def _file_keys() -> dict[str, tuple[str, float | None]]:
         if f.name == "powertrain":
             continue
         for file_suffix, (si_suffix, factor) in _FILE_UNITS.items():
-            if f.name.endswith(si_suffix):
+            # a power (``_w``) becomes ``_kw``, but not a coefficient per watt (``_per_w``), which
+            # keeps its unit: 1/kW would need the inverse factor
+            if f.name.endswith(si_suffix) and not f.name.endswith("_per" + si_suffix):
                 keys[f.name[: -len(si_suffix)] + file_suffix] = (f.name, factor)
                 break
         else:

@@ -157,7 +157,10 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
     if sol.infeasible:
         return Evaluation(
             v_mps=v, drivable=False, solve_time_s=time.perf_counter() - start,
-            reason="no power split keeps the battery inside its energy window with equal start and end charge",
+            reason=("no power split keeps the battery inside its energy window with equal start and end charge"
+                    if vehicle.charge_sustaining else
+                    f"no power split keeps the battery inside its energy window from its start charge "
+                    f"{vehicle.battery_start_j / KWH_J:g} kWh to its end floor {vehicle.battery_end_min_j / KWH_J:g} kWh"),
         )
     note = ""
     split = None

@@ -19,6 +19,8 @@ import numpy as np
 from ..assemble import build_scp_problem, relinearise
 from ..errors import InfeasibleError, SolverError
 from ..model import Grid, Vehicle
+from ..model.physics import dwell_drain_j
+from ..model.units import KWH_J
 from .conic import FAST_SETTINGS, ConicSolver
 from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
@@ -242,10 +244,37 @@ class ScpSolver:
         return ("; with this vehicle's battery window and power limits (at this linearisation) "
                 + ", ".join(parts) + more)
 
+    def _missing_energy(self) -> str:
+        """Where a pack that cannot complete the route runs empty, and how much it lacks:
+        the same problem with unlimited time and no lower battery bound, at its least
+        energy use (not charge-sustaining powertrains)."""
+        relaxed = build_scp_problem(self.grid, self.vehicle, self.v_ref, use_numba=self.use_numba, elastic=True,
+                                    battery_floor=False)
+        sol = ConicSolver(relaxed, **FAST_SETTINGS).solve()
+        if not sol.solved:
+            return ""
+        veh, grid = self.vehicle, self.grid
+        e = relaxed.layout.battery_on_arrival_j(sol.x)
+        drain = dwell_drain_j(veh, grid)
+        after = e[grid.stop_nodes] - drain
+        floor = np.concatenate([np.full(e.size, veh.battery_energy_min_j), np.full(after.size, veh.battery_energy_min_j)])
+        floor[-1] = max(veh.battery_end_min_j, veh.battery_energy_min_j)  # after the last dwell: the end floor
+        level = np.concatenate([e, after])
+        short = level < floor - 1e-6 * veh.battery_energy_max_j
+        if not short.any():
+            return ""
+        where = np.concatenate([grid.positions_m, grid.positions_m[grid.stop_nodes]])
+        first = int(np.flatnonzero(short)[0])
+        missing = float(np.max(floor - level))
+        return (f"; the battery cannot complete the route: even driving for the least energy it reaches its floor "
+                f"at {where[first]:.0f} m and lacks {missing / KWH_J:.2f} kWh by the end "
+                f"(start {veh.battery_start_j / KWH_J:g} kWh, floor {floor[-1] / KWH_J:g} kWh)")
+
     def _fail(self, sol, it: int, history) -> None:
         if sol.infeasible:
             where = "the first convex problem" if it == 1 else f"SCP iteration {it}"
             ref = evaluate_profile(self.grid, self.vehicle, self.v_ref)
             why = f"; the reference itself is not drivable: {ref.reason}" if not ref.drivable else ""
-            raise InfeasibleError(f"{where} is infeasible at this reference speed{why}{self._lacking_time()}")
+            energy = "" if self.vehicle.charge_sustaining else self._missing_energy()
+            raise InfeasibleError(f"{where} is infeasible at this reference speed{why}{energy or self._lacking_time()}")
         raise SolverError(f"SCP iteration {it}: Clarabel stopped with status {sol.status_name}", sol.status_name)
