@@ -73,6 +73,14 @@ class Vehicle:
     fuel_price_eur_per_l: float = 1.6  # plug-in: diesel price, assumed
     electricity_price_eur_per_kwh: float = 0.25  # plug-in: grid price, assumed
     charger_efficiency: float = 0.92  # plug-in: grid to battery, assumed
+    # Component sizes relative to the values above (sizing): ``battery_scale`` x scales the
+    # energy window, start and end charge and power limits by x and the resistance by 1/x
+    # (x packs in parallel); ``generator_scale`` y scales the generator's power limit and
+    # fuel idle term by y and its quadratic term by 1/y; each adds its mass.
+    battery_scale: float = 1.0
+    generator_scale: float = 1.0
+    battery_mass_kg_per_kwh: float = 8.0  # assumed: Li-ion pack, about 125 Wh/kg
+    generator_mass_kg_per_kw: float = 4.0  # assumed: diesel genset or fuel-cell system
 
     @property
     def battery_start_j(self) -> float:
@@ -145,7 +153,11 @@ class Vehicle:
             if getattr(self, name) <= 0:
                 raise InputError(f"vehicle: {name} must be > 0, got {getattr(self, name)!r}")
         nonneg = ("rolling_resistance wheel_inertia_kgm2 battery_resistance_ohm fuel_a0_w fuel_a2_per_w "
-                  "auxiliary_power_w fuel_price_eur_per_l electricity_price_eur_per_kwh").split()
+                  "auxiliary_power_w fuel_price_eur_per_l electricity_price_eur_per_kwh battery_mass_kg_per_kwh "
+                  "generator_mass_kg_per_kw").split()
+        for name in ("battery_scale", "generator_scale"):
+            if not getattr(self, name) > 0:
+                raise InputError(f"vehicle: {name} must be > 0, got {getattr(self, name)!r}")
         for name in nonneg:
             if getattr(self, name) < 0:
                 raise InputError(f"vehicle: {name} must be >= 0, got {getattr(self, name)!r}")
@@ -204,8 +216,50 @@ class Vehicle:
         electric = self.egu_power_max_w + pb - self.battery_resistance_ohm * pb**2 / self.battery_voltage_v**2
         return min(self.em_power_max_w, self.em_efficiency * electric)
 
-    def replace(self, **changes: float) -> "Vehicle":
-        return dataclasses.replace(self, **changes)
+    def replace(self, **changes) -> "Vehicle":
+        """Another vehicle with ``changes`` (SI fields); a new ``battery_scale`` or
+        ``generator_scale`` resizes the component (see :meth:`resized`)."""
+        sizes = {k: changes.pop(k) for k in ("battery_scale", "generator_scale") if k in changes}
+        out = dataclasses.replace(self, **changes) if changes else self
+        return out.resized(**sizes) if sizes else out
+
+    def file_keys(self) -> dict:
+        """Every parameter in the vehicle file's keys and units, at scale 1 with the scales
+        given apart, so that ``vehicle_from_mapping(v.file_keys())`` rebuilds ``v``."""
+        base = self.resized(1.0, 1.0)
+        out = {}
+        for key, (name, factor) in VEHICLE_FILE_KEYS.items():
+            value = getattr(base, name)
+            if value is not None:  # a start or end charge left at its default stays out
+                out[key] = value if factor is None else value / factor
+        out["battery_scale"], out["generator_scale"] = self.battery_scale, self.generator_scale
+        return out
+
+    def resized(self, battery_scale: float | None = None, generator_scale: float | None = None) -> "Vehicle":
+        """The vehicle with its battery and generator at new sizes (relative to the values at
+        scale 1): every size-dependent value is rescaled from the current scale, and the
+        mass changes by the component mass added or removed."""
+        x0, y0 = self.battery_scale, self.generator_scale
+        x = x0 if battery_scale is None else float(battery_scale)
+        y = y0 if generator_scale is None else float(generator_scale)
+        for name, value in (("battery_scale", x), ("generator_scale", y)):
+            if not value > 0:
+                raise InputError(f"vehicle: {name} must be > 0, got {value!r}")
+        bx, gy = x / x0, y / y0
+        base_kwh = self.battery_energy_max_j / KWH_J / x0  # the pack's top at scale 1
+        base_kw = self.egu_power_max_w / 1e3 / y0
+        opt = lambda v, f: None if v is None else v * f  # noqa: E731 - optional charges
+        return dataclasses.replace(
+            self, battery_scale=x, generator_scale=y,
+            battery_energy_min_j=self.battery_energy_min_j * bx, battery_energy_max_j=self.battery_energy_max_j * bx,
+            battery_energy_start_j=opt(self.battery_energy_start_j, bx),
+            battery_energy_end_min_j=opt(self.battery_energy_end_min_j, bx),
+            battery_power_min_w=self.battery_power_min_w * bx, battery_power_max_w=self.battery_power_max_w * bx,
+            battery_resistance_ohm=self.battery_resistance_ohm / bx,
+            egu_power_max_w=self.egu_power_max_w * gy, fuel_a0_w=self.fuel_a0_w * gy, fuel_a2_per_w=self.fuel_a2_per_w / gy,
+            mass_kg=self.mass_kg + (x - x0) * base_kwh * self.battery_mass_kg_per_kwh
+            + (y - y0) * base_kw * self.generator_mass_kg_per_kw,
+        )
 
 
 # File keys use engineering units; each maps to (field, factor to SI).

@@ -62,6 +62,7 @@ class ConicSolution:
     solve_time_s: float  # wall time of solve()
     setup_time_s: float = 0.0  # solve_once: Clarabel's set-up of the solver (outside solve())
     gap: float = float("nan")  # |primal - dual objective| (scaled units)
+    z: np.ndarray | None = None  # dual of every row of the solver's problem (Clarabel's z)
 
     @property
     def solved(self) -> bool:
@@ -159,7 +160,7 @@ class ConicSolver:
             self._apply(current)
         wall = time.perf_counter() - start
         return ConicSolution(
-            x=np.asarray(sol.x), status=sol.status, objective=float(sol.obj_val) + self.problem.constant_kj,
+            x=np.asarray(sol.x), z=np.asarray(sol.z), status=sol.status, objective=float(sol.obj_val) + self.problem.constant_kj,
             ipm_iterations=int(sol.iterations), solve_time_s=wall, gap=abs(float(sol.obj_val) - float(sol.obj_val_dual)),
         )
 

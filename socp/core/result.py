@@ -11,6 +11,7 @@ from ..model.physics import segment_times_s
 from ..model.units import KWH_J
 
 from .evaluate import Evaluation, evaluate_profile, figures
+from .sensitivity import sensitivities
 
 
 @dataclass
@@ -45,7 +46,23 @@ class Result:
     clarabel_setup_time_s: float = 0.0  # building Clarabel solvers (ordering, symbolic factor) on this grid
     coarse: "Result | None" = field(default=None, repr=False)  # continuation: the coarser solve
     evaluate_reference: bool = field(default=True, repr=False)  # False: a level whose reference is not driven
+    # (x, z, v_ref, use_numba) of the last convex solve: the sensitivities' dual point
+    dual_point: tuple | None = field(default=None, repr=False)
     _reference: Evaluation | None = field(default=None, repr=False, init=False)
+    _sensitivities: dict | None = field(default=None, repr=False, init=False)
+
+    @property
+    def sensitivities(self) -> dict:
+        """Marginal objective per second of each interval's budget and per unit of each
+        component size, from the convex problem's duals at convergence (see
+        ``sensitivity.py``); computed on first use (a few re-assemblies), empty if the SCP
+        did not converge."""
+        if self._sensitivities is None:
+            self._sensitivities = {}
+            if self.converged and self.dual_point is not None:
+                x, z, v_ref, use_numba = self.dual_point
+                self._sensitivities = sensitivities(self.grid, self.vehicle, v_ref, x, z, use_numba)
+        return self._sensitivities
 
     @property
     def reference(self) -> Evaluation:
@@ -86,9 +103,10 @@ class Result:
         """Time at each node (arrival; dwell at a stop is added after it)."""
         return node_times_s(self.grid, self.optimum.v_mps)
 
-    def summary(self, reference: bool = True) -> dict:
+    def summary(self, reference: bool = True, sensitivities: bool | None = None) -> dict:
         """Figures, times, history and verification; ``reference=False`` leaves out the
-        reference column (and its exact re-drive: sweeps need only the optimum)."""
+        reference column (and its exact re-drive: sweeps need only the optimum), and the
+        sensitivities unless ``sensitivities`` says otherwise."""
         out = {
             "route": self.grid.route.name,
             "status": self.status,
@@ -124,6 +142,8 @@ class Result:
                 for c in (self.optimum.verification.checks if self.optimum.verification else [])
             ],
         )
+        if reference if sensitivities is None else sensitivities:
+            out["sensitivities"] = self.sensitivities
         if reference:
             out.update(reference=figures(self.grid, self.vehicle, self.reference),
                        reference_evaluation_time_s=float(self.reference.solve_time_s))

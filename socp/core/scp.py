@@ -210,12 +210,14 @@ class ScpSolver:
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, verification=check)
         total = self.assembly_time_s + (time.perf_counter() - begin)
+        dual_point = (sol.x, sol.z, self.v_ref.copy(), self.use_numba) if converged else None
         status = "optimal" if converged and optimum.verified else (
             "not converged" if not converged else "not verified")
         return Result(
             grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference_v_mps=self.v_table, converged=converged,
             history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,
             eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
+            dual_point=dual_point,
         )
 
     def release(self) -> None:

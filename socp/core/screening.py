@@ -116,6 +116,10 @@ class ScreenedSolver:
             again.ipm_iterations += sol.ipm_iterations
             again.solve_time_s += sol.solve_time_s
             sol = again
+        if self.keep is not None and sol.z is not None:  # duals of the full problem: 0 on rows left out
+            z = np.zeros(self.problem.m)
+            z[self.keep] = sol.z
+            sol.z = z
         return sol
 
     def settle(self, x: np.ndarray) -> None:

@@ -1,0 +1,74 @@
+"""Sensitivities of the optimum to budgets and component sizes, from the convex problem's
+duals at convergence (envelope theorem).
+
+At the optimum ``(x, z)`` of ``min 1/2 x'Px + q'x + c  s.t.  Ax + s = b, s in K`` the
+optimal value moves with a parameter p of the data as the Lagrangian does at fixed
+``(x, z)``: dV/dp = d/dp [1/2 x'P x + q'x + c + z'(A x - b)]. The budgets enter only b
+(dV/dT_j = -z of the schedule row); every other parameter is read off the problem
+re-assembled at p +- a small step (the sparsity pattern does not change), at the SCP's
+last linearisation. The objective is the run's headline figure: fuel in MJ (generator
+powertrains), battery energy in kWh (battery-electric) or cost in EUR (plug-in).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..assemble import ConicProblem, build_scp_problem
+from ..model import Grid, InputError, Vehicle
+from ..model.units import KJ, KWH_J
+
+RELATIVE_STEP = 1e-4  # of the parameter, central differences of the re-assembled data
+
+
+def objective_unit(vehicle: Vehicle) -> tuple[str, float]:
+    """The headline unit of the objective and its size in the objective's kJ."""
+    if vehicle.powertrain == "plug-in-series":
+        eur_per_kj = KJ * vehicle.fuel_price_eur_per_l / vehicle.fuel_heating_value_j_per_l
+        return "EUR", 1.0 / eur_per_kj
+    if not vehicle.has_generator:
+        return "kWh", KWH_J / KJ
+    return "MJ", 1e3
+
+
+def _lagrangian(p: ConicProblem, x: np.ndarray, z: np.ndarray) -> float:
+    return float(0.5 * x @ (p.P @ x) + p.q @ x + p.constant_kj + z @ (p.A @ x - p.b))
+
+
+def sensitivities(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, x: np.ndarray, z: np.ndarray,
+                  use_numba: bool = True) -> dict:
+    """Marginal objective per unit of each budget (per s) and size (per kWh, kW, kg, unit
+    of scale), at the optimum ``x`` with duals ``z`` of the SCP problem at ``v_ref``."""
+    unit, kj_per_unit = objective_unit(vehicle)
+    base = build_scp_problem(grid, vehicle, v_ref, use_numba=use_numba)
+    schedule = base.layout.block("schedule")
+    out = {"objective_unit": unit,
+           "per_budget_s": (-z[schedule] / kj_per_unit).tolist()}
+
+    def lagrangian_at(field: str, value: float) -> float | None:
+        try:
+            moved = vehicle.replace(**{field: value})
+        except InputError:  # e.g. a window moved past a start charge given at its top
+            return None
+        return _lagrangian(build_scp_problem(grid, moved, v_ref, use_numba=use_numba), x, z)
+
+    def derivative(field: str, value: float, scale: float = 1.0) -> float:
+        """Central difference, one-sided where one side is not a valid vehicle."""
+        h = RELATIVE_STEP * max(abs(value), 1e-9)
+        up, down = lagrangian_at(field, value + h), lagrangian_at(field, value - h)
+        if up is None and down is None:
+            return float("nan")
+        if up is None or down is None:
+            here = _lagrangian(base, x, z)
+            slope = (up - here) / h if down is None else (here - down) / h
+        else:
+            slope = (up - down) / (2 * h)
+        return slope * scale / kj_per_unit
+
+    out["per_battery_scale"] = derivative("battery_scale", vehicle.battery_scale)
+    out["per_battery_energy_max_kwh"] = derivative("battery_energy_max_j", vehicle.battery_energy_max_j, KWH_J)
+    out["per_mass_kg"] = derivative("mass_kg", vehicle.mass_kg)
+    if vehicle.has_generator:
+        out["per_generator_scale"] = derivative("generator_scale", vehicle.generator_scale)
+        out["per_egu_power_max_kw"] = derivative("egu_power_max_w", vehicle.egu_power_max_w, 1e3)
+    return out
