@@ -22,6 +22,7 @@ several recorded runs of a line to a distance-domain :class:`Route`:
 from __future__ import annotations
 
 import csv
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -81,32 +82,139 @@ def cycle_from_arrays(time_s, speed_kmh, name: str = "cycle") -> Cycle:
     return Cycle(np.asarray(time_s, dtype=float), np.asarray(speed_kmh, dtype=float) * KMH, name=name)
 
 
-def read_cycle(path: str | Path) -> Cycle:
-    """Read a ``time_s,speed_kmh`` CSV; errors name the file and the line."""
-    path = Path(path)
+# Column headings as spreadsheets and loggers write them: a quantity and its unit, as
+# ``time_s``, ``time [s]``, ``Time (s)``, ``speed [km/h]``, ``vehicle speed (m/s)``.
+_QUANTITIES = {"time": "time", "t": "time", "speed": "speed", "v": "speed", "velocity": "speed",
+               "position": "position", "stop position": "position", "distance": "position", "dwell": "dwell",
+               "dwell time": "dwell"}
+_UNITS = {  # quantity -> unit -> factor to the unit socp reads (s, km/h, m)
+    "time": {"s": 1.0, "sec": 1.0},
+    "speed": {"kmh": 1.0, "km/h": 1.0, "kph": 1.0, "m/s": 3.6, "mps": 3.6, "mph": 1.609344},
+    "position": {"m": 1.0, "km": 1000.0},
+    "dwell": {"s": 1.0, "sec": 1.0},
+}
+_HEADING = re.compile(r"(?P<name>.+?)\s*[\[(]\s*(?P<unit>[^\])]*?)\s*[\])]")  # name [unit], name (unit)
+
+
+def _heading(cell: str) -> tuple[str | None, str | None]:
+    """(quantity, unit) of a column heading; None where not recognised."""
+    text = cell.strip().lower()
+    match = _HEADING.fullmatch(text)
+    if match:
+        name, unit = match["name"], match["unit"].replace(" ", "")
+    elif "_" in text:
+        name, unit = text.rsplit("_", 1)
+    else:
+        name, unit = text, None
+    name = " ".join(name.replace("_", " ").split())
+    quantity = _QUANTITIES.get(name) or _QUANTITIES.get(name.split(" ")[-1] if name else "")
+    return quantity, unit
+
+
+def _read_text(path: Path, what: str) -> str:
+    """The file's text: UTF-8 with or without a byte-order mark, or UTF-16 with one."""
     try:
-        text = path.read_text()
+        raw = path.read_bytes()
     except FileNotFoundError:
-        raise InputError(f"{path}: cycle file not found") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text CSV file") from None
-    rows = list(csv.reader(text.splitlines()))
-    if not rows:
+        raise InputError(f"{path}: {what} file not found") from None
+    except IsADirectoryError:
+        raise InputError(f"{path}: is a folder, not a {what} file") from None
+    encoding = "utf-16" if raw[:2] in (b"\xff\xfe", b"\xfe\xff") else "utf-8-sig"
+    try:
+        return raw.decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not a text CSV file (byte 0x{raw[exc.start]:02x} at offset {exc.start} "
+                         f"is not {encoding.removesuffix('-sig').upper()})") from None
+
+
+def _read_table(path: Path, what: str) -> tuple[list[str], list[tuple[int, list[str]]], str, int]:
+    """Header cells, data rows (with their line numbers), the separator and the header's
+    line number of a CSV as
+    spreadsheets save it: ``,``, ``;`` (with decimal commas) or tabs, CRLF line ends, an
+    optional Excel ``sep=;`` first line."""
+    lines = _read_text(path, what).splitlines()
+    first, sep = 0, None
+    if lines and lines[0].strip().lower().startswith("sep=") and len(lines[0].strip()) == 5:
+        first, sep = 1, lines[0].strip()[4]
+    while first < len(lines) and not lines[first].strip():
+        first += 1
+    if first >= len(lines):
+        return [], [], ",", 1
+    if sep is None:  # the header tells: a ';' or a tab there is the separator
+        sep = next((c for c in (";", "\t") if c in lines[first]), ",")
+    rows = list(csv.reader(lines[first:], delimiter=sep))
+    data = [(first + i + 1, r) for i, r in enumerate(rows) if i and r and any(c.strip() for c in r)]
+    return rows[0], data, sep, first + 1
+
+
+def _number(cell: str) -> float:
+    """A number as written, a decimal comma included (``5,5``); ValueError otherwise."""
+    text = cell.strip()
+    if "," in text and "." not in text:
+        text = text.replace(",", ".")
+    return float(text)
+
+
+def _check_width(path: Path, line: int, row: list[str], header: list[str], sep: str) -> None:
+    """More values than headings: a decimal comma in a comma-separated file, most likely."""
+    width = len(row)
+    while width and not row[width - 1].strip():
+        width -= 1
+    if width > len(header):
+        hint = "; decimal commas need ';' as the separator" if sep == "," else ""
+        raise InputError(f"{path}: line {line}: {width} values '{sep.join(row)}' under {len(header)} headings{hint}")
+
+
+def _columns(path: Path, header: list[str], sep: str, line: int, wanted: dict[str, bool], expected: str) -> dict:
+    """For each wanted quantity (value: required), (column index, factor, heading)."""
+    found: dict[str, tuple[int, float, str]] = {}
+    unknown_unit = None
+    for i, cell in enumerate(header):
+        quantity, unit = _heading(cell)
+        if quantity not in wanted or quantity in found:
+            continue
+        factor = _UNITS[quantity].get(unit or "")
+        if factor is None:
+            unknown_unit = unknown_unit or (cell, quantity, unit)
+            continue
+        found[quantity] = (i, factor, cell.strip())
+    missing = [q for q, required in wanted.items() if required and q not in found]
+    if missing:
+        shown = ", ".join(repr(h) for h in header)
+        why = ""
+        if unknown_unit and unknown_unit[1] in missing:
+            cell, quantity, unit = unknown_unit
+            why = (f"; '{cell.strip()}' has {'no unit' if not unit else f'the unit {unit!r}'}, known for {quantity}: "
+                   f"{', '.join(_UNITS[quantity])}")
+        raise InputError(f"{path}: line {line}: header must be '{expected}' (units may also be written "
+                         f"'time [s]', 'speed (km/h)', ...); found {shown} (separator {sep!r}){why}")
+    return found
+
+
+def read_cycle(path: str | Path) -> Cycle:
+    """Read a ``time_s,speed_kmh`` CSV; errors name the file and the line.
+
+    Spreadsheet files are read too: a byte-order mark, CRLF line ends, ``;`` or tab
+    separators with decimal commas, headings with their unit in brackets (``time [s]``,
+    ``Speed (km/h)``, speed also in m/s or mph); other columns are ignored."""
+    path = Path(path)
+    header, data, sep, header_line = _read_table(path, "cycle")
+    if not header:
         raise InputError(f"{path}: empty file; expected a header 'time_s,speed_kmh' and samples")
-    header = [h.strip() for h in rows[0]]
-    if header[:2] != ["time_s", "speed_kmh"]:
-        raise InputError(f"{path}: line 1: header must be 'time_s,speed_kmh', got '{','.join(rows[0])}'")
-    data = [(i + 2, r) for i, r in enumerate(rows[1:]) if r and any(c.strip() for c in r)]
+    cols = _columns(path, header, sep, header_line, {"time": True, "speed": True}, "time_s,speed_kmh")
     if not data:
         raise InputError(f"{path}: header only, no samples")
     t = np.empty(len(data))
     v = np.empty(len(data))
+    (ti, tf, t_name), (vi, vf, v_name) = cols["time"], cols["speed"]
     for j, (line, r) in enumerate(data):
-        if len(r) < 2:
-            raise InputError(f"{path}: line {line}: expected two values 'time_s,speed_kmh', got '{','.join(r)}'")
-        for arr, cell, what in ((t, r[0], "time_s"), (v, r[1], "speed_kmh")):
+        _check_width(path, line, r, header, sep)
+        if len(r) <= max(ti, vi):
+            raise InputError(f"{path}: line {line}: expected values for '{t_name}' and '{v_name}', "
+                             f"got '{sep.join(r)}'")
+        for arr, cell, what, factor in ((t, r[ti], t_name, tf), (v, r[vi], v_name, vf)):
             try:
-                arr[j] = float(cell)
+                arr[j] = _number(cell) * factor
             except ValueError:
                 raise InputError(f"{path}: line {line}: {what} '{cell.strip()}' is not a number") from None
             if not np.isfinite(arr[j]):
@@ -136,31 +244,33 @@ def resolve_cycle(name_or_path: str | Path) -> Cycle:
 
 
 def read_stops(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
-    """Read a ``stop_position_m,dwell_s`` CSV (as in the measured TUM route data)."""
+    """Read a ``stop_position_m,dwell_s`` CSV (as in the measured TUM route data); dwell
+    optional. Spreadsheet files as :func:`read_cycle` reads them."""
     path = Path(path)
-    try:
-        rows = list(csv.reader(path.read_text().splitlines()))
-    except FileNotFoundError:
-        raise InputError(f"{path}: stops file not found") from None
-    if not rows or [h.strip() for h in rows[0]][:1] != ["stop_position_m"]:
-        raise InputError(f"{path}: line 1: header must be 'stop_position_m,dwell_s'")
+    header, data, sep, header_line = _read_table(path, "stops")
+    if not header:
+        raise InputError(f"{path}: empty file; expected a header 'stop_position_m,dwell_s' and stops")
+    cols = _columns(path, header, sep, header_line, {"position": True, "dwell": False}, "stop_position_m,dwell_s")
+    pi, pf, _ = cols["position"]
+    di, df, _ = cols.get("dwell", (None, 1.0, ""))
     pos, dwell = [], []
-    for i, r in enumerate(rows[1:], start=2):
-        if not r or not any(c.strip() for c in r):
-            continue
+    for line, r in data:
+        _check_width(path, line, r, header, sep)
         try:
-            pos.append(float(r[0]))
-            dwell.append(float(r[1]) if len(r) > 1 and r[1].strip() else 0.0)
+            pos.append(_number(r[pi]) * pf if pi < len(r) else float("nan"))
+            has_dwell = di is not None and di < len(r) and r[di].strip()
+            dwell.append(_number(r[di]) * df if has_dwell else 0.0)
         except ValueError:
-            raise InputError(f"{path}: line {i}: '{','.join(r)}' is not 'position,dwell' numbers") from None
+            raise InputError(f"{path}: line {line}: '{sep.join(r)}' is not 'position,dwell' numbers") from None
         if not np.isfinite(pos[-1]) or not np.isfinite(dwell[-1]) or dwell[-1] < 0:
-            raise InputError(f"{path}: line {i}: position and dwell must be finite, dwell >= 0")
+            raise InputError(f"{path}: line {line}: position and dwell must be finite, dwell >= 0")
     if len(pos) < 2:
         raise InputError(f"{path}: needs at least two stops")
     pos_a = np.array(pos)
     bad = np.flatnonzero(np.diff(pos_a) <= 0)
     if bad.size:
-        raise InputError(f"{path}: line {bad[0] + 3}: stop positions must increase ({pos_a[bad[0] + 1]:g} after {pos_a[bad[0]]:g})")
+        line = data[bad[0] + 1][0]
+        raise InputError(f"{path}: line {line}: stop positions must increase ({pos_a[bad[0] + 1]:g} after {pos_a[bad[0]]:g})")
     return pos_a, np.array(dwell)
 
 
@@ -318,7 +428,7 @@ def _aligned_distance(cycle: Cycle, stops: RunStops, target: np.ndarray) -> np.n
 def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = None,
                     stop_dwell_s: np.ndarray | None = None, opts: CycleOptions | None = None,
                     name: str | None = None) -> CycleRoute:
-    """Build a route from one or several runs of one line (DESIGN.md Sec. 5)."""
+    """Build a route from one or several runs of one line (docs/method.md, *Cycles*)."""
     opts = opts or CycleOptions()
     if not cycles:
         raise InputError("no cycle given")
@@ -340,7 +450,7 @@ def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = N
         counts = [rs.position_m.size for rs in run_stops]
         for c, n in zip(cycles, counts):
             if n != counts[0]:
-                raise InputError(f"run '{c.name}' has {n - 2} stops, run '{cycles[0].name}' has {counts[0] - 2}; "
+                raise InputError(f"run '{c.name}' has {n} stops, run '{cycles[0].name}' has {counts[0]}; "
                                  "give the stop positions (--stops) to align them")
         target = np.mean([rs.position_m for rs in run_stops], axis=0)
 

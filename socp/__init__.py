@@ -3,21 +3,47 @@
 After Murgovski, Hu, Johannesson and Egardt. ``solve(route, vehicle, ds)`` returns the
 fuel-optimal speed profile and power split that the vehicle follows exactly, with an
 exact re-check. ``ScpSolver`` is the lower layer (assemble once, update, solve).
+``filter_cycle(cycle)`` filters a recorded cycle; ``vehicle(**file_keys)`` builds a vehicle
+in the units of the vehicle file. The method as implemented: ``docs/method.md``.
+
+The names below are imported on first use, so ``import socp.cli`` (the ``socp`` command)
+starts without loading the solver: a Ctrl-C while it loads is then the command's to handle.
 """
 
+from __future__ import annotations
+
+import importlib
+
 from ._version import __version__
-from .model import InputError, Route, Vehicle, builtin_route, load_route, load_vehicle, make_grid, vehicle
 
-from .core.api import DEFAULT_DS_M, solve
-from .errors import InfeasibleError, ScheduleError, SocpError, SolverError
-from .core.evaluate import Evaluation, evaluate_profile
-from .core.result import Result, time_cycle
-from .core.scp import ScpSolver
-from .apps.sweep import sweep
+_EXPORTS = {  # name -> module that defines it
+    "InputError": ".model", "Route": ".model", "Vehicle": ".model", "builtin_route": ".model",
+    "load_route": ".model", "load_vehicle": ".model", "make_grid": ".model", "vehicle": ".model",
+    "DEFAULT_DS_M": ".core.api", "solve": ".core.api",
+    "InfeasibleError": ".errors", "ScheduleError": ".errors", "SocpError": ".errors", "SolverError": ".errors",
+    "Evaluation": ".core.evaluate", "evaluate_profile": ".core.evaluate",
+    "Result": ".core.result", "time_cycle": ".core.result",
+    "ScpSolver": ".core.scp",
+    "FilterResult": ".apps.filtering", "filter_cycle": ".apps.filtering", "filter_cycles": ".apps.filtering",
+    "sweep": ".apps.sweep",
+}
 
-__all__ = [
-    "__version__",
-    "DEFAULT_DS_M", "Evaluation", "InfeasibleError", "InputError", "Result", "Route", "ScheduleError",
-    "ScpSolver", "SocpError", "SolverError", "Vehicle", "builtin_route", "evaluate_profile", "load_route",
-    "load_vehicle", "make_grid", "solve", "sweep", "time_cycle", "vehicle",
-]
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(_EXPORTS[name], __name__), name)
+        globals()[name] = value  # the next look-up is a plain attribute
+        return value
+    try:  # a sub-package (socp.model, socp.core, ...) not imported yet
+        return importlib.import_module(f".{name}", __name__)
+    except ModuleNotFoundError as exc:
+        if exc.name != f"{__name__}.{name}":  # the sub-package exists but lacks a dependency
+            raise
+        raise AttributeError(f"module 'socp' has no attribute '{name}'") from None
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+__all__ = ["__version__", *sorted(_EXPORTS)]

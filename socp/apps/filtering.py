@@ -4,11 +4,17 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from ..model import Cycle, CycleOptions, CycleRoute, Vehicle, cycle_from_arrays, cycles_to_route, make_grid
+from ..model import (
+    Cycle, CycleOptions, CycleRoute, InputError, Vehicle, cycle_from_arrays, cycles_to_route, load_vehicle, make_grid,
+    read_stops, resolve_cycle, vehicle_from_mapping,
+)
+from ..model._toml import unknown_key_error
 
 from .backward import BackwardReport, backward_simulate
 from ..errors import ScheduleError
@@ -74,13 +80,14 @@ def _stretch(route, ds: float, vehicle):
 def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float = 10.0, *,
                   stop_positions_m=None, stop_dwell_s=None, options: CycleOptions | None = None,
                   stretch: bool = False, eps_mps: float = DEFAULT_EPS_MPS,
-                  max_iterations: int = DEFAULT_MAX_ITERATIONS) -> FilterResult:
+                  max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None) -> FilterResult:
     """Filter one or several recorded runs of a line for ``vehicle`` (default bus).
 
     The route comes from :func:`model.cycles_to_route`; the initial reference is the runs'
     mean speed over distance, so the table's reference column is the recorded driving.
     With ``stretch``, budgets below the minimum achievable time are relaxed to it (plus
     ``STRETCH_SLACK``) and reported; otherwise :class:`ScheduleError` names them.
+    ``progress(stage, iteration)`` is called after every SCP iteration (:meth:`ScpSolver.run`).
     """
     vehicle = vehicle or Vehicle()
     cr = cycles_to_route(cycles, stop_positions_m, stop_dwell_s, options)
@@ -90,7 +97,7 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
         cr = dataclasses.replace(cr, route=route)
     grid = make_grid(cr.route, ds)
     solver = ScpSolver(grid, vehicle, v_ref=cr.reference_on(grid))
-    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
+    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, progress=progress)
     t, v = time_cycle(grid, result.speed_mps, keep_schedule=True)
     filtered = cycle_from_arrays(t, np.round(v * 3.6, 4), name="filtered")  # as written to disk
     return FilterResult(
@@ -98,3 +105,45 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
         original_reports=[backward_simulate(c, vehicle) for c in cycles],
         filtered_report=backward_simulate(filtered, vehicle, route=cr.route), relaxations=relaxations,
     )
+
+
+def _as_vehicle(vehicle) -> Vehicle:
+    if vehicle is None or isinstance(vehicle, Vehicle):
+        return vehicle or Vehicle()
+    if isinstance(vehicle, Mapping):
+        return vehicle_from_mapping(dict(vehicle), where="filter_cycle vehicle")
+    if isinstance(vehicle, (str, Path)):
+        return load_vehicle(vehicle)
+    raise InputError(f"filter_cycle: vehicle must be a Vehicle, a mapping of vehicle-file keys or a TOML path, "
+                     f"got {vehicle!r}")
+
+
+def filter_cycle(cycle, vehicle=None, ds: float = 10.0, *, stops=None, stretch: bool = False,
+                 eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None,
+                 **options) -> FilterResult:
+    """One call, as ``socp filter`` does it: ``socp.filter_cycle("braunschweig")``.
+
+    ``cycle``: a bundled cycle name, a CSV path or a :class:`Cycle`, or a list of them (runs
+    of one line). ``vehicle``: a :class:`Vehicle`, a mapping of vehicle-file keys in their
+    units (``{"egu_power_max_kw": 150}``) or a vehicle TOML path; default the bus.
+    ``stops``: a ``stop_position_m,dwell_s`` CSV path or ``(positions_m, dwell_s)``.
+    ``options``: fields of :class:`CycleOptions` (``speed_margin_kmh=3``, ``time_margin=0``,
+    ...). Returns the :class:`FilterResult` (``.result``, ``.filtered``, ``.summary()``).
+    """
+    runs = list(cycle) if isinstance(cycle, (list, tuple)) else [cycle]
+    cycles = [c if isinstance(c, Cycle) else resolve_cycle(c) for c in runs]
+    known = [f.name for f in dataclasses.fields(CycleOptions)]
+    for key in options:
+        if key not in known:
+            raise unknown_key_error(key, known, "filter_cycle")
+    positions = dwell = None
+    if isinstance(stops, (str, Path)):
+        positions, dwell = read_stops(stops)
+    elif stops is not None:
+        positions, dwell = stops
+    return filter_cycles(cycles, _as_vehicle(vehicle), ds, stop_positions_m=positions, stop_dwell_s=dwell,
+                         options=CycleOptions(**options), stretch=stretch, eps_mps=eps_mps,
+                         max_iterations=max_iterations, progress=progress)
+
+
+__all__ = ["FilterResult", "STRETCH_SLACK", "filter_cycle", "filter_cycles"]

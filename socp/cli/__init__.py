@@ -2,19 +2,22 @@
 ``socp validate-dp`` (see ``socp --help``); one module per sub-command.
 
 A thin layer over the public API: errors of the package become a one-line message and
-exit code 1; a result that is not converged and verified exits with 2. Each sub-command
-module imports what it runs only when it runs, so ``--help`` stays fast."""
+exit code 1; a result that is not converged and verified exits with 2; Ctrl+C prints
+``socp: interrupted`` and exits with 130; output piped into a reader that stops early
+(``| head``) ends quietly. Each sub-command module imports what it runs only when it runs,
+so ``--help`` stays fast."""
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 from .._version import __version__
-from ..errors import InputError, SocpError
 from . import cycles, dp, filter as filter_cmd, run, sweep
 
 _COMMANDS = (run, filter_cmd, cycles, sweep, dp)  # in the order ``socp --help`` lists them
+INTERRUPTED = 130  # the shell's code for a command ended by SIGINT
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -26,16 +29,36 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
+def _run(argv: list[str] | None) -> int:
+    from ..errors import InputError, SocpError
+
     args = _parser().parse_args(argv)
+    args.argv = sys.argv[1:] if argv is None else list(argv)  # recorded in what the command writes
     try:
-        return args.func(args)
+        code = args.func(args)
+        sys.stdout.flush()  # a closed pipe shows here, not as a traceback at interpreter exit
+        return code
     except (InputError, SocpError) as exc:
         print(f"socp: error: {exc}", file=sys.stderr)
         return 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        return _run(argv)
     except KeyboardInterrupt:
-        print("socp: interrupted", file=sys.stderr)
-        return 130
+        try:
+            print("socp: interrupted", file=sys.stderr)
+        except OSError:
+            pass
+        return INTERRUPTED
+    except BrokenPipeError:
+        # the reader is gone (``socp cycles | head``): what is left to print goes nowhere
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, ValueError):  # stdout is not a file descriptor (embedded, tests)
+            pass
+        return 1
 
 
 __all__ = ["main"]

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 import sys
 
-from .options import vehicle_option
+from .options import load_vehicle_option, quiet_option, vehicle_option
 
 
 def add_parser(subparsers):
@@ -22,7 +22,7 @@ def add_parser(subparsers):
         "validate-dp", help="compare the SCP optimum with a dynamic-programming solution of the original problem",
         description="Solve a short route (1-3 intervals) by SCP and by dynamic programming on the exact, "
                     "non-convexified model; print both fuels, the gap, grid sizes and run times.",
-        parents=[vehicle_option()])
+        parents=[vehicle_option(), quiet_option()])
     p.add_argument("route", nargs="?", help="route TOML file (default: the built-in 2-interval dp_line, 1.2 km)")
     p.add_argument("--ds", type=float, default=10.0, help="node spacing in metres, for both solvers (default 10)")
     p.add_argument("--json", action="store_true", help="print the comparison as JSON")
@@ -35,21 +35,30 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from ..model import InputError, Vehicle, line_path, load_route, load_vehicle
+    from ..model import InputError, line_path, load_route
 
     from ..apps.dp import compare
+    from ..errors import InfeasibleError
     from ..io.report import dp_comparison_text
+    from .messages import add_hints
+    from .progress import Progress, wanted
 
     if args.n_speed < 3:
         raise InputError(f"--n-speed must be >= 3, got {args.n_speed}")
     if args.n_battery < 3 or args.n_battery % 2 == 0:
         raise InputError(f"--n-battery must be odd and >= 3 (0 must be a grid point), got {args.n_battery}")
     route = load_route(args.route) if args.route else load_route(line_path("dp_line"))
-    vehicle = load_vehicle(args.vehicle) if args.vehicle else Vehicle()
+    vehicle = load_vehicle_option(args.vehicle)
     if route.n_intervals > 3:
         print(f"socp: validate-dp: {route.n_intervals} intervals; the DP is meant for 1-3 and may take long",
               file=sys.stderr)
-    out = compare(route, vehicle, args.ds, args.n_speed, args.n_battery)
+    with Progress(wanted(args), "socp validate-dp") as progress:
+        # compare() runs both solvers in one call: one stage line, the elapsed time ticking
+        progress.say(f"SCP, then DP ({args.n_speed} speed levels x {args.n_battery} battery points)")
+        try:
+            out = compare(route, vehicle, args.ds, args.n_speed, args.n_battery)
+        except InfeasibleError as exc:
+            raise add_hints(exc, args.ds, route) from None
     print(json.dumps(out, indent=2) if args.json else dp_comparison_text(out))
     if not out["ok"]:
         print("socp: validate-dp: a result did not pass the exact verification", file=sys.stderr)

@@ -5,15 +5,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .options import solve_options
+from .options import load_vehicle_option, provenance, quiet_option, solve_options, vehicle_option
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("filter", help="filter recorded cycle(s): a drivable cycle out, proven by backward simulation",
-                              parents=[solve_options()])
+                              parents=[solve_options(), vehicle_option(), quiet_option()])
     p.add_argument("cycles", nargs="+", metavar="CYCLE", help="cycle CSV (time_s,speed_kmh) or bundled cycle name; several = runs of one line")
     p.add_argument("--stops", help="CSV stop_position_m,dwell_s: only these are stops")
-    p.add_argument("--vehicle", help="vehicle TOML file")
     p.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
     p.add_argument("--speed-margin-kmh", type=float, default=5.0, help="added to the speed envelope (default 5)")
     p.add_argument("--envelope-m", type=float, default=25.0, help="window of the speed envelope (default 25 m)")
@@ -32,28 +31,49 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from ..model import CycleOptions, Vehicle, load_vehicle, read_stops, resolve_cycle
+    import dataclasses
+
+    from ..model import CycleOptions, bundled_cycles, cycles_to_route, read_stops, resolve_cycle
 
     from ..apps.filtering import filter_cycles
-    from ..io.outputs import write_filter_outputs
-    from ..io.report import filter_text, summary_json
+    from ..errors import InfeasibleError
+    from ..io.outputs import check_out_dir, write_filter_outputs
+    from ..io.provenance import file_record
+    from ..io.report import filter_text, summary_json, written_text
+    from .messages import add_hints
+    from .progress import Progress, wanted
 
     opts = CycleOptions(
         standstill_kmh=args.standstill_kmh, min_standstill_s=args.min_standstill_s, envelope_m=args.envelope_m,
         speed_margin_kmh=args.speed_margin_kmh, speed_cap_kmh=args.speed_cap_kmh, time_margin=args.time_margin,
         budget_quantile=args.budget_quantile,
     )
+    out = check_out_dir(args.out)
     cycles = [resolve_cycle(c) for c in args.cycles]
     stops, dwell = read_stops(args.stops) if args.stops else (None, None)
-    vehicle = load_vehicle(args.vehicle) if args.vehicle else Vehicle()
-    fr = filter_cycles(cycles, vehicle, ds=args.ds, stop_positions_m=stops, stop_dwell_s=dwell, options=opts,
-                       stretch=args.stretch, eps_mps=args.eps, max_iterations=args.max_iter)
-    written = write_filter_outputs(fr, Path(args.out), plot=not args.no_plot)
+    vehicle = load_vehicle_option(args.vehicle)
+    with Progress(wanted(args), "socp filter") as progress:
+        try:
+            fr = filter_cycles(cycles, vehicle, ds=args.ds, stop_positions_m=stops, stop_dwell_s=dwell, options=opts,
+                               stretch=args.stretch, eps_mps=args.eps, max_iterations=args.max_iter,
+                               progress=progress)
+        except InfeasibleError as exc:
+            route = cycles_to_route(cycles, stops, dwell, opts).route  # where the grid's segments lie
+            raise add_hints(exc, args.ds, route, stretch=not args.stretch) from None
+        progress.say("writing the files")
+        bundled = bundled_cycles()
+        summary = fr.summary()
+        summary.update(provenance(
+            args, vehicle, cycles=[file_record(bundled.get(c, c), name=cycle.name) for c, cycle in zip(args.cycles, cycles)],
+            stops=file_record(args.stops) if args.stops else None, cycle_options=dataclasses.asdict(opts),
+            stretch=args.stretch, ds_m=args.ds, eps_mps=args.eps, max_iterations=args.max_iter))
+        removed: list[Path] = []
+        written = write_filter_outputs(fr, out, plot=not args.no_plot, summary=summary, removed=removed)
     if args.json:
-        print(summary_json(fr.result, fr.summary()))
+        print(summary_json(fr.result, summary))
     else:
         print(filter_text(fr))
-        print("\nWrote " + ", ".join(str(p) for p in written))
+        print("\n" + written_text(written, removed))
     if not (fr.result.ok and fr.filtered_report.followable):
         print(f"socp: result is {fr.result.status}; filtered cycle "
               f"{'followable' if fr.filtered_report.followable else 'NOT followable'}", file=sys.stderr)

@@ -1,26 +1,62 @@
-"""Options that several sub-commands share word for word, as argparse parent parsers.
+"""Options that several sub-commands share word for word, as argparse parent parsers, and
+what the commands make of them.
 
 An option whose default or help text differs between commands stays with its command."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def solve_options() -> argparse.ArgumentParser:
     """``--ds``, ``--out``, ``--max-iter`` of ``socp run`` and ``socp filter``."""
     p = argparse.ArgumentParser(add_help=False)
     p.add_argument("--ds", type=float, default=10.0, help="node spacing in metres (default 10)")
-    p.add_argument("--out", default="socp-out", help="output directory (default ./socp-out)")
+    p.add_argument("--out", default="socp-out",
+                   help="output folder (default ./socp-out); socp's files of an earlier run there are replaced or removed")
     p.add_argument("--max-iter", type=int, default=20, help="maximum SCP iterations (default 20)")
     return p
 
 
 def vehicle_option() -> argparse.ArgumentParser:
-    """``--vehicle`` of ``socp run`` and ``socp validate-dp``."""
+    """``--vehicle`` of ``socp run``, ``socp filter`` and ``socp validate-dp``."""
     p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("--vehicle", help="vehicle TOML file (any subset of the parameters; the rest default)")
+    p.add_argument("--vehicle", metavar="FILE",
+                   help="vehicle TOML file (any subset of the parameters; the rest default), "
+                        "or a summary.json: the vehicle that result was solved for")
     return p
 
 
-__all__ = ["solve_options", "vehicle_option"]
+def quiet_option() -> argparse.ArgumentParser:
+    """``--quiet`` of the commands that show a progress line."""
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress line on stderr (it is shown only when stderr is a terminal)")
+    return p
+
+
+def load_vehicle_option(path: str | None):
+    """The vehicle of ``--vehicle``: a TOML file, a summary.json, or the default bus."""
+    from ..model import Vehicle, load_vehicle
+
+    if path is None:
+        return Vehicle()
+    if Path(path).suffix.lower() == ".json":
+        from ..io.provenance import vehicle_from_summary
+
+        return vehicle_from_summary(path)
+    return load_vehicle(path)
+
+
+def provenance(args, vehicle, **inputs) -> dict:
+    """What a summary records of its making: ``"vehicle"`` (every parameter in file units)
+    and ``"produced_by"`` (versions, command line, ``--vehicle`` file and ``inputs``)."""
+    from ..io.provenance import file_record, produced_by, vehicle_file_values
+
+    vehicle_file = None if args.vehicle is None else file_record(args.vehicle)
+    return {"vehicle": vehicle_file_values(vehicle),
+            "produced_by": produced_by(args.argv, vehicle_file=vehicle_file, **inputs)}
+
+
+__all__ = ["load_vehicle_option", "provenance", "quiet_option", "solve_options", "vehicle_option"]

@@ -5,12 +5,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .options import solve_options, vehicle_option
+from .options import load_vehicle_option, provenance, quiet_option, solve_options, vehicle_option
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("run", help="solve a route (default: the built-in 28-stop bus line)",
-                              parents=[solve_options(), vehicle_option()])
+                              parents=[solve_options(), vehicle_option(), quiet_option()])
     p.add_argument("route", nargs="?", help="route TOML file (default: built-in example line)")
     p.add_argument("--json", action="store_true", help="print the summary JSON to stdout instead of the table")
     p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, eq. (25), m/s (default 1e-3)")
@@ -20,21 +20,38 @@ def add_parser(subparsers):
 
 
 def run(args) -> int:
-    from ..model import Vehicle, builtin_route, load_route, load_vehicle
+    from ..model import line_path, load_route
 
     from ..core.api import solve
-    from ..io.outputs import write_outputs
-    from ..io.report import summary_json, summary_text
+    from ..errors import InfeasibleError
+    from ..io.outputs import check_out_dir, write_outputs
+    from ..io.provenance import file_record
+    from ..io.report import summary_json, summary_text, written_text
+    from .messages import add_hints
+    from .progress import Progress, wanted
 
-    route = load_route(args.route) if args.route else builtin_route()
-    vehicle = load_vehicle(args.vehicle) if args.vehicle else Vehicle()
-    result = solve(route, vehicle, ds=args.ds, eps_mps=args.eps, max_iterations=args.max_iter)
-    written = write_outputs(result, Path(args.out), plot=not args.no_plot)
+    out = check_out_dir(args.out)
+    route_file = Path(args.route) if args.route else line_path("example_line")
+    route = load_route(route_file)
+    vehicle = load_vehicle_option(args.vehicle)
+    with Progress(wanted(args), "socp run") as progress:
+        try:
+            result = solve(route, vehicle, ds=args.ds, eps_mps=args.eps, max_iterations=args.max_iter,
+                           progress=progress)
+        except InfeasibleError as exc:
+            raise add_hints(exc, args.ds, route) from None
+        progress.say("exact re-drive of the reference column")
+        summary = result.summary()
+        summary.update(provenance(args, vehicle, route=file_record(route_file, name=route.name),
+                                  ds_m=args.ds, eps_mps=args.eps, max_iterations=args.max_iter))
+        progress.say("writing the files")
+        removed: list[Path] = []
+        written = write_outputs(result, out, plot=not args.no_plot, summary=summary, removed=removed)
     if args.json:
-        print(summary_json(result))
+        print(summary_json(result, summary))
     else:
         print(summary_text(result))
-        print("\nWrote " + ", ".join(str(p) for p in written))
+        print("\n" + written_text(written, removed))
     if not result.ok:
         print(f"socp: result is {result.status}", file=sys.stderr)
         return 2

@@ -51,6 +51,7 @@ def run(args) -> int:
         RESULTS_CSV, RESULTS_PARQUET, as_records, expand_cases, load_sweep_file, parameter_keys, sweep,
     )
     from ..io.plots import plot_sweep
+    from ..io.provenance import file_record, produced_by
 
     try:
         previous = signal.signal(signal.SIGTERM, _terminate)  # clean up the workers on SIGTERM too
@@ -63,7 +64,8 @@ def run(args) -> int:
             spec["workers"] = args.workers
         if args.scheduler is not None:
             spec["scheduler"] = args.scheduler
-        table = sweep(**spec, out=out, progress=not args.quiet)
+        started_by = produced_by(args.argv, sweep_file=file_record(args.file))
+        table = sweep(**spec, out=out, progress=not args.quiet, started_by=started_by)
         written = [out / RESULTS_CSV] + ([out / RESULTS_PARQUET] if (out / RESULTS_PARQUET).exists() else [])
         written += plot_sweep(table, parameter_keys(expand_cases(spec["params"])), out)
     except KeyboardInterrupt:

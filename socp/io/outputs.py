@@ -1,21 +1,79 @@
-"""The files ``socp run`` and ``socp filter`` write into their output folder, each atomically."""
+"""The files ``socp run`` and ``socp filter`` write into their output folder, each atomically.
+
+An output folder holds the files of one run only: before writing, the files of this list
+that the run does not write (an earlier run's figures, say) are removed. Nothing else in
+the folder is touched, and a folder that holds a sweep's results is refused
+(:func:`check_out_dir`), as a sweep refuses one that holds a run's files.
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
+
+from ..model import InputError
 
 from ..core.result import Result, time_cycle
 from .atomic import write_text
 from .plots import plot_filter, plot_result
 from .report import csv_text, summary_json
 
+RUN_FILES = ("profile.csv", "cycle.csv", "summary.json", "profile.png", "filter.png")  # socp run and filter
+SWEEP_FILES = ("results.csv", "results.parquet", "sweep.json", "fuel.png", "fuel_heatmap.png")  # socp sweep
+
+
+def check_out_dir(path: str | Path, writes: str = "run") -> Path:
+    """Refuse, before any solving, an output folder that cannot hold the files: a path that
+    is a file, that cannot be created or written, or a folder that holds the other kind of
+    outputs (``writes``: ``"run"`` for run and filter, ``"sweep"``). Creates nothing."""
+    path = Path(path)
+    where = f"output folder '{path}'"
+    if path.exists():
+        if not path.is_dir():
+            raise InputError(f"{where} is an existing file; give a folder")
+        if not os.access(path, os.W_OK | os.X_OK):
+            raise InputError(f"{where} is not writable")
+        other, theirs = (SWEEP_FILES, "a sweep's results") if writes == "run" else (RUN_FILES, "the files of a socp run")
+        found = [name for name in other if (path / name).exists()]
+        if found:
+            raise InputError(f"{where} holds {theirs} ({', '.join(found)}); use another folder")
+        return path
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise InputError(f"{where} cannot be created: '{parent}' is a file")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError(f"{where} cannot be created: '{parent}' is not writable")
+    return path
+
 
 def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dict | None = None,
-                  cycle: tuple[np.ndarray, np.ndarray] | None = None) -> list[Path]:
-    """Profile CSV, 1 Hz cycle CSV, summary JSON (and figure)."""
-    out_dir = Path(out_dir)
+                  cycle: tuple[np.ndarray, np.ndarray] | None = None, removed: list | None = None) -> list[Path]:
+    """Profile CSV, 1 Hz cycle CSV, summary JSON (and figure); returns the paths written.
+    ``removed`` (a list) receives the earlier run's files taken out of the folder."""
+    figures = {"profile.png": lambda path: plot_result(result, path)} if plot else {}
+    return _write(result, Path(out_dir), summary, cycle, figures, removed)
+
+
+def write_filter_outputs(fr, out_dir: Path, plot: bool = True, summary: dict | None = None,
+                         removed: list | None = None) -> list[Path]:
+    """The filtered cycle, profile, summary (default ``fr.summary()``), and both figures."""
+    figures = {"profile.png": lambda path: plot_result(fr.result, path),
+               "filter.png": lambda path: plot_filter(fr, path)} if plot else {}
+    return _write(fr.result, Path(out_dir), fr.summary() if summary is None else summary,
+                  (fr.filtered.time_s, fr.filtered.speed_mps), figures, removed)
+
+
+def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed: list | None) -> list[Path]:
+    writes = ("profile.csv", "cycle.csv", "summary.json", *figures)
+    stale = [out_dir / name for name in RUN_FILES if name not in writes and (out_dir / name).exists()]
+    for path in stale:  # first, so that a failed write cannot leave two runs side by side
+        path.unlink()
+    if removed is not None:
+        removed += stale
     written = []
     path = out_dir / "profile.csv"
     write_text(path, csv_text(result.profile_table()))
@@ -27,23 +85,10 @@ def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dic
     path = out_dir / "summary.json"
     write_text(path, summary_json(result, summary) + "\n")
     written.append(path)
-    if plot:
-        path = out_dir / "profile.png"
-        plot_result(result, path)
-        written.append(path)
+    for name, draw in figures.items():
+        draw(out_dir / name)
+        written.append(out_dir / name)
     return written
 
 
-def write_filter_outputs(fr, out_dir: Path, plot: bool = True) -> list[Path]:
-    """The filtered cycle, profile, summary, and both figures."""
-    out_dir = Path(out_dir)
-    written = write_outputs(fr.result, out_dir, plot=plot, summary=fr.summary(),
-                            cycle=(fr.filtered.time_s, fr.filtered.speed_mps))
-    if plot:
-        path = out_dir / "filter.png"
-        plot_filter(fr, path)
-        written.append(path)
-    return written
-
-
-__all__ = ["write_filter_outputs", "write_outputs"]
+__all__ = ["RUN_FILES", "SWEEP_FILES", "check_out_dir", "write_filter_outputs", "write_outputs"]

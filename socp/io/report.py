@@ -112,6 +112,14 @@ def filter_text(fr) -> str:
     return "\n".join(lines)
 
 
+def written_text(written, removed=()) -> str:
+    """The line that says which files a command wrote (and which of an earlier run it removed)."""
+    text = "Wrote " + ", ".join(str(p) for p in written)
+    if removed:
+        text += f" (removed {', '.join(p.name for p in removed)} of an earlier run)"
+    return text
+
+
 def dp_comparison_text(out: dict) -> str:
     """The table of ``socp validate-dp``: ``out`` as returned by :func:`socp.apps.dp.compare`."""
     scp, dp = out["scp"], out["dp"]

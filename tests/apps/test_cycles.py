@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import SHARED_CYCLES
+from conftest import SHARED_CYCLES, rel
 
 from socp.model import CycleOptions, InputError, cycle_from_arrays, cycles_to_route, read_cycle, read_stops, resolve_cycle
 from socp.apps.backward import backward_simulate
@@ -180,3 +180,62 @@ def test_unknown_cycle_name_suggests(capsys):
     assert main(["cycles"]) == 0
     out = capsys.readouterr().out
     assert "braunschweig" in out and "bus_tum" not in out
+
+
+# ---------------------------------------------------------------------------- files as spreadsheets save them
+
+_PLAIN = "time_s,speed_kmh\n0,0\n1,5.5\n2,12\n3,0\n"
+
+
+@pytest.mark.parametrize("data", [
+    b"\xef\xbb\xbf" + _PLAIN.replace("\n", "\r\n").encode(),  # UTF-8 byte-order mark, CRLF
+    b"time [s];speed [km/h]\r\n0;0\r\n1;5,5\r\n2;12\r\n3;0\r\n",  # ';' and decimal commas
+    b"Time (s),Vehicle speed (km/h),note\n0,0,a\n1,5.5,b\n2,12,\n3,0,\n",  # units in brackets, a column more
+    b"sep=;\ntime_s;speed_kmh\n0;0\n1;5,5\n2;12\n3;0\n",  # Excel's separator line
+    "\ufefftime [s]\tspeed [km/h]\r\n0\t0\r\n1\t5,5\r\n2\t12\r\n3\t0\r\n".encode("utf-16-le"),  # "Unicode text"
+    b"time_s,speed_mps\n0,0\n1,1.5277777777777777\n2,3.3333333333333335\n3,0\n",  # m/s
+], ids=["bom-crlf", "semicolon-decimal-comma", "brackets", "sep-line", "utf16-tabs", "mps"])
+def test_spreadsheet_files_are_read(tmp_path, data):
+    f = tmp_path / "saved.csv"
+    f.write_bytes(data)
+    c = read_cycle(f)
+    assert np.allclose(c.time_s, [0, 1, 2, 3]) and np.allclose(c.speed_mps * 3.6, [0, 5.5, 12, 0])
+
+
+@pytest.mark.parametrize("data, shown", [
+    (b"time,speed\n0,0\n1,5\n", "found 'time', 'speed' (separator ','); 'time' has no unit, known for time: s, sec"),
+    (b"Zeit [s];Tempo [km/h]\n0;0\n", "found 'Zeit [s]', 'Tempo [km/h]' (separator ';')"),
+    ("\u200btime_s,speed_kmh\n0,0\n".encode(), "found '\\u200btime_s', 'speed_kmh'"),  # the invisible is shown
+    (b"time [min],speed [km/h]\n0,0\n", "'time [min]' has the unit 'min', known for time: s, sec"),
+    (b"time_s,speed_kmh\n0,0\n1,5,5\n", "line 3: 3 values '1,5,5' under 2 headings; decimal commas need ';'"),
+    (b"time_s,speed_kmh\n0,0\n1,5\xb0\n", "not a text CSV file (byte 0xb0 at offset 24 is not UTF-8)"),
+])
+def test_unreadable_files_say_what_was_found(tmp_path, data, shown):
+    f = tmp_path / "saved.csv"
+    f.write_bytes(data)
+    with pytest.raises(InputError) as exc:
+        read_cycle(f)
+    assert str(exc.value).startswith(f"{f}: ") and shown in str(exc.value)
+
+
+def test_spreadsheet_stops_file(tmp_path):
+    f = tmp_path / "stops.csv"
+    f.write_bytes(b"\xef\xbb\xbfStop position [m];Dwell time (s)\r\n0;0\r\n512,5;20\r\n900;\r\n")
+    pos, dwell = read_stops(f)
+    assert pos.tolist() == [0.0, 512.5, 900.0] and dwell.tolist() == [0.0, 20.0, 0.0]
+
+
+# ---------------------------------------------------------------------------- the Python API
+
+def test_filter_cycle_in_one_call():
+    import socp
+
+    fr = socp.filter_cycle("manhattan", {"egu_power_max_kw": 150}, speed_margin_kmh=4)
+    ref = filter_cycles([resolve_cycle("manhattan")], socp.vehicle(egu_power_max_kw=150),
+                        options=CycleOptions(speed_margin_kmh=4))
+    assert fr.result.ok and rel(fr.result.summary()["fuel_mj"], ref.result.summary()["fuel_mj"]) < 1e-12
+    assert fr.cycle_route.route.name == "manhattan"
+    with pytest.raises(InputError, match="filter_cycle: unknown key 'speed_margin'; did you mean 'speed_margin_kmh'"):
+        socp.filter_cycle("manhattan", speed_margin=4)
+    with pytest.raises(InputError, match="filter_cycle vehicle: unknown key 'egu_power_kw'"):
+        socp.filter_cycle("manhattan", {"egu_power_kw": 150})

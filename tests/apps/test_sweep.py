@@ -334,6 +334,24 @@ def _live_in_group(pgid: int) -> list[int]:
     return live
 
 
+def _start_sweep(cmd, cwd, csv_path: Path, rows: int):
+    """The sweep ``cmd`` in a process group of its own, once ``rows`` rows are in its file."""
+    proc = subprocess.Popen(cmd, cwd=cwd, start_new_session=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if csv_path.exists() and csv_path.read_text().count("\n") >= 1 + rows:
+            break
+        time.sleep(0.02)
+    return proc
+
+
+def _wait_group_gone(pgid: int, seconds: float) -> None:
+    deadline = time.monotonic() + seconds
+    while _live_in_group(pgid) and time.monotonic() < deadline:
+        time.sleep(0.1)
+
+
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
 def test_resume_after_kill(tmp_path):
     masses = [14000, 14500, 15000, 15500, 16000, 16500]
@@ -344,20 +362,12 @@ def test_resume_after_kill(tmp_path):
     csv_path = out / "results.csv"
     total = len(masses) * len(egus)
     cmd = [sys.executable, "-m", "socp", "sweep", str(toml), "--out", str(out), "--workers", "1", "--quiet"]
-    proc = subprocess.Popen(cmd, cwd=tmp_path, start_new_session=True, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+    proc = _start_sweep(cmd, tmp_path, csv_path, rows=3)
     try:
-        deadline = time.monotonic() + 120
-        while time.monotonic() < deadline and proc.poll() is None:
-            if csv_path.exists() and csv_path.read_text().count("\n") >= 1 + 3:
-                break
-            time.sleep(0.02)
         assert proc.poll() is None, f"the sweep ended before it could be killed: {proc.communicate()}"
         proc.kill()  # SIGKILL to the sweep's process only: its pool workers must not linger
         proc.wait(timeout=30)
-        deadline = time.monotonic() + 15
-        while _live_in_group(proc.pid) and time.monotonic() < deadline:
-            time.sleep(0.1)
+        _wait_group_gone(proc.pid, 15)
         assert not _live_in_group(proc.pid), "worker processes outlived the killed sweep"
     finally:
         if proc.poll() is None:
@@ -387,3 +397,73 @@ def test_cli_local_cluster_from_file(tmp_path):
     assert main(["sweep", str(toml), "--out", str(tmp_path / "o"), "--quiet"]) == 0
     rows = _csv_rows(tmp_path / "o" / "results.csv")
     assert len(rows) == 3 and all(r["status"] == "optimal" for r in rows)
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux /proc")
+def test_ctrl_c_is_one_line_keeps_rows_and_resumes(tmp_path):
+    """Ctrl+C as a terminal sends it (SIGINT to the process group): one line, exit 130, the
+    workers gone within seconds, the finished rows kept, and the same command resumes."""
+    masses = [14000, 14500, 15000, 15500, 16000, 16500]
+    toml = _write_sweep(tmp_path / "study", f"mass_kg = {masses}\negu_power_max_kw = [150, 170, 190]")
+    toml.write_text(toml.read_text().replace("ds = 20.0", "ds = 10.0"))
+    out = tmp_path / "out"
+    csv_path = out / "results.csv"
+    cmd = [sys.executable, "-m", "socp", "sweep", str(toml), "--out", str(out), "--workers", "2"]
+    proc = _start_sweep(cmd, tmp_path, csv_path, rows=2)
+    try:
+        assert proc.poll() is None, f"the sweep ended before it could be interrupted: {proc.communicate()}"
+        os.killpg(proc.pid, signal.SIGINT)  # as a terminal sends Ctrl+C: to the whole group
+        _, err = proc.communicate(timeout=30)
+        _wait_group_gone(proc.pid, 10)
+        assert not _live_in_group(proc.pid), "worker processes outlived the interrupted sweep"
+    finally:
+        if _live_in_group(proc.pid):
+            os.killpg(proc.pid, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130
+    assert "Traceback" not in err and "Error" not in err
+    assert err.rstrip().splitlines()[-1].startswith("socp: interrupted; finished cases are in")
+    done = _csv_rows(csv_path)
+    assert 2 <= len(done) < len(masses) * 3
+    again = subprocess.run(cmd, cwd=tmp_path, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    rows = _csv_rows(csv_path)
+    assert len(rows) == len({r["case_id"] for r in rows}) == len(masses) * 3
+    assert rows[: len(done)] == done  # kept, not redone
+
+
+def test_sweep_json_records_what_produced_the_rows(tmp_path):
+    import hashlib
+    import json
+
+    import socp
+    from socp.model import VEHICLE_FILE_KEYS
+
+    toml = _write_sweep(tmp_path / "study", "egu_power_max_kw = [180, 170]")
+    out = tmp_path / "out"
+    assert main(["sweep", str(toml), "--out", str(out), "--workers", "0", "--quiet"]) == 0
+    manifest = json.loads((out / "sweep.json").read_text())
+    (run,) = manifest["runs"]
+    route = tmp_path / "study" / "lines" / "short.toml"
+    assert run["socp"] == socp.__version__ and run["clarabel"]
+    assert run["command"] == f"socp sweep {toml} --out {out} --workers 0 --quiet"
+    assert run["sweep_file"]["sha256"] == hashlib.sha256(toml.read_bytes()).hexdigest()
+    assert run["routes"] == [{"label": "lines/short.toml", "file": str(route),
+                              "sha256": hashlib.sha256(route.read_bytes()).hexdigest()}]
+    assert set(run["vehicle"]) == set(VEHICLE_FILE_KEYS) and run["vehicle"]["egu_power_max_kw"] == 180.0
+    # a second invocation adds its record; a changed route file is refused, not mixed in
+    assert main(["sweep", str(toml), "--out", str(out), "--workers", "0", "--quiet"]) == 0
+    assert len(json.loads((out / "sweep.json").read_text())["runs"]) == 2
+    route.write_text(route.read_text().replace("max_time_s = 95.0", "max_time_s = 96.0"))
+    with pytest.raises(InputError, match="route 'lines/short.toml' changed since its results there were computed"):
+        sweep({"egu_power_max_kw": [180.0, 170.0]}, ["lines/short.toml"], ds=20.0, workers=0, out=out,
+              base_dir=tmp_path / "study")
+
+
+def test_out_that_is_a_file_is_refused_before_any_case(tmp_path):
+    taken = tmp_path / "taken"
+    taken.write_text("")
+    with pytest.raises(InputError, match="is an existing file"):
+        sweep({"egu_power_max_kw": [180.0]}, [str(SHORT)], ds=20.0, workers=0, out=taken)

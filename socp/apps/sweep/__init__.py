@@ -41,7 +41,7 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from ...model import InputError, Route
+from ...model import InputError, Route, bundled_cycles
 
 from ...core.api import DEFAULT_DS_M
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
@@ -61,11 +61,31 @@ def _progress(total: int, initial: int, enabled: bool):
                 dynamic_ncols=True, smoothing=0.1)
 
 
+def _run_record(specs: list[RouteSpec], base, started_by: dict | None) -> dict:
+    """What this invocation is made of, for ``sweep.json``: versions, route files with their
+    SHA-256 (a Route object by the digest of its contents), the base vehicle in file units."""
+    import datetime
+
+    from ...io.provenance import file_record, produced_by, vehicle_file_values
+
+    routes = []
+    for spec in specs:
+        if spec.kind == "object":
+            routes.append({"label": spec.label, "file": None, "object_digest": spec.key})
+        else:
+            path = bundled_cycles().get(spec.source, spec.source) if spec.kind == "cycle" else spec.source
+            routes.append(file_record(path, label=spec.label))
+    record = produced_by(None, started=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+                         routes=routes, vehicle=vehicle_file_values(base))
+    record.update(started_by or {})
+    return record
+
+
 def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, vehicle=None,
           workers: int | None = None, scheduler=None, out: str | Path | None = None, progress: bool = False,
           reuse: bool = True, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
           base_dir: str | Path | None = None, on_row: Callable[[dict], None] | None = None,
-          frame: bool | None = None, _runner: Callable[[Task], dict] | None = None):
+          frame: bool | None = None, started_by: dict | None = None, _runner: Callable[[Task], dict] | None = None):
     """Solve every vehicle of ``params`` on every route; one row per case.
 
     Parameters
@@ -102,6 +122,9 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
         Called in this process with every new row as it is recorded.
     frame : bool
         ``None``: a pandas DataFrame if pandas is installed, else a list of dicts.
+    started_by : dict
+        Added to this invocation's record in ``out/sweep.json`` (``socp sweep``: its command
+        line and the sweep file with its SHA-256).
 
     Returns
     -------
@@ -118,6 +141,10 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
         raise InputError(f"sweep: ds must be a positive number of metres, got {ds!r}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
         raise InputError(f"sweep: workers must be an integer >= 0, got {workers!r}")
+    if out is not None:
+        from ...io.outputs import check_out_dir
+
+        check_out_dir(out, writes="sweep")
     cases = expand_cases(params)
     base = base_vehicle(vehicle)
     if isinstance(routes, (str, Path, Route, RouteSpec)):
@@ -149,7 +176,7 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
     if out is not None:
         settings = {"format": 1, "ds_m": float(ds), "eps_mps": float(eps_mps), "max_iterations": int(max_iterations),
                     "vehicle": dataclasses.asdict(base)}
-        store = ResultStore(out, param_keys, settings)
+        store = ResultStore(out, param_keys, settings, run=_run_record(specs, base, started_by))
     columns = store.columns if store else ["case_id", "route"] + param_keys + RESULT_COLUMNS
     done = {t.case_id: store.rows[t.case_id] for t in tasks if store and t.case_id in store.rows}
     todo = [t for t in tasks if t.case_id not in done]

@@ -74,12 +74,18 @@ def _mp_context():
     return mp.get_context("spawn")
 
 
-def _terminate(executor) -> None:
-    for proc in list(getattr(executor, "_processes", {}).values() or []):
+def _stop(executor) -> None:
+    """Cancel the cases not started and end the workers now (Ctrl+C, SIGTERM): the
+    executor's own shutdown would wait for the running ones."""
+    procs = list((getattr(executor, "_processes", None) or {}).values())  # shutdown forgets them
+    executor.shutdown(wait=False, cancel_futures=True)
+    for proc in procs:
         try:
             proc.terminate()
-        except Exception:  # noqa: BLE001
+        except Exception:  # noqa: BLE001 - already gone
             pass
+    for proc in procs:
+        proc.join(timeout=5)
 
 
 def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[list[Task], dict[str, str]]:
@@ -118,8 +124,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
                     finished.add(task.case_id)
                     record(row)
     except BaseException:
-        executor.shutdown(wait=False, cancel_futures=True)
-        _terminate(executor)
+        _stop(executor)
         raise
     executor.shutdown(wait=True)
     drain()

@@ -153,13 +153,10 @@ def prepare(spec: RouteSpec, ds: float):
 
 
 def case_vehicle(base: Vehicle, params: Mapping[str, float]) -> Vehicle:
-    """The base vehicle with file-style parameters (engineering units) applied."""
-    changes = {}
-    for key, value in params.items():
-        _check_key(key, "sweep")
-        name, factor = VEHICLE_FILE_KEYS[key]
-        changes[name] = float(value) * factor
-    return base.replace(**changes)
+    """The base vehicle with file-style parameters (engineering units) applied; an invalid
+    vehicle is an error naming the case's parameters."""
+    where = "sweep case " + ", ".join(f"{k} = {v:g}" for k, v in params.items())
+    return vehicle_from_mapping(dict(params), where=where, base=base)
 
 
 def file_value(vehicle: Vehicle, key: str) -> float:

@@ -1,6 +1,8 @@
 """A sweep's results on disk and in memory: ``results.csv`` (appended and flushed as each
 case finishes, so a restart skips finished cases), ``sweep.json`` (the settings the folder
-holds results of), ``results.parquet``, and the returned table.
+holds results of, and what produced them: versions, command line, route files with their
+SHA-256, the base vehicle in file units, one record per invocation), ``results.parquet``,
+and the returned table.
 
 Files are written through :mod:`socp.io.atomic`, imported where they are written so that
 the application layer does not load the files-and-figures one at import time.
@@ -23,6 +25,7 @@ from .cases import RESULT_COLUMNS
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 MANIFEST = "sweep.json"
+RUNS = "runs"  # sweep.json: one record per invocation (what produced the rows), not compared
 _FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s", "cpu_time_s"}
 _BOOL_COLUMNS = {"converged", "verified", "reused"}
 
@@ -52,9 +55,12 @@ def _parse(column: str, text: str, params: set[str]):
 class ResultStore:
     """``out/results.csv``: one row per finished case, appended and flushed as it arrives."""
 
-    def __init__(self, out_dir: str | Path, param_keys: list[str], settings: dict):
+    def __init__(self, out_dir: str | Path, param_keys: list[str], settings: dict, run: dict | None = None):
         self.dir = Path(out_dir)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise InputError(f"output folder '{self.dir}' cannot be created: {exc.strerror or exc}") from None
         self.path = self.dir / RESULTS_CSV
         self._lock = open(self.dir / ".sweep.lock", "a")
         try:
@@ -67,13 +73,13 @@ class ResultStore:
             self._lock.close()
             raise SocpError(f"{self.dir}: another sweep is writing to this folder") from None
         try:
-            self._open(param_keys, settings)
+            self._open(param_keys, settings, run)
         except BaseException:
             self._lock.close()
             raise
 
-    def _open(self, param_keys: list[str], settings: dict) -> None:
-        self._check_manifest(settings)
+    def _open(self, param_keys: list[str], settings: dict, run: dict | None) -> None:
+        self._check_manifest(settings, run)
         existing_cols, rows, clean = self._read()
         params = [k for k in existing_cols if k not in RESULT_COLUMNS and k not in ("case_id", "route")]
         params += [k for k in param_keys if k not in params]
@@ -90,16 +96,20 @@ class ResultStore:
             self._writer.writerow(self.columns)
             self._sync()
 
-    def _check_manifest(self, settings: dict) -> None:
+    def _check_manifest(self, settings: dict, run: dict | None) -> None:
+        """Refuse a folder of other settings (or whose route files changed since); record
+        this invocation (``run``: versions, command line, input files) in its ``runs``."""
         from ...io.atomic import write_text
 
         path = self.dir / MANIFEST
+        runs: list[dict] = []
         if path.exists():
             try:
                 old = json.loads(path.read_text())
             except ValueError:
                 old = None
             if isinstance(old, dict):
+                runs = old.pop(RUNS, None) or []
                 diff = [k for k in sorted(set(old) | set(settings)) if old.get(k) != settings.get(k)]
                 if diff:
                     k = diff[0]
@@ -110,8 +120,22 @@ class ResultStore:
                     raise InputError(
                         f"{self.dir} holds results of a sweep with other settings ({k}: {was!r} there, "
                         f"{now!r} now); use another output folder or the same settings")
-                return
-        write_text(path, json.dumps(settings, indent=2, sort_keys=True) + "\n")
+                if run is not None:
+                    self._check_routes(runs, run)
+        if run is not None:
+            runs = [*runs, run]
+        write_text(path, json.dumps({**settings, RUNS: runs}, indent=2, sort_keys=True) + "\n")
+
+    def _check_routes(self, runs: list[dict], run: dict) -> None:
+        before = {}
+        for r in runs:  # the latest hash of each route file
+            before.update({x["label"]: x.get("sha256") for x in r.get("routes", [])})
+        for x in run.get("routes", []):
+            was = before.get(x["label"])
+            if was and x.get("sha256") and was != x["sha256"]:
+                raise InputError(
+                    f"{self.dir}: route '{x['label']}' changed since its results there were computed (sha256 "
+                    f"{was[:12]}... there, {x['sha256'][:12]}... now); use another output folder")
 
     def _read(self) -> tuple[list[str], list[dict], bool]:
         if not self.path.exists():

@@ -1,0 +1,40 @@
+"""Messages a person reads: what gets past an infeasible cycle, when the grid may be the
+cause, and one way of counting stops."""
+
+import json
+
+from conftest import DATA
+
+from socp_process import socp
+
+SHORT = DATA / "short_line.toml"
+
+
+def test_infeasible_cycle_suggests_stretch(tmp_path):
+    r = socp("filter", "us06", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 1 and len(r.stderr.splitlines()) == 1
+    assert "the minimum achievable time is" in r.stderr
+    assert r.stderr.rstrip().endswith("; --stretch relaxes such budgets to the vehicle's minimum time plus 1 %")
+    assert "grid may be" not in r.stderr  # 10 m is fine enough
+
+
+def test_coarse_grid_is_named_as_a_possible_cause(tmp_path):
+    r = socp("run", SHORT, "--ds", "300", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 1 and len(r.stderr.splitlines()) == 1
+    assert r.stderr.rstrip().endswith("; the grid may be the cause: at --ds 300 m interval 1 (0 m -> 640 m) has "
+                                      "3 segments, over which speed limits are taken at their lowest; try a smaller --ds")
+    assert "--stretch" not in r.stderr  # socp run has no such option
+    tight = tmp_path / "tight.toml"
+    tight.write_text(SHORT.read_text().replace("max_time_s = 95.0", "max_time_s = 20.0"))
+    r = socp("run", tight, "--out", "o", cwd=tmp_path)
+    assert r.returncode == 1 and "interval 2 (640 m -> 1400 m)" in r.stderr and "grid may be" not in r.stderr
+
+
+def test_cycles_and_filter_count_stops_alike(tmp_path):
+    listed = socp("cycles", cwd=tmp_path).stdout
+    row = next(line.split() for line in listed.splitlines() if line.startswith("braunschweig "))
+    r = socp("filter", "braunschweig", "--no-plot", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    stops = len(json.loads((tmp_path / "o" / "summary.json").read_text())["stop_arrival_times_s"])
+    assert int(row[3]) == stops == 30
+    assert f"Stops: {stops};" in r.stdout
