@@ -17,7 +17,7 @@ import shlex
 from importlib import metadata
 from pathlib import Path
 
-from ..model import VEHICLE_FILE_KEYS, InputError, Vehicle, vehicle_from_mapping
+from ..model import InputError, Vehicle, vehicle_from_mapping
 
 from .._version import __version__
 
@@ -37,17 +37,11 @@ def file_record(path: str | Path, **extra) -> dict:
 
 
 def vehicle_file_values(vehicle: Vehicle) -> dict:
-    """Every parameter under its vehicle-file key, in the file's units (JSON has no
-    infinity: an unbounded deceleration limit is the string ``"inf"``; a parameter left
-    to its powertrain's rule, such as the start charge, is ``None``)."""
-    out = {}
-    for key, (name, factor) in VEHICLE_FILE_KEYS.items():
-        value = getattr(vehicle, name)
-        if factor is not None and value is not None:  # factor None: a word (the powertrain)
-            value = value / factor
-            value = value if math.isfinite(value) else str(value)
-        out[key] = value
-    return out
+    """Every parameter under its vehicle-file key, in the file's units, as
+    :meth:`Vehicle.file_keys` gives them (sizes apart; a charge left to its default out).
+    JSON has no infinity: an unbounded deceleration limit is the string ``"inf"``."""
+    return {key: str(value) if isinstance(value, float) and not math.isfinite(value) else value
+            for key, value in vehicle.file_keys().items()}
 
 
 def _version(dist: str) -> str | None:
@@ -84,7 +78,6 @@ def vehicle_from_summary(path: str | Path) -> Vehicle:
     values = data.get("vehicle") if isinstance(data, dict) else None
     if not isinstance(values, dict):
         raise InputError(f"{path}: no \"vehicle\" object (a summary.json of socp run or socp filter has one)")
-    values = {key: value for key, value in values.items() if value is not None}  # left to the default rule
     for key, value in values.items():
         if isinstance(value, str) and value.lstrip("+-").lower() in ("inf", "infinity"):  # JSON has no infinity
             values[key] = float(value)

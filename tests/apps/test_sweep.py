@@ -439,7 +439,6 @@ def test_sweep_json_records_what_produced_the_rows(tmp_path):
     import json
 
     import socp
-    from socp.model import VEHICLE_FILE_KEYS
 
     toml = _write_sweep(tmp_path / "study", "egu_power_max_kw = [180, 170]")
     out = tmp_path / "out"
@@ -452,7 +451,7 @@ def test_sweep_json_records_what_produced_the_rows(tmp_path):
     assert run["sweep_file"]["sha256"] == hashlib.sha256(toml.read_bytes()).hexdigest()
     assert run["routes"] == [{"label": "lines/short.toml", "file": str(route),
                               "sha256": hashlib.sha256(route.read_bytes()).hexdigest()}]
-    assert set(run["vehicle"]) == set(VEHICLE_FILE_KEYS) and run["vehicle"]["egu_power_max_kw"] == 180.0
+    assert run["vehicle"] == socp.Vehicle().file_keys()
     # a second invocation adds its record; a changed route file is refused, not mixed in
     assert main(["sweep", str(toml), "--out", str(out), "--workers", "0", "--quiet"]) == 0
     assert len(json.loads((out / "sweep.json").read_text())["runs"]) == 2

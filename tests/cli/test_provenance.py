@@ -7,7 +7,6 @@ from importlib import metadata
 from conftest import DATA, rel
 
 import socp
-from socp.model import VEHICLE_FILE_KEYS
 from socp_process import socp as run_socp
 
 SHORT = DATA / "short_line.toml"
@@ -19,7 +18,7 @@ def _sha256(path):
 
 def test_run_summary_records_and_reruns_its_vehicle(tmp_path):
     bus = tmp_path / "bus.toml"
-    bus.write_text("mass_kg = 12000\negu_power_max_kw = 150\ndecel_max_mps2 = inf\n")
+    bus.write_text("mass_kg = 12000\negu_power_max_kw = 150\ndecel_max_mps2 = inf\nbattery_scale = 2\n")
     args = ["run", SHORT, "--ds", "20", "--no-plot", "--out", "a", "--vehicle", bus]
     r = run_socp(*args, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
@@ -30,9 +29,9 @@ def test_run_summary_records_and_reruns_its_vehicle(tmp_path):
     assert made["route"] == {"name": "Short test line", "file": str(SHORT), "sha256": _sha256(SHORT)}
     assert made["vehicle_file"] == {"file": str(bus), "sha256": _sha256(bus)}
     assert (made["ds_m"], made["eps_mps"], made["max_iterations"]) == (20.0, 1e-3, 20)
-    assert set(s["vehicle"]) == set(VEHICLE_FILE_KEYS)  # every parameter, in the file's units
-    assert s["vehicle"]["mass_kg"] == 12000 and s["vehicle"]["egu_power_max_kw"] == 150
-    assert s["vehicle"]["decel_max_mps2"] == "inf"  # JSON has no infinity
+    expected = socp.vehicle(mass_kg=12000, egu_power_max_kw=150, decel_max_mps2=float("inf"),
+                            battery_scale=2).file_keys()
+    assert s["vehicle"] == {**expected, "decel_max_mps2": "inf"}  # every parameter in file units; JSON has no inf
     bus.write_text("mass_kg = 18000\n")  # the vehicle file changes: the summary still knows
     r = run_socp("run", SHORT, "--ds", "20", "--no-plot", "--out", "b", "--vehicle", "a/summary.json", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
