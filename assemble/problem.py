@@ -1,6 +1,6 @@
 """The conic problem handed to the solver, in scaled units, and its update map.
 
-Scaled units (DESIGN.md Sec. 4): forces in kN, energies in kJ (kN m), speeds in m/s,
+Scaled units (docs/method.md, section 4): forces in kN, energies in kJ (kN m), speeds in m/s,
 kinetic-energy state ``z = v^2`` in m^2/s^2, times in s, fuel in kJ.
 Clarabel form: ``min 1/2 x'Px + q'x  s.t.  Ax + s = b``, ``s`` in zero, nonnegative,
 then ``n_soc`` three-dimensional second-order cones, in that row order.

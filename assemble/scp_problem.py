@@ -1,4 +1,4 @@
-"""The convexified problem of one SCP iteration (DESIGN.md Sec. 3-4), assembled directly.
+"""The convexified problem of one SCP iteration (docs/method.md, sections 3-4), assembled directly.
 
 Variables (scaled units of ``problem.py``), in this column order:
 ``z`` kinetic-energy state v^2 at every node that is not a stop (z = 0 at stops is

@@ -1,6 +1,6 @@
 """The peer: the same discrete problem written with a modelling layer (CVXPY + Clarabel).
 
-Independent of ``assemble/``: written from DESIGN.md Sec. 3-4 with CVXPY atoms (the time
+Independent of ``assemble/``: written from docs/method.md (sections 3-4) with CVXPY atoms (the time
 as ``inv_pos(sqrt(z_k) + sqrt(z_k+1))``, the battery loss as a square, the EM force at the
 end nodes as the mean plus half the drag change plus the road force's deviation there from
 its segment mean), in the same scaled units (kN, kJ). The

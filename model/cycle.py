@@ -428,7 +428,7 @@ def _aligned_distance(cycle: Cycle, stops: RunStops, target: np.ndarray) -> np.n
 def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = None,
                     stop_dwell_s: np.ndarray | None = None, opts: CycleOptions | None = None,
                     name: str | None = None) -> CycleRoute:
-    """Build a route from one or several runs of one line (docs/method.md, *Cycles*)."""
+    """Build a route from one or several runs of one line (docs/method.md, section 7)."""
     opts = opts or CycleOptions()
     if not cycles:
         raise InputError("no cycle given")

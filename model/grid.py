@@ -1,4 +1,4 @@
-"""The distance grid the problem is solved on (DESIGN.md Sec. 4).
+"""The distance grid the problem is solved on (docs/method.md, section 4).
 
 Nodes ``s_0 < ... < s_N``; every stop is a node. Interval j is split into
 ``max(2, ceil(L_j / ds))`` equal segments, so each interval has at least one node where

@@ -1,4 +1,4 @@
-"""The exact vehicle model of DESIGN.md Sec. 2 on the distance grid, in SI units.
+"""The exact vehicle model of docs/method.md (section 2) on the distance grid, in SI units.
 
 Everything here is evaluated at the *true* speed; it is what the verification, the
 minimum-time profile and the fixed-speed (backward) problem are built on.
@@ -66,7 +66,7 @@ def drag_coefficient_n_per_m2s2(vehicle: Vehicle) -> float:
 def traction_force_n(vehicle: Vehicle, grid: Grid, z: np.ndarray) -> np.ndarray:
     """Wheel force F_t needed on each segment for the node kinetic-energy states z = v^2.
 
-    The Euler step of DESIGN.md Sec. 4 with drag at the segment mean of z:
+    The Euler step of docs/method.md (section 4) with drag at the segment mean of z:
     F_t = (m + I/r^2) (z_k+1 - z_k) / (2 ds) + F_road + D (z_k + z_k+1) / 2.
     """
     dz = np.diff(z)

@@ -1,4 +1,4 @@
-"""A route in the distance domain (DESIGN.md Sec. 5) and its TOML file format.
+"""A route in the distance domain (docs/method.md, section 1) and its TOML file format.
 
 Distances in metres, speeds in m/s inside (km/h in files), grades in percent, times in s.
 """

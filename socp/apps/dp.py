@@ -1,6 +1,6 @@
 """Dynamic-programming reference on the *original* (non-convexified) discrete problem.
 
-DESIGN.md Sec. 6 asks how good the convexification is: this module solves the same discrete
+How good is the convexification (docs/method.md, section 8)? This module solves the same discrete
 problem as the SCP (same distance grid ``model.make_grid(route, ds)``, same vehicle, same
 schedule) by dynamic programming, with every limit and loss evaluated exactly at the true
 speed, so the two optima can be compared. Nothing is convexified or linearised:
@@ -488,7 +488,7 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     route_or_grid : Route or Grid
         A route (gridded with ``model.make_grid(route, ds)``) or a grid (``ds`` ignored).
     vehicle : Vehicle, optional
-        Defaults to the bus of DESIGN.md.
+        Defaults to the default bus (``Vehicle()``).
     n_speed : int
         Uniform speed levels from 0 to the top speed limit (each node adds its own limits).
     n_battery : int, odd

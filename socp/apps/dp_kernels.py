@@ -1,6 +1,6 @@
 """Numba kernels of the dynamic-programming reference (``socp.dp``).
 
-The DP solves the *original* discrete problem of DESIGN.md Sec. 4 without convexification:
+The DP solves the *original* discrete problem of docs/method.md (section 4) without convexification:
 stage = node; state = (kinetic energy z = v^2, battery energy relative to the start
 Delta = E_B - E_B(0)). The value function is stored on a grid of speed levels per node times
 a uniform Delta grid and interpolated linearly in z and in Delta between grid points.

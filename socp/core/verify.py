@@ -1,4 +1,4 @@
-"""Independent re-check of a result against the exact nonlinear model (DESIGN.md Sec. 5).
+"""Independent re-check of a result against the exact nonlinear model (docs/method.md, section 6).
 
 Given node speeds and per-segment forces (SI), it recomputes from the route itself at the
 *true* speed: omega at every node and breakpoint, EM torque and power limits, EGU and battery power limits, the power balance
@@ -18,7 +18,7 @@ from ..model.physics import (
     battery_energy_j, distance_mean_speed, drag_coefficient_n_per_m2s2, dwell_drain_j, road_force_at_n, segment_times_s,
 )
 
-# One table of tolerances, relative to the rating named with each (DESIGN.md: a result the
+# One table of tolerances, relative to the rating named with each (docs/method.md: a result the
 # check rejects is never reported as a success). Interior-point tolerance is 1e-8 in scaled
 # units, so 1e-5 of a rating is far below anything physical yet well above solver noise.
 REL_TOL = 1e-5

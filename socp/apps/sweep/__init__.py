@@ -102,7 +102,7 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
     ds : float
         Node spacing in metres.
     vehicle : Vehicle, mapping of file keys, or TOML path
-        The base vehicle the parameters modify (default: the bus of DESIGN.md).
+        The base vehicle the parameters modify (default: the default bus, ``Vehicle()``).
     workers : int
         Processes (default: every core); 0 runs in this process. With a Dask scheduler,
         the number of workers of ``"local-cluster"``.
