@@ -22,9 +22,11 @@ Nothing lost
     flushed as it arrives; a sweep started again with the same ``out`` skips the cases
     already there (a case is identified by a hash of its route label and parameters) and
     refuses to mix in results of other settings (ds, base vehicle, SCP tolerances: kept in
-    ``out/sweep.json``). A task whose worker dies or that raises outside the case (e.g.
-    ``BrokenProcessPool``) is retried once, alone, and then recorded as a failed row. Pool
-    workers exit by themselves within a second when the sweep's process is killed.
+    ``out/sweep.json``, with a record of each invocation) or of a route file that changed.
+    A task whose worker dies or that raises outside the case (e.g. ``BrokenProcessPool``)
+    is retried once, alone, and then recorded as a failed row. Pool workers exit by
+    themselves within a second when the sweep's process is killed; on Ctrl+C (or SIGTERM)
+    they are ended at once.
 
 Scripts that call :func:`sweep` with process workers need the usual
 ``if __name__ == "__main__":`` guard (the workers re-import the main module).
