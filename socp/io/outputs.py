@@ -1,13 +1,14 @@
 """The files ``socp run`` and ``socp filter`` write into their output folder, each atomically.
 
-An output folder holds the files of one run only: before writing, the files of this list
-that the run does not write (an earlier run's figures, say) are removed. Nothing else in
-the folder is touched, and a folder that holds a sweep's results is refused
+An output folder holds the files of one run only: before writing into a folder that holds
+an earlier run (its summary.json is socp's), the files of this list that the run does not
+write (that run's figures, say) are removed. Nothing else in the folder is touched, and a folder that holds a sweep's results is refused
 (:func:`check_out_dir`), as a sweep refuses one that holds a run's files.
 """
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
@@ -67,9 +68,20 @@ def write_filter_outputs(fr, out_dir: Path, plot: bool = True, summary: dict | N
                   (fr.filtered.time_s, fr.filtered.speed_mps), figures, removed)
 
 
+def _holds_a_run(out_dir: Path) -> bool:
+    """Whether the folder's summary.json is one socp wrote: only then are the files it
+    names taken for socp's (a user's own profile.png elsewhere is left alone)."""
+    try:
+        summary = json.loads((out_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(summary, dict) and ("produced_by" in summary or {"converged", "iterations"} <= set(summary))
+
+
 def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed: list | None) -> list[Path]:
     writes = ("profile.csv", "cycle.csv", "summary.json", *figures)
     stale = [out_dir / name for name in RUN_FILES if name not in writes and (out_dir / name).exists()]
+    stale = stale if _holds_a_run(out_dir) else []
     for path in stale:  # first, so that a failed write cannot leave two runs side by side
         path.unlink()
     if removed is not None:

@@ -66,3 +66,13 @@ def test_run_and_sweep_keep_to_their_own_folders(tmp_path):
     r = socp("sweep", toml, "--out", run_dir, cwd=tmp_path)
     assert r.returncode == 1 and "holds the files of a socp run (summary.json)" in r.stderr
     assert {p.name for p in run_dir.iterdir()} == {"summary.json"}
+
+
+def test_files_of_socps_names_are_left_alone_without_a_run_of_socp(tmp_path):
+    """A folder of the user's with a profile.png of their own: it is not taken for socp's."""
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "profile.png").write_bytes(b"my own figure")
+    r = socp("run", SHORT, "--no-plot", "--out", out, cwd=tmp_path)
+    assert r.returncode == 0 and "removed" not in r.stdout
+    assert (out / "profile.png").read_bytes() == b"my own figure"
