@@ -58,7 +58,7 @@ def case_project(route_name: str, ds: float) -> dict:
     start = time.perf_counter()
     res = socp.solve(route, ds=ds)
     wall = time.perf_counter() - start
-    s = res.summary()
+    s = res.summary(reference=False, sensitivities=False)
     levels = [res] + []
     r = res.coarse
     while r is not None:
@@ -77,6 +77,14 @@ def case_project(route_name: str, ds: float) -> dict:
         "ipm_iterations": int(sum(it.ipm_iterations for it in hist)),
         "scp_iterations": res.iterations, "scp_iterations_all_levels": [lv.iterations for lv in levels],
         "total_s": wall, "solve_time_s": s["solve_time_s"], "peak_mib": _peak_mib(),
+        # the fine grid's convex solves (issue 14's limit: at least two) and what the rest costs
+        "fine_solves": res.iterations,
+        "fine_clarabel_s": float(sum(it.solve_time_s for it in res.history)),
+        "total_over_fine_clarabel": wall / float(sum(it.solve_time_s for it in res.history)),
+        "share_coarse_levels": float(sum(lv.solve_time_s for lv in levels[1:2])) / wall,
+        "share_exact_redrive": float(s["evaluation_time_s"]) / wall,
+        "share_assembly": float(res.assembly_time_s) / wall,
+        "share_clarabel_setup": float(s["clarabel_setup_time_s"]) / wall,
     }
 
 
@@ -200,7 +208,9 @@ def _row(r) -> str:
     return (f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g} {r['nodes']:>7} n={r['n']:>7} m={r['m']:>8}{seen:>10} "
             f"asm {r['assembly_s']:6.2f}s clarabel {r['clarabel_s']:7.2f}s ipm {r['ipm_iterations']:>4} "
             f"scp {r['scp_iterations']:>2} total {r['total_s']:7.2f}s peak {r['peak_mib']:6.0f}MiB "
-            f"fuel {r['fuel_mj']:.4f} {ratio}{_outside(r)}")
+            f"fuel {r['fuel_mj']:.4f} {ratio}{_outside(r)}"
+            + (f" fine solves {r['fine_solves']}, total/fine Clarabel {r['total_over_fine_clarabel']:.2f}"
+               if "fine_solves" in r else ""))
 
 
 def _outside(r) -> str:

@@ -26,6 +26,10 @@ CONTINUATION_FACTOR = 4.0
 # segments, its accelerations coarser): a budget it cannot meet is relaxed to this factor
 # times its own minimum time. It only shapes the fine grid's first reference.
 COARSE_BUDGET_SLACK = 1.02
+# Coarse levels only shape the fine grid's first reference: they stop at eq. (25) with this
+# many times the fine grid's eps (measured on the built-in line at 2 m: one coarse SCP
+# iteration fewer, -0.9 s of 7.8 s; the fine grid's iterations and optimum unchanged).
+COARSE_EPS_FACTOR = 10.0
 
 
 def wants_continuation(grid: Grid) -> bool:
@@ -57,7 +61,7 @@ def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progr
         start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
                                  clarabel_settings, progress), grid)
     result = ScpSolver(grid, vehicle, start=start, **clarabel_settings).run(
-        eps_mps, max_iterations, evaluate=False, release=True, progress=progress)
+        COARSE_EPS_FACTOR * eps_mps, max_iterations, evaluate=False, release=True, progress=progress)
     if start is not None:
         result.coarse = start.source
         result.solve_time_s += start.source.solve_time_s

@@ -138,6 +138,33 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
 STALLED_GAP_FRACTION = 1e-6
 
 
+def drive_with_split(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, split) -> Evaluation | None:
+    """The SCP's own power split at convergence, made exact without a second interior-point
+    solve: where the exact battery loss at the true node speeds (the SCP priced it at the
+    reference speed, within eps of the optimum) leaves the power balance short, the
+    generator (or, without one, the battery) covers the difference. Kept only if the exact
+    re-check passes; None otherwise (the caller then drives the profile afresh)."""
+    start = time.perf_counter()
+    v = np.asarray(v_mps, dtype=float)
+    f_m, f_g, f_b, e0 = (np.array(a, dtype=float) if np.ndim(a) else float(a) for a in split)
+    dt = segment_times_s(grid, v)
+    need = np.maximum(vehicle.em_efficiency * f_m, f_m / vehicle.em_efficiency) + vehicle.auxiliary_power_w * dt / grid.ds_m
+    c = vehicle.battery_resistance_ohm * np.maximum(v[:-1], v[1:]) / vehicle.battery_voltage_v**2
+    if vehicle.has_generator:
+        f_g = np.maximum(f_g, need + c * f_b**2 - f_b)
+    else:  # the battery alone: the smaller root of c F_B^2 - F_B + need = 0
+        disc = 1.0 - 4.0 * c * need
+        if np.any(disc < 0):
+            return None
+        f_b = np.maximum(f_b, 2.0 * need / (1.0 + np.sqrt(disc)))
+    check = verify(grid, vehicle, v, f_m, f_g, f_b, e0)
+    if not check.ok:
+        return None
+    return Evaluation(v_mps=v.copy(), drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b,
+                      f_t_n=traction_force_n(vehicle, grid, v * v), battery_j=check.battery_j, verification=check,
+                      solve_time_s=time.perf_counter() - start)
+
+
 def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=None) -> Evaluation:
     """Drive node speeds ``v_mps`` exactly with the fuel-optimal power split.
 

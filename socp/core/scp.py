@@ -22,7 +22,7 @@ from ..model import Grid, Vehicle
 from ..model.physics import dwell_drain_j
 from ..model.units import KWH_J
 from .conic import FAST_SETTINGS, ConicSolver
-from .evaluate import Evaluation, evaluate_profile
+from .evaluate import Evaluation, drive_with_split, evaluate_profile
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result
 from .screening import ScreenedSolver
@@ -200,7 +200,11 @@ class ScpSolver:
         own = (*self.layout.forces_n(sol.x), self.layout.battery_start_j(sol.x))  # the SCP's power split
         if progress is not None:
             progress(self.stage, None)
-        optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
+        # at convergence the SCP's own split, made exact, saves the second interior-point
+        # solve of a fresh fixed-speed problem; it is kept only if the exact re-check passes
+        optimum = drive_with_split(self.grid, self.vehicle, v, own) if converged else None
+        if optimum is None:
+            optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
         if optimum.note:
             notes.append(optimum.note)
         if not optimum.drivable:
