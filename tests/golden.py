@@ -6,28 +6,21 @@ house; the built-in line and the DP line changed when the EM limits started to a
 the road force's change along a segment (node grade instead of midpoint grade): built-in
 line 143.6917755 -> 143.6908419 MJ, DP line (SCP) 12.9085116 -> 12.9082767 MJ in 6 SCP
 iterations instead of 5, DP 12.9702368 -> 12.9698210 MJ; Braunschweig (flat) unchanged.
-Then the exact re-drive of a converged optimum kept the SCP's own power split, made exact
-(issue 14), instead of a fresh fixed-speed solve: fuel +7.3e-6 (built-in), +7.0e-6
-(Braunschweig), +1.3e-6 (DP line) relative; braking energy +0.76 % and +1.03 %, a choice
-between braking at the wheel and electric slack that both splits make freely (it costs
-nothing either way); speeds and times unchanged.
-
-Fuel is pinned to ``TOL["golden_fuel"]``, iterations exactly, the other figures to
-``TOL["golden_figure"]`` (the one tolerance table, conftest.py)."""
+"""
 
 from conftest import TOL
 
 BUILTIN_LINE_10M = {  # socp run
-    "fuel_mj": 143.69189155908788, "iterations": 5, "braking_energy_kwh": 0.4766147959922853,
+    "fuel_mj": 143.69084191513454, "iterations": 5, "braking_energy_kwh": 0.47303872486566817,
     "max_speed_kmh": 56.55817427057875, "driving_time_s": 2295.8961067117098,
 }
 BRAUNSCHWEIG_10M = {  # socp filter braunschweig
-    "fuel_mj": 100.88689890724757, "iterations": 4, "braking_energy_kwh": 0.7095035363182376,
+    "fuel_mj": 100.8861936068791, "iterations": 4, "braking_energy_kwh": 0.7022682745408833,
     "max_speed_kmh": 54.8013545771574, "driving_time_s": 1322.6286763922421,
     "original_unfollowable_samples": 86, "filtered_unfollowable_samples": 0,
 }
 DP_LINE_10M = {  # socp validate-dp (SCP, and the DP at 81 x 81)
-    "scp_fuel_mj": 12.908293158119234, "scp_iterations": 6, "dp_fuel_mj": 12.969820954734384,
+    "scp_fuel_mj": 12.90827672537494, "scp_iterations": 6, "dp_fuel_mj": 12.969820954734384,
 }
 
 

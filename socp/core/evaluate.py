@@ -199,11 +199,12 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
                 f"{sol.gap * 1e3:.3g} J of fuel; kept because the split passed the exact re-check")
     check = verify(grid, vehicle, v, *split) if split is not None else None
     if (check is None or not check.ok) and fallback is not None:
-        fb_check = verify(grid, vehicle, v, *fallback)
-        if fb_check.ok:
-            split, check = tuple(fallback), fb_check
+        repaired = drive_with_split(grid, vehicle, v, fallback)
+        if repaired is not None:
+            split = (repaired.f_m_n, repaired.f_g_n, repaired.f_b_n, float(repaired.battery_j[0]))
+            check = repaired.verification
             note = (f"fixed-speed power split: Clarabel stopped with {sol.status_name}; the SCP's own power split "
-                    f"at convergence is kept (it passed the exact re-check)")
+                    f"at convergence, made exact, is kept (it passed the exact re-check)")
     if split is None:
         raise SolverError(f"fixed-speed power split: Clarabel stopped with status {sol.status_name}", sol.status_name)
     f_m, f_g, f_b, e0 = split

@@ -22,7 +22,7 @@ from ..model import Grid, Vehicle
 from ..model.physics import dwell_drain_j
 from ..model.units import KWH_J
 from .conic import FAST_SETTINGS, ConicSolver
-from .evaluate import Evaluation, drive_with_split, evaluate_profile
+from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result
 from .screening import ScreenedSolver
@@ -61,10 +61,10 @@ class ScpSolver:
     """
 
     def __init__(self, grid: Grid, vehicle: Vehicle, v_ref: np.ndarray | None = None,
-                 use_numba: bool = True, loose_start: bool = True, table_reference: np.ndarray | None = None,
+                 use_numba: bool = True, table_reference: np.ndarray | None = None,
                  screen: bool = True, start: Start | None = None, **clarabel_settings):
         begin = time.perf_counter()
-        self.grid, self.vehicle, self.use_numba, self.loose_start = grid, vehicle, use_numba, loose_start
+        self.grid, self.vehicle, self.use_numba = grid, vehicle, use_numba
         if start is not None:
             v_ref = start.v_ref_mps
         t_min = check_schedule(grid, vehicle)
@@ -149,7 +149,7 @@ class ScpSolver:
         update_s = 0.0
         sol = v = None
         notes: list[str] = []
-        final = not self.loose_start  # loose interior-point tolerances until the SCP is close
+        final = False  # loose interior-point tolerances until the SCP is close
         solver = self._live_solver()
         solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
         for it in range(1, int(max_iterations) + 1):
@@ -200,11 +200,12 @@ class ScpSolver:
         own = (*self.layout.forces_n(sol.x), self.layout.battery_start_j(sol.x))  # the SCP's power split
         if progress is not None:
             progress(self.stage, None)
-        # at convergence the SCP's own split, made exact, saves the second interior-point
-        # solve of a fresh fixed-speed problem; it is kept only if the exact re-check passes
-        optimum = drive_with_split(self.grid, self.vehicle, v, own) if converged else None
-        if optimum is None:
-            optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
+        # The optimum is driven afresh (the fixed-speed problem, exact limits and losses): the
+        # SCP's own split made exact (drive_with_split) would save that solve (10 m: 0.1 s of
+        # 1.3 s; 2 m: 0.8 s of 7.6 s) but reports 1e-6 to 7e-6 more fuel and shifts braking
+        # energy by about 1 % (measured on the built-in line and Braunschweig): it is the
+        # fallback when the fixed-speed solve fails
+        optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
         if optimum.note:
             notes.append(optimum.note)
         if not optimum.drivable:
