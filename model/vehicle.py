@@ -213,7 +213,8 @@ class Vehicle:
     def wheel_power_max_w(self) -> float:
         """Largest mechanical power at the wheels: EM limit or what EGU + battery can feed it."""
         pb = self.battery_power_best_w
-        electric = self.egu_power_max_w + pb - self.battery_resistance_ohm * pb**2 / self.battery_voltage_v**2
+        electric = (self.egu_power_max_w + pb - self.battery_resistance_ohm * pb**2 / self.battery_voltage_v**2
+                    - self.auxiliary_power_w)  # the auxiliary load is served first
         return min(self.em_power_max_w, self.em_efficiency * electric)
 
     def replace(self, **changes) -> "Vehicle":
