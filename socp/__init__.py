@@ -13,8 +13,15 @@ starts without loading the solver: a Ctrl-C while it loads is then the command's
 from __future__ import annotations
 
 import importlib
+import importlib.util
 
 from ._version import __version__
+
+# A source checkout on sys.path (the working folder) holds a socp/ without socp.model (the
+# repository's model/ is installed as it): refuse it at once, as an eager import would, so
+# that no half of it is left in sys.modules (a process pool's forkserver imports from there).
+if importlib.util.find_spec(f"{__name__}.model") is None:
+    raise ImportError(f"{__path__[0]} is not an installed socp (it lacks socp.model): pip install the package")
 
 _EXPORTS = {  # name -> module that defines it
     "InputError": ".model", "Route": ".model", "Vehicle": ".model", "builtin_route": ".model",

@@ -70,7 +70,7 @@ def test_vehicle_file_is_used(tmp_path, capsys):
     assert light < heavy
 
 
-def test_import_and_help_compile_nothing():
+def test_import_and_help_compile_nothing(tmp_path):
     """`import socp` and `socp --help` must not JIT-compile (numba compiles lazily, cached)."""
     import subprocess
     import sys
@@ -85,7 +85,8 @@ def test_import_and_help_compile_nothing():
         "compiled = [d.py_func.__name__ for d in gc.get_objects() if isinstance(d, CPUDispatcher) and d.signatures]\n"
         "print('COMPILED', compiled)\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    # in a folder of its own: the checkout's socp/ is not the installed package
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True, text=True, check=True)
     assert "COMPILED []" in out.stdout, out.stdout
 
 
