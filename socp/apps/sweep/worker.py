@@ -1,43 +1,61 @@
 """One case, as a worker runs it: rebuild (or reuse) the route's grid and solver, move the
 solver to the case's vehicle, solve, and return the row. A failure of the case is its row;
-:func:`run_case` never raises for it."""
+:func:`run_case` never raises for it.
+
+Warm starts: a worker keeps the optimum speed of the last cases it finished on each route,
+and a case starts its SCP from the one nearest in the swept parameters (relative
+differences, so kWh and kW weigh alike). A profile the new vehicle cannot follow costs
+nothing: if the first convex problem is infeasible at that reference, the SCP restarts
+from the automatic one (:meth:`ScpSolver.run`). The optimum is the same to the SCP's
+tolerance, in fewer iterations."""
 
 from __future__ import annotations
 
+import math
 import threading
 import time
-from collections import OrderedDict
+from collections import OrderedDict, deque
+
+import numpy as np
 
 from ...model import InputError, Vehicle
 
-from ...core.scp import ScpSolver
+from ...core.result import Result
+from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 from ...errors import InfeasibleError, SolverError
-from .cases import RESULT_COLUMNS, Task, case_vehicle, prepare
+from .cases import RESULT_COLUMNS, RouteSpec, Task, case_vehicle, prepare
 
 WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
 _ROUTES_PER_WORKER = 2  # assembled problems a worker thread keeps (least recently used dropped)
+_OPTIMA_PER_ROUTE = 16  # warm starts a route keeps: enough for a neighbour, bounded on fine grids
 
 
 class _Entry:
-    """A route prepared in this worker thread: its grid, initial reference and last solver."""
+    """A route prepared in this worker thread: its grid, initial reference, last solver and
+    the optimum speeds of the last cases finished on it, with their parameters."""
 
-    __slots__ = ("grid", "v_ref", "solver")
+    __slots__ = ("grid", "v_ref", "solver", "optima")
 
     def __init__(self, grid, v_ref):
         self.grid, self.v_ref, self.solver = grid, v_ref, None
+        self.optima: deque[tuple[dict, np.ndarray]] = deque(maxlen=_OPTIMA_PER_ROUTE)
 
 
 _local = threading.local()  # one cache per thread: a Dask worker may run cases in several
 
 
 def _entry(task: Task) -> _Entry:
+    return _route_entry(task.route, task.ds)
+
+
+def _route_entry(route: RouteSpec, ds: float) -> _Entry:
     cache = getattr(_local, "routes", None)
     if cache is None:
         cache = _local.routes = OrderedDict()
-    key = (task.route.label, task.route.kind, task.route.key, task.ds)
+    key = (route.label, route.kind, route.key, ds)
     entry = cache.get(key)
     if entry is None:
-        entry = _Entry(*prepare(task.route, task.ds))
+        entry = _Entry(*prepare(route, ds))
         cache[key] = entry
     cache.move_to_end(key)
     while len(cache) > _ROUTES_PER_WORKER:
@@ -45,16 +63,31 @@ def _entry(task: Task) -> _Entry:
     return entry
 
 
-def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool) -> tuple[ScpSolver, bool]:
+def _distance(a: dict, b: dict) -> float:
+    """Between two cases' parameters: the root sum of squared relative differences; inf
+    when they set different parameters."""
+    if a.keys() != b.keys():
+        return math.inf
+    return math.sqrt(sum(((a[k] - b[k]) / max(abs(a[k]), abs(b[k]), 1e-12)) ** 2 for k in a))
+
+
+def nearest_optimum(entry: _Entry, params: dict) -> np.ndarray | None:
+    """The optimum speed of the finished case nearest to ``params`` on this route, if any."""
+    best = min(entry.optima, key=lambda item: _distance(item[0], params), default=None)
+    return None if best is None or _distance(best[0], params) == math.inf else best[1]
+
+
+def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | None = None) -> tuple[ScpSolver, bool]:
+    v_ref = entry.v_ref if v_start is None else v_start
     if reuse and entry.solver is not None:
         try:
-            entry.solver.set_vehicle(vehicle, v_ref=entry.v_ref)
+            entry.solver.set_vehicle(vehicle, v_ref=v_ref)
             return entry.solver, True
         except InputError:
             raise
         except ValueError:  # the sparsity pattern changed: assemble afresh
             entry.solver = None
-    solver = ScpSolver(entry.grid, vehicle, v_ref=entry.v_ref)
+    solver = ScpSolver(entry.grid, vehicle, v_ref=v_ref)
     if reuse:
         entry.solver = solver
     return solver, False
@@ -68,18 +101,39 @@ def _blank_row(task: Task) -> dict:
     return row
 
 
-def run_case(task: Task) -> dict:
-    """Solve one case; never raises for a failure of the case itself (it becomes the row)."""
+def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.ndarray | None = None, *,
+                   eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
+    """Solve ``vehicle`` on ``route`` with this worker thread's solver of that route (moved
+    with ``set_vehicle``), from ``v_start`` (m/s per node; e.g. the optimum of a nearby
+    size) or else the route's automatic reference. Raises what the solve raises."""
+    entry = _route_entry(route, ds)
+    try:
+        solver, _ = _solver(entry, vehicle, True, v_start)
+        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
+    except Exception as exc:
+        if not isinstance(exc, InfeasibleError):
+            entry.solver = None
+        raise
+
+
+def run_case(task: Task, warm: bool = True) -> dict:
+    """Solve one case; never raises for a failure of the case itself (it becomes the row).
+    ``warm=False`` starts every case from the automatic reference (benchmarks, checks)."""
     start, cpu = time.perf_counter(), time.process_time()
     row = _blank_row(task)
     entry = None
     try:
-        vehicle = case_vehicle(task.vehicle, dict(task.params))
+        params = dict(task.params)
+        vehicle = case_vehicle(task.vehicle, params)
         entry = _entry(task)
-        solver, reused = _solver(entry, vehicle, task.reuse)
+        v_start = nearest_optimum(entry, params) if warm else None
+        solver, reused = _solver(entry, vehicle, task.reuse, v_start)
         row["reused"] = reused
+        row["warm_start"] = v_start is not None  # not a CSV column: seen by on_row and tests
         row["assembly_time_s"] = solver.assembly_time_s
         result = solver.run(eps_mps=task.eps_mps, max_iterations=task.max_iterations)
+        if result.ok:
+            entry.optima.append((params, result.speed_mps.copy()))
         s = result.summary(reference=False)  # the row holds the optimum only
         row.update(
             status=result.status, converged=bool(result.converged), verified=bool(result.verified),
@@ -106,4 +160,4 @@ def failed_row(task: Task, message: str) -> dict:
     return row
 
 
-__all__ = ["WORKER_FAILED", "failed_row", "run_case"]
+__all__ = ["WORKER_FAILED", "failed_row", "nearest_optimum", "run_case", "solve_on_route"]

@@ -1,0 +1,55 @@
+"""Warm-started sweeps: a case starts from the nearest finished case's optimum in its worker;
+the same optimum to the SCP tolerance as a cold start, in fewer iterations."""
+
+import functools
+
+import numpy as np
+import pytest
+from conftest import DATA, rel
+
+from socp.model import Vehicle
+from socp.apps.sweep import route_spec, run_case, sweep
+from socp.apps.sweep.worker import _Entry, nearest_optimum, solve_on_route
+
+SHORT = str(DATA / "short_line.toml")
+GRID = {"battery_energy_max_kwh": [0.6, 0.9, 1.2, 2.4], "egu_power_max_kw": [140.0, 160.0, 180.0]}
+
+
+@pytest.fixture(scope="module")
+def warm_and_cold():
+    seen = []
+    warm = sweep(GRID, [SHORT, "dp_line"], ds=10.0, workers=0, frame=False, on_row=seen.append)
+    cold = sweep(GRID, [SHORT, "dp_line"], ds=10.0, workers=0, frame=False,
+                 _runner=functools.partial(run_case, warm=False))
+    return warm, cold, seen
+
+
+def test_same_optimum_as_cold_in_fewer_iterations(warm_and_cold):
+    warm, cold, seen = warm_and_cold
+    assert [r["status"] for r in warm] == [r["status"] for r in cold] == ["optimal"] * len(warm)
+    for w, c in zip(warm, cold):
+        assert rel(w["fuel_mj"], c["fuel_mj"]) < 1e-4
+    assert sum(r["iterations"] for r in warm) < sum(r["iterations"] for r in cold)
+    # the first case of each route has nothing to start from; every later one does
+    flags = {route: [r["warm_start"] for r in seen if r["route"] == route] for route in (SHORT, "dp_line")}
+    assert all(f[0] is False and all(f[1:]) for f in flags.values())
+
+
+def test_nearest_case_in_relative_parameters():
+    entry = _Entry(None, None)
+    for kwh, kw, tag in ((0.6, 140.0, 1), (2.4, 140.0, 2), (0.6, 200.0, 3)):
+        entry.optima.append(({"battery_energy_max_kwh": kwh, "egu_power_max_kw": kw}, np.full(3, tag)))
+    # 0.7 kWh is nearer 0.6 than 2.4 relatively; 150 kW nearer 140 than 200
+    assert nearest_optimum(entry, {"battery_energy_max_kwh": 0.7, "egu_power_max_kw": 150.0})[0] == 1
+    assert nearest_optimum(entry, {"battery_energy_max_kwh": 2.0, "egu_power_max_kw": 150.0})[0] == 2
+    assert nearest_optimum(entry, {"battery_energy_max_kwh": 0.6, "egu_power_max_kw": 190.0})[0] == 3
+    assert nearest_optimum(entry, {"mass_kg": 15000.0}) is None  # other parameters: no neighbour
+
+
+def test_a_start_the_vehicle_cannot_follow_falls_back_to_the_automatic_reference():
+    spec = route_spec(SHORT)
+    cold = solve_on_route(spec, 10.0, Vehicle())
+    crawl = np.full(cold.speed_mps.size, 0.2)  # tangent power limits there cut off any useful speed
+    warm = solve_on_route(spec, 10.0, Vehicle(), crawl)
+    assert warm.ok and rel(warm.summary(reference=False)["fuel_mj"], cold.summary(reference=False)["fuel_mj"]) < 1e-4
+    assert any("restarted from the automatic reference" in note for note in warm.notes)
