@@ -1,4 +1,4 @@
-"""``socp validate-dp [ROUTE.toml] [--ds M] [--json] [--n-speed N] [--n-battery N]``.
+"""``socp validate-dp [ROUTE.toml] [--ds M] [--json] [--n-speed N] [--n-battery N] [--vehicle FILE] [--quiet]``.
 
 Solves a short route twice, by SCP on the convexified problem and by dynamic programming
 on the original one (:func:`socp.apps.dp.compare`), and prints both fuels (each the exact
