@@ -32,7 +32,7 @@ _EXPORTS = {  # name -> module that defines it
     "Result": ".core.result", "time_cycle": ".core.result",
     "ScpSolver": ".core.scp",
     "FilterResult": ".apps.filtering", "filter_cycle": ".apps.filtering", "filter_cycles": ".apps.filtering",
-    "sweep": ".apps.sweep",
+    "sweep": ".apps.sweep", "size": ".apps.sizing",
 }
 
 

@@ -1,0 +1,312 @@
+"""Component sizing by optimisation: the battery and generator sizes within bounds that
+minimise the total cost per 100 km over one or several routes.
+
+The problem, in the scales ``x`` (``battery_scale``, ``generator_scale``; 1 = the base
+vehicle's component) within ``[lower, upper]``::
+
+    min_x  sum_r w_r E_r(x) / L_r x 100  +  sum_c price_c x size_c(x) x annuity / (years x km) x 100
+
+``E_r(x)`` is the energy cost of route ``r`` (length ``L_r``) driven by the fuel-optimal
+profile and power split of the vehicle at ``x``: one full solve, exactly verified. The
+sizes enter that solve through power limits times speed and through mass, not convexly,
+so the outer problem is solved by L-BFGS-B (``scipy.optimize``) in scales normalised to
+[0, 1], with the gradient from the solve's sensitivities (the duals at convergence,
+mass change included) at the sizing's prices. Each evaluation solves every route once, in
+parallel, each warm-started from that route's last optimum speed. A size at which some
+route cannot be driven is a wall to the optimiser (a value above every feasible one, so
+its line search steps back); the start is the base vehicle's sizes within the bounds, or
+the largest sizes if those cannot drive every route. The answer is the cheapest size
+evaluated, every route's solve there converged and verified.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..core.api import DEFAULT_DS_M
+from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
+from ..errors import InfeasibleError
+from .sizing_costs import COMPONENTS, component_costs, energy_cost_eur, eur_per_objective_unit
+from .sizing_routes import RouteJob, route_runner
+from .sizing_spec import SizingProblem, load_size_file, sizing_problem
+
+# L-BFGS-B on the cost divided by the start's: stop when an iteration gains less than
+# FTOL of it (the SCP tolerance leaves about 1e-5 of noise in the energy), when the
+# projected gradient is below GTOL per unit of the normalised sizes, or when a step would
+# move every size by less than XTOL of its bounds from the best size yet: the
+# sensitivities' few per cent of error would otherwise keep the line search shrinking its
+# step, one full evaluation per trial, for gains far below the noise.
+FTOL, GTOL, XTOL = 1e-5, 1e-4, 1e-3
+MAX_ITERATIONS, MAX_EVALUATIONS = 30, 60
+WALL = 1.1  # an infeasible size costs this times the dearest feasible one seen
+PROFILE_POINTS = 5  # per size in the figure, across its bounds (the optimum added)
+
+
+@dataclass
+class Point:
+    """One evaluation: every route solved at ``sizes``."""
+
+    sizes: dict[str, float]
+    routes: list[dict]  # each route's answer (sizing_routes.solve_job), speed left out
+    feasible: bool  # every route converged and verified
+    cost: dict | None = None  # total_cost_eur_per_100km, energy_cost_eur_per_100km, <component>_cost_eur_per_100km
+    components: dict | None = None
+    gradient: dict | None = None  # d total / d scale, EUR/100 km per unit of each size
+    speeds: list = field(default_factory=list, repr=False)  # each route's optimum speed (warm starts)
+
+    @property
+    def total(self) -> float:
+        return self.cost["total_cost_eur_per_100km"] if self.feasible else float("inf")
+
+    def record(self) -> dict:
+        out = {"sizes": self.sizes, "feasible": self.feasible}
+        if self.feasible:
+            out["total_cost_eur_per_100km"] = self.total
+            if self.gradient is not None:
+                out["gradient_eur_per_100km"] = self.gradient
+        else:
+            out["errors"] = {r["route"]: r["error"] for r in self.routes if not r["ok"]}
+        return out
+
+
+@dataclass
+class SizeResult:
+    """The chosen sizes, their cost, each route's solve there, and how they were found."""
+
+    problem: SizingProblem = field(repr=False)
+    best: Point
+    history: list[Point] = field(repr=False)
+    iterations: int  # L-BFGS-B iterations
+    message: str  # L-BFGS-B's reason to stop
+    solves: int  # route solves, the figure's included
+    scp_iterations: int
+    wall_time_s: float  # the optimisation (the figure's solves not included)
+    profiles: dict[str, list[dict]] = field(default_factory=dict)  # size -> [{value, total, feasible}]
+    profile_time_s: float = 0.0
+
+    @property
+    def sizes(self) -> dict[str, float]:
+        return self.best.sizes
+
+    @property
+    def ok(self) -> bool:
+        return self.best.feasible
+
+    def to_dict(self) -> dict:
+        routes = []
+        for r, w in zip(self.best.routes, self.problem.weights):
+            row = {"route": r["route"], "weight": w, "status": r["status"], "converged": r.get("converged", False),
+                   "verified": r.get("verified", False), "iterations": r["iterations"],
+                   "energy_cost_eur_per_100km": r.get("energy_cost_eur_per_100km")}
+            row.update(r.get("figures", {}))
+            routes.append(row)
+        return {
+            "sizes": self.sizes, "bounds": {k: list(v) for k, v in self.problem.bounds.items()},
+            "vehicle_powertrain": self.problem.vehicle.powertrain,
+            "cost": self.best.cost, "components": self.best.components, "gradient_eur_per_100km": self.best.gradient,
+            "routes": routes, "ok": self.ok,
+            "iterations": self.iterations, "evaluations": len(self.history), "solves": self.solves,
+            "scp_iterations": self.scp_iterations, "optimiser_message": self.message,
+            "wall_time_s": self.wall_time_s, "profile_time_s": self.profile_time_s,
+            "profiles": self.profiles, "history": [p.record() for p in self.history],
+        }
+
+
+class _Evaluations:
+    """Total cost at given sizes, each route solved once (in parallel), warm-started."""
+
+    def __init__(self, problem: SizingProblem, runner, eps_mps: float, max_iterations: int, progress):
+        self.problem, self.runner, self.progress = problem, runner, progress
+        self.eps_mps, self.max_iterations = eps_mps, max_iterations
+        self.v_start = [None] * len(problem.routes)
+        self.history: list[Point] = []
+        self.solves = self.scp_iterations = 0
+
+    def __call__(self, sizes: dict[str, float], gradient: bool = True, keep: bool = True) -> Point:
+        p = self.problem
+        vehicle = p.vehicle.resized(**sizes)
+        jobs = [RouteJob(i, spec, p.ds, vehicle, self.v_start[i], gradient, self.eps_mps, self.max_iterations)
+                for i, spec in enumerate(p.routes)]
+        answers = self.runner.map(jobs)
+        speeds = [a.pop("v_mps", None) for a in answers]
+        self.v_start = [v if v is not None else old for v, old in zip(speeds, self.v_start)]
+        self.solves += len(answers)
+        self.scp_iterations += sum(a["iterations"] for a in answers)
+        point = Point(dict(sizes), answers, all(a["ok"] for a in answers), speeds=speeds)
+        if point.feasible:
+            self._cost(point, vehicle, gradient)
+        if keep:
+            self.history.append(point)
+        if self.progress is not None:
+            shown = ", ".join(f"{k} {v:.3f}" for k, v in sizes.items())
+            what = f"{point.total:.3f} EUR/100 km" if point.feasible else "not feasible"
+            self.progress(f"evaluation {len(self.history)}: {shown}: {what}")
+        return point
+
+    def _cost(self, point: Point, vehicle, gradient: bool) -> None:
+        p = self.problem
+        per_unit = eur_per_objective_unit(vehicle, p.prices)
+        energy, grad = 0.0, {k: 0.0 for k in p.sized}
+        for answer, w in zip(point.routes, p.weights):
+            per_100km = 1e5 / answer["figures"]["distance_m"]
+            answer["energy_cost_eur_per_100km"] = energy_cost_eur(answer["figures"], vehicle, p.prices) * per_100km
+            energy += w * answer["energy_cost_eur_per_100km"]
+            if gradient:
+                for k in p.sized:
+                    grad[k] += w * answer["sensitivities"][f"per_{k}"] * per_unit * per_100km
+        point.components = component_costs(p.vehicle, p.prices, point.sizes)
+        point.cost = {"total_cost_eur_per_100km": energy + sum(c["cost_eur_per_100km"] for c in point.components.values()),
+                      "energy_cost_eur_per_100km": energy}
+        point.cost.update({f"{name}_cost_eur_per_100km": c["cost_eur_per_100km"] for name, c in point.components.items()})
+        if gradient:
+            for k in p.sized:
+                grad[k] += point.components[COMPONENTS[k][0]]["per_scale_eur_per_100km"]
+            point.gradient = grad
+
+
+def _start(problem: SizingProblem, evaluate: _Evaluations) -> Point:
+    """The base vehicle's sizes within the bounds, else the largest sizes; else no size in
+    the bounds drives every route: an InfeasibleError naming the route and why."""
+    base = problem.vehicle.file_keys()
+    first = {k: float(np.clip(base[k], lo, hi)) for k, (lo, hi) in problem.bounds.items()}
+    point = evaluate(first)
+    largest = {k: hi for k, (_, hi) in problem.bounds.items()}
+    if point.feasible:
+        return point
+    if largest != first:
+        point = evaluate(largest)
+    if not point.feasible:
+        bad = next(r for r in point.routes if not r["ok"])
+        shown = ", ".join(f"{k} = {v:g}" for k, v in largest.items())
+        raise InfeasibleError(f"no size within the bounds drives every route: even at the largest ({shown}) "
+                              f"route '{bad['route']}' fails: {bad['error']}")
+    return point
+
+
+class _SmallStep(Exception):
+    """Raised out of L-BFGS-B when its next trial is within XTOL of the best size."""
+
+
+def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]:
+    """L-BFGS-B over the sizes normalised to [0, 1]; returns (iterations, message)."""
+    from scipy.optimize import minimize
+
+    keys = problem.sized
+    lo = np.array([problem.bounds[k][0] for k in keys])
+    width = np.array([problem.bounds[k][1] for k in keys]) - lo
+    start = _start(problem, evaluate)
+    scale = start.total
+    seen = {tuple(start.sizes[k] for k in keys): start}
+    iterations = 0
+
+    def cost_and_gradient(u):
+        x = lo + np.clip(u, 0.0, 1.0) * width
+        point = seen.get(tuple(x))
+        if point is None:
+            best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
+            if iterations and np.all(np.abs(x - [best.sizes[k] for k in keys]) < XTOL * width):
+                raise _SmallStep
+            point = seen[tuple(x)] = evaluate(dict(zip(keys, map(float, x))))
+        if not point.feasible:  # a wall: the line search steps back towards the last size
+            dearest = max(p.total for p in evaluate.history if p.feasible)
+            return WALL * dearest / scale, np.zeros(len(keys))
+        return point.total / scale, np.array([point.gradient[k] for k in keys]) * width / scale
+
+    def count(_):
+        nonlocal iterations
+        iterations += 1
+
+    u0 = (np.array([start.sizes[k] for k in keys]) - lo) / width
+    try:
+        res = minimize(cost_and_gradient, u0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(keys),
+                       callback=count, options={"ftol": FTOL, "gtol": GTOL, "maxiter": MAX_ITERATIONS,
+                                                "maxfun": MAX_EVALUATIONS})
+    except _SmallStep:
+        return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM THE BEST SIZE"
+    return int(res.nit), str(res.message)
+
+
+def _profiles(problem: SizingProblem, evaluate: _Evaluations, best: Point, points: int) -> dict[str, list[dict]]:
+    """Total cost along each size through the optimum (the others held there), each side
+    walked outwards from the optimum so that every solve starts from its neighbour's."""
+    out = {}
+    for key, (lo, hi) in problem.bounds.items():
+        x0 = best.sizes[key]
+        values = np.linspace(lo, hi, points)
+        values = values[np.abs(values - x0) > 1e-6 * (hi - lo)]
+        rows = [{"value": x0, "total_cost_eur_per_100km": best.total, "feasible": True}]
+        for side in (values[values < x0][::-1], values[values > x0]):
+            evaluate.v_start = list(best.speeds)
+            for x in side:
+                p = evaluate({**best.sizes, key: float(x)}, gradient=False, keep=False)
+                rows.append({"value": float(x), "total_cost_eur_per_100km": p.total if p.feasible else None,
+                             "feasible": p.feasible})
+        out[key] = sorted(rows, key=lambda r: r["value"])
+    return out
+
+
+def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: float = DEFAULT_DS_M, vehicle=None,
+         workers: int | None = None, scheduler=None, base_dir: str | Path | None = None,
+         profile_points: int = 0, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+         progress: Callable[[str], None] | None = None, where: str = "size") -> SizeResult:
+    """Choose the component sizes within ``bounds`` that minimise the total cost per 100 km.
+
+    Parameters
+    ----------
+    routes : str, Path, Route, or a list of them
+        Bundled cycle or line names, cycle CSVs, route TOMLs (as :func:`socp.sweep`).
+    bounds : dict
+        ``{"battery_scale": [lower, upper], "generator_scale": [lower, upper]}``, either or
+        both: 1 is the base vehicle's component (``Vehicle.resized``).
+    cost : dict or Prices
+        ``battery_eur_per_kwh`` (per kWh of ``battery_energy_max_kwh`` x scale),
+        ``generator_eur_per_kw`` (per kW of ``egu_power_max_kw`` x scale), the energy prices
+        the powertrain needs (``fuel_eur_per_l``, ``hydrogen_eur_per_kg``,
+        ``electricity_eur_per_kwh``: the grid, battery energy through the vehicle's
+        ``charger_efficiency``), ``service_years``, ``interest_rate``, ``annual_km``.
+    weights : list of float
+        One per route (default equal), normalised to sum 1: the energy cost per 100 km is
+        their weighted mean.
+    ds, vehicle, base_dir
+        Node spacing (m), base vehicle (Vehicle, mapping of file keys or TOML path), folder
+        relative route paths resolve against.
+    workers, scheduler
+        Routes of an evaluation in parallel: ``workers`` processes (default: every core, at
+        most one per route; 0: this process), or on Dask (an address, a ``Client`` or
+        ``"local-cluster"``).
+    profile_points : int
+        With 2 or more, also the total cost at that many sizes across each size's bounds,
+        the others at the optimum (``result.profiles``; the figure of ``socp size``).
+    progress : callable
+        ``progress(text)`` after every evaluation.
+
+    Returns
+    -------
+    SizeResult
+        ``result.sizes``, ``result.best.cost`` (breakdown), ``result.to_dict()`` (the JSON).
+        Raises InfeasibleError when no size within the bounds drives every route.
+    """
+    problem = sizing_problem(routes, bounds, cost, weights=weights, ds=ds, vehicle=vehicle, base_dir=base_dir,
+                             where=where)
+    begin = time.perf_counter()
+    runner = route_runner(len(problem.routes), workers, scheduler)
+    aborted = True
+    try:
+        evaluate = _Evaluations(problem, runner, eps_mps, max_iterations, progress)
+        iterations, message = _optimise(problem, evaluate)
+        best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
+        wall = time.perf_counter() - begin
+        profiles = _profiles(problem, evaluate, best, profile_points) if profile_points >= 2 else {}
+        aborted = False
+    finally:
+        runner.close(abort=aborted)
+    return SizeResult(problem, best, evaluate.history, iterations, message, evaluate.solves, evaluate.scp_iterations,
+                      wall, profiles, time.perf_counter() - begin - wall)
+
+
+__all__ = ["PROFILE_POINTS", "Point", "SizeResult", "load_size_file", "size"]

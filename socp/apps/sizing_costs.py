@@ -1,0 +1,139 @@
+"""What a size costs per 100 km: the components' price spread over their service, and the
+energy a solve reports, at the prices of the sizing file.
+
+A component's cost per 100 km is ``price x size x (1 + interest_rate x (service_years + 1)
+/ 2) / (service_years x annual_km) x 100``: the price paid back in equal parts over the
+service, with simple interest on the mean balance. The energy cost per 100 km of a route
+is its fuel (diesel litres, hydrogen kg) and grid electricity at their prices, over its
+length; the sizing's energy cost is the weighted mean over the routes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from ..model import InputError, Vehicle
+
+# size key -> (component, price key, the vehicle file key of its size at scale 1, unit)
+COMPONENTS = {
+    "battery_scale": ("battery", "battery_eur_per_kwh", "battery_energy_max_kwh", "kwh"),
+    "generator_scale": ("generator", "generator_eur_per_kw", "egu_power_max_kw", "kw"),
+}
+
+
+@dataclass(frozen=True)
+class Prices:
+    """The ``[cost]`` table: component prices, energy prices and how the purchase is spread."""
+
+    battery_eur_per_kwh: float | None = None  # per kWh of battery_energy_max_kwh x battery_scale
+    generator_eur_per_kw: float | None = None  # per kW of egu_power_max_kw x generator_scale
+    fuel_eur_per_l: float | None = None  # diesel (series hybrid, plug-in)
+    hydrogen_eur_per_kg: float | None = None  # fuel cell
+    electricity_eur_per_kwh: float | None = None  # grid (battery-electric, plug-in)
+    service_years: float | None = None
+    interest_rate: float = 0.0  # per year, simple interest on the mean balance
+    annual_km: float | None = None
+
+    @classmethod
+    def from_mapping(cls, data: dict, where: str = "cost") -> "Prices":
+        from ..model._toml import unknown_key_error
+
+        known = [f.name for f in fields(cls)]
+        values = {}
+        for key, value in data.items():
+            if key not in known:
+                raise unknown_key_error(key, known, where)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                raise InputError(f"{where}: {key} must be a number >= 0, got {value!r}")
+            values[key] = float(value)
+        for key in ("service_years", "annual_km"):
+            if values.get(key) == 0:
+                raise InputError(f"{where}: {key} must be > 0, got 0")
+        return cls(**values)
+
+    def required(self, key: str, why: str, where: str = "cost") -> float:
+        value = getattr(self, key)
+        if value is None:
+            raise InputError(f"{where}: '{key}' is missing ({why})")
+        return value
+
+    def spread_per_100km(self, where: str = "cost") -> float:
+        """Cost per 100 km of one euro paid for a component."""
+        years = self.required("service_years", "the years a component's price is spread over", where)
+        km = self.required("annual_km", "the distance a component's price is spread over", where)
+        return (1 + self.interest_rate * (years + 1) / 2) / (years * km) * 100
+
+
+def check_prices(prices: Prices, vehicle: Vehicle, sized: list[str], where: str = "cost") -> None:
+    """Every price the sizing needs is given: each sized component's, the energy's of this
+    powertrain, and the service it is spread over; a missing one is named."""
+    for key in sized:
+        component, price_key, _, _ = COMPONENTS[key]
+        prices.required(price_key, f"the {component} is sized", where)
+    for key, why in energy_prices(vehicle):
+        prices.required(key, why, where)
+    prices.spread_per_100km(where)
+
+
+def energy_prices(vehicle: Vehicle) -> list[tuple[str, str]]:
+    """The energy price keys a powertrain needs, with why."""
+    keys = []
+    if vehicle.fuel == "diesel":
+        keys.append(("fuel_eur_per_l", f"a {vehicle.powertrain} bus burns diesel"))
+    elif vehicle.fuel == "hydrogen":
+        keys.append(("hydrogen_eur_per_kg", "a fuel-cell bus burns hydrogen"))
+    if not vehicle.charge_sustaining:
+        keys.append(("electricity_eur_per_kwh", f"a {vehicle.powertrain} bus charges from the grid"))
+    return keys
+
+
+def priced_vehicle(vehicle: Vehicle, prices: Prices) -> Vehicle:
+    """The plug-in bus minimises its own cost (fuel plus grid electricity): at these prices."""
+    if vehicle.powertrain != "plug-in-series":
+        return vehicle
+    return vehicle.replace(fuel_price_eur_per_l=prices.fuel_eur_per_l,
+                           electricity_price_eur_per_kwh=prices.electricity_eur_per_kwh)
+
+
+def eur_per_objective_unit(vehicle: Vehicle, prices: Prices) -> float:
+    """EUR per unit of a solve's objective (``sensitivities["objective_unit"]``): MJ of fuel,
+    kWh of battery energy (battery-electric: bought from the grid through the charger) or
+    EUR (plug-in, already at these prices)."""
+    if vehicle.powertrain == "plug-in-series":
+        return 1.0
+    if not vehicle.has_generator:
+        return prices.electricity_eur_per_kwh / vehicle.charger_efficiency
+    if vehicle.fuel == "hydrogen":
+        return 1e6 / vehicle.hydrogen_heating_value_j_per_kg * prices.hydrogen_eur_per_kg
+    return 1e6 / vehicle.fuel_heating_value_j_per_l * prices.fuel_eur_per_l
+
+
+def energy_cost_eur(figures: dict, vehicle: Vehicle, prices: Prices) -> float:
+    """The energy one solve's figures (``Result.summary``) cost, EUR."""
+    if vehicle.powertrain == "plug-in-series":
+        return figures["cost_eur"]
+    if not vehicle.has_generator:
+        return figures["battery_energy_used_kwh"] * eur_per_objective_unit(vehicle, prices)
+    return figures["fuel_mj"] * eur_per_objective_unit(vehicle, prices)
+
+
+def component_costs(vehicle: Vehicle, prices: Prices, sizes: dict[str, float]) -> dict[str, dict]:
+    """Each component with a price (and the vehicle has): its size, purchase price and cost
+    per 100 km at ``sizes`` (scales; a component not sized keeps the vehicle's)."""
+    base = vehicle.file_keys()
+    out = {}
+    for key, (component, price_key, size_key, unit) in COMPONENTS.items():
+        price = getattr(prices, price_key)
+        if price is None or (component == "generator" and not vehicle.has_generator):
+            continue
+        scale = sizes.get(key, base[key])
+        amount = base[size_key] * scale
+        out[component] = {"scale": scale, f"size_{unit}": amount, "price_eur": price * amount,
+                          "cost_eur_per_100km": price * amount * prices.spread_per_100km(),
+                          "per_scale_eur_per_100km": price * base[size_key] * prices.spread_per_100km()}
+    return out
+
+
+__all__ = ["COMPONENTS", "Prices", "check_prices", "component_costs", "energy_cost_eur",
+           "energy_prices", "eur_per_objective_unit", "priced_vehicle"]

@@ -1,0 +1,152 @@
+"""Where a sizing's route solves run: in this process, on local processes, or on a Dask
+cluster, all routes of one evaluation at once.
+
+Each route keeps its own place: route ``i`` always goes to the same worker process (or Dask
+worker, where it can), whose cached solver of that route moves to the next size with
+``ScpSolver.set_vehicle``; the warm start (the route's last optimum speed) travels with the
+job, so a job that lands elsewhere is only slower. A failure of the solve is the job's
+answer, never an exception: the optimiser treats the size as not feasible.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import InputError, Vehicle
+
+from ..errors import InfeasibleError, SocpError, SolverError
+from .sweep.backends import _mp_context, _stop, _worker_init, cores
+from .sweep.cases import RouteSpec
+from .sweep.worker import solve_on_route
+
+# the figures of a route's answer (Result.summary keys), where the powertrain has them
+FIGURES = ("distance_m", "fuel_mj", "fuel_l_per_100km", "hydrogen_kg", "battery_energy_used_kwh", "electricity_kwh",
+           "cost_eur", "driving_time_s")
+
+
+@dataclass(frozen=True)
+class RouteJob:
+    """One route at one size, as it is sent (pickled) to a worker."""
+
+    index: int  # of the route in the sizing: which worker keeps it
+    route: RouteSpec
+    ds: float
+    vehicle: Vehicle
+    v_start: np.ndarray | None  # m/s per node: the route's last optimum, or None (automatic)
+    gradient: bool  # also the sensitivities (an optimiser step; not the figure's points)
+    eps_mps: float
+    max_iterations: int
+
+
+def solve_job(job: RouteJob) -> dict:
+    """Solve one route; a failed solve is the answer (``ok`` False with ``error``)."""
+    out = {"index": job.index, "route": job.route.label, "ok": False, "status": None, "iterations": 0, "error": ""}
+    try:
+        result = solve_on_route(job.route, job.ds, job.vehicle, job.v_start, eps_mps=job.eps_mps,
+                                max_iterations=job.max_iterations)
+    except (InfeasibleError, InputError, SolverError) as exc:
+        out.update(status="infeasible" if isinstance(exc, InfeasibleError) else "invalid" if isinstance(
+            exc, InputError) else "solver error", error=f"{type(exc).__name__}: {exc}")
+        return out
+    summary = result.summary(reference=False, sensitivities=False)
+    out.update(ok=result.ok, status=result.status, converged=bool(result.converged), verified=bool(result.verified),
+               iterations=result.iterations, solve_time_s=result.solve_time_s,
+               figures={k: summary[k] for k in FIGURES if k in summary})
+    if result.ok:
+        out["v_mps"] = result.speed_mps.copy()
+        if job.gradient:
+            out["sensitivities"] = {k: v for k, v in result.sensitivities.items() if k != "per_budget_s"}
+    else:
+        out["error"] = "; ".join([f"result {result.status}"] + list(result.notes))
+    return out
+
+
+class InlineRoutes:
+    """Every route in this process, one after the other (``workers=0``)."""
+
+    def map(self, jobs: list[RouteJob]) -> list[dict]:
+        return [solve_job(job) for job in jobs]
+
+    def close(self, abort: bool = False) -> None:
+        pass
+
+
+class ProcessRoutes:
+    """One single-process pool per worker; route ``i`` always on pool ``i % workers``."""
+
+    def __init__(self, n_routes: int, workers: int):
+        from concurrent.futures import ProcessPoolExecutor
+
+        ctx = _mp_context()
+        self.pools = [ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init,
+                                          initargs=(None, os.getpid())) for _ in range(max(1, min(workers, n_routes)))]
+
+    def map(self, jobs: list[RouteJob]) -> list[dict]:
+        from concurrent.futures.process import BrokenProcessPool
+
+        futures = [self.pools[job.index % len(self.pools)].submit(solve_job, job) for job in jobs]
+        try:
+            return [f.result() for f in futures]
+        except BrokenProcessPool as exc:
+            raise SocpError(f"a sizing worker process died ({exc}); run again, or with --workers 0 to see why") from None
+
+    def close(self, abort: bool = False) -> None:
+        for pool in self.pools:
+            if abort:
+                _stop(pool)
+            else:
+                pool.shutdown(wait=True)
+
+
+class DaskRoutes:
+    """On a Dask cluster: route ``i`` asked of worker ``i % n`` (any other if it is gone)."""
+
+    def __init__(self, scheduler, n_routes: int, workers: int | None):
+        try:
+            from dask.distributed import Client, LocalCluster
+        except ImportError as exc:
+            raise SocpError("the Dask backend needs dask.distributed, which is not installed: "
+                            "pip install \".[distributed]\" (or pip install 'dask[distributed]')") from exc
+        self.cluster, self.own = None, not isinstance(scheduler, Client)
+        if not self.own:
+            self.client = scheduler
+        elif scheduler == "local-cluster":
+            n = max(1, min(workers or cores(), n_routes))
+            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
+            self.client = Client(self.cluster)
+        else:
+            try:
+                self.client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as exc:
+                raise SocpError(f"cannot reach the Dask scheduler at '{scheduler}': {exc}") from exc
+        self.workers = sorted(self.client.scheduler_info()["workers"])
+
+    def map(self, jobs: list[RouteJob]) -> list[dict]:
+        futures = [self.client.submit(solve_job, job, pure=False, allow_other_workers=True,
+                                      workers=[self.workers[job.index % len(self.workers)]] if self.workers else None)
+                   for job in jobs]
+        try:
+            return self.client.gather(futures)
+        except Exception as exc:  # noqa: BLE001 - a lost worker, KilledWorker: the sizing cannot go on
+            raise SocpError(f"a route solve failed on the Dask cluster: {type(exc).__name__}: {exc}") from exc
+
+    def close(self, abort: bool = False) -> None:
+        if self.own:
+            self.client.close()
+            if self.cluster is not None:
+                self.cluster.close()
+
+
+def route_runner(n_routes: int, workers: int | None, scheduler):
+    """Inline for ``workers=0`` (or one route without a scheduler), else processes or Dask."""
+    if scheduler is not None:
+        return DaskRoutes(scheduler, n_routes, workers)
+    if workers == 0 or (workers is None and n_routes == 1):
+        return InlineRoutes()
+    return ProcessRoutes(n_routes, workers or cores())
+
+
+__all__ = ["DaskRoutes", "InlineRoutes", "ProcessRoutes", "RouteJob", "route_runner", "solve_job"]

@@ -1,0 +1,107 @@
+"""``socp size SIZE.toml``: the battery and generator sizes that minimise the total cost
+per 100 km over the file's routes, by L-BFGS-B on the solves' sensitivities.
+
+The file::
+
+    routes = ["braunschweig", "example_line"]   # bundled cycles/lines, cycle CSVs, route TOMLs
+    weights = [1.0, 1.0]                         # optional, default equal
+    ds = 10.0
+    vehicle = "bus.toml"                         # optional base vehicle (or a [vehicle] table)
+    [size]                                       # the sizes to choose: [lower, upper]
+    battery_scale = [0.5, 4.0]
+    generator_scale = [0.6, 1.5]
+    [cost]
+    battery_eur_per_kwh = 1500    # per kWh of battery_energy_max_kwh x battery_scale
+    generator_eur_per_kw = 43     # per kW of egu_power_max_kw x generator_scale
+    fuel_eur_per_l = 1.6          # diesel; hydrogen_eur_per_kg for a fuel cell
+    electricity_eur_per_kwh = 0.25  # battery-electric and plug-in
+    service_years = 5
+    interest_rate = 0.05
+    annual_km = 70000
+
+Writes ``DIR/size.json`` (sizes, cost breakdown, each route's solve, the optimiser's
+history) and ``DIR/size_cost.png`` (total cost along each size through the optimum: a few
+more solves per size). Exit status 0, or 1 on bad input or when no size within the bounds
+drives every route.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+SIZE_FILES = ("size.json", "size_cost.png")
+
+
+def add_parser(subparsers):
+    from .options import quiet_option
+
+    p = subparsers.add_parser("size", help="choose battery and generator sizes for the least cost per 100 km",
+                              description=__doc__.split("\n\n")[0], parents=[quiet_option()])
+    p.add_argument("file", metavar="SIZE.toml", help="sizing file: routes, [size] bounds, [cost]")
+    p.add_argument("--out", default="socp-out", metavar="DIR", help="output folder (default ./socp-out)")
+    p.add_argument("--json", action="store_true", help="print size.json to stdout instead of the table")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="worker processes for the routes (default: every core, at most one per route; 0: this process)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="solve the routes on a Dask cluster: scheduler address, or 'local-cluster'")
+    p.add_argument("--no-plot", action="store_true", help="no figure (and none of its solves)")
+    p.set_defaults(func=run)
+    return p
+
+
+def size_text(result) -> str:
+    """The chosen sizes, the cost breakdown, each route's solve, the search."""
+    d = result.to_dict()
+    lines = [f"Sizing a {d['vehicle_powertrain']} bus on {len(d['routes'])} route(s), ds {result.problem.ds:g} m", ""]
+    lines.append(f"{'size':<18}{'chosen':>9}   bounds")
+    for key, value in d["sizes"].items():
+        lo, hi = d["bounds"][key]
+        comp = d["components"][key.removesuffix("_scale")]
+        amount = f"{comp['size_kwh']:.3g} kWh" if "size_kwh" in comp else f"{comp['size_kw']:.3g} kW"
+        lines.append(f"{key:<18}{value:>9.3f}   {lo:g} - {hi:g}   ({amount})")
+    lines += ["", "Cost (EUR per 100 km)"]
+    for key, value in d["cost"].items():
+        lines.append(f"  {key.removesuffix('_cost_eur_per_100km'):<16}{value:>9.3f}")
+    lines += ["", f"{'route':<22}{'weight':>7}  {'status':<9}{'fuel l/100 km':>14}{'energy EUR/100 km':>19}"]
+    for r in d["routes"]:
+        fuel = r.get("fuel_l_per_100km")
+        lines.append(f"{r['route']:<22}{r['weight']:>7.2f}  {r['status']:<9}"
+                     f"{'' if fuel is None else f'{fuel:.2f}':>14}{r['energy_cost_eur_per_100km']:>19.3f}")
+    lines += ["", f"L-BFGS-B: {d['iterations']} iterations, {d['evaluations']} evaluations ({d['solves']} route "
+                  f"solves, {d['scp_iterations']} SCP iterations): {d['optimiser_message']}",
+              f"Every route at the chosen sizes converged and verified: {'yes' if d['ok'] else 'NO'}",
+              f"Time: {d['wall_time_s']:.1f} s" + (f" (the figure's solves: {d['profile_time_s']:.1f} s more)"
+                                                   if d["profiles"] else "")]
+    return "\n".join(lines)
+
+
+def run(args) -> int:
+    import json
+
+    from ..apps.sizing import PROFILE_POINTS, load_size_file, size
+    from ..io.atomic import write_text
+    from ..io.outputs import check_out_dir
+    from ..io.provenance import file_record, produced_by, vehicle_file_values
+    from ..io.size_plots import plot_size_cost
+    from .progress import Progress, wanted
+
+    out = check_out_dir(args.out)
+    spec = load_size_file(args.file)
+    with Progress(wanted(args), "socp size") as progress:
+        result = size(**spec, workers=args.workers, scheduler=args.scheduler, progress=progress.say,
+                      profile_points=0 if args.no_plot else PROFILE_POINTS)
+        progress.say("writing the files")
+        record = result.to_dict()
+        record.update(vehicle=vehicle_file_values(result.problem.vehicle),
+                      produced_by=produced_by(args.argv, size_file=file_record(args.file)))
+        text = json.dumps(record, indent=2)
+        written = [out / SIZE_FILES[0]]
+        write_text(written[0], text + "\n")
+        if not args.no_plot:
+            written.append(plot_size_cost(result, out / SIZE_FILES[1]))
+    if args.json:
+        print(text)
+    else:
+        print(size_text(result))
+        print("Wrote " + ", ".join(str(Path(p)) for p in written))
+    return 0 if result.ok else 2
