@@ -41,6 +41,10 @@ class Cycle:
     time_s: np.ndarray
     speed_mps: np.ndarray
     name: str = "cycle"
+    # the road under the bus per sample, if recorded: its grade, or the altitude it is
+    # derived from over distance (``grade_over_distance``)
+    grade_percent: np.ndarray | None = None
+    altitude_m: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         t = np.asarray(self.time_s, dtype=float)
@@ -67,6 +71,40 @@ class Cycle:
             raise InputError(f"{w}: the vehicle never moves")
         object.__setattr__(self, "time_s", t)
         object.__setattr__(self, "speed_mps", v)
+        for name, bound in (("grade_percent", 40.0), ("altitude_m", 1e4)):
+            values = getattr(self, name)
+            if values is None:
+                continue
+            arr = np.asarray(values, dtype=float)
+            if arr.shape != t.shape:
+                raise InputError(f"{w}: {name} needs one value per sample ({t.size}), got {arr.size}")
+            bad = np.flatnonzero(~np.isfinite(arr) | (np.abs(arr) > bound))
+            if bad.size:
+                raise InputError(f"{w}: sample {bad[0]} has {name} {float(arr[bad[0]]):g}; expected a finite "
+                                 f"number within +-{bound:g}")
+            object.__setattr__(self, name, arr)
+
+    def grade_over_distance(self, window_m: float) -> np.ndarray | None:
+        """Grade (percent) at every sample, from the recorded grade or from the altitude:
+        the altitude over distance smoothed by a moving average over ``window_m`` (GPS
+        altitude is noisy), then differentiated. None if the cycle carries neither."""
+        if self.grade_percent is not None:
+            return self.grade_percent
+        if self.altitude_m is None:
+            return None
+        s = self.distance_m
+        moving = np.concatenate([[True], np.diff(s) > 1e-9])  # one altitude per position
+        s_u, h_u = s[moving], self.altitude_m[moving]
+        if s_u.size < 2:
+            return np.zeros_like(s)
+        fine = np.arange(0.0, s_u[-1] + 1.0, 1.0)  # a 1 m grid, so the window is in metres
+        h = np.interp(fine, s_u, h_u)
+        half = max(int(round(window_m / 2)), 1)
+        kernel = np.ones(2 * half + 1) / (2 * half + 1)
+        padded = np.concatenate([np.full(half, h[0]), h, np.full(half, h[-1])])
+        smooth = np.convolve(padded, kernel, mode="valid")
+        grade = 100.0 * np.gradient(smooth, fine) if fine.size > 1 else np.zeros(1)
+        return np.interp(s, fine, grade)
 
     @property
     def distance_m(self) -> np.ndarray:
@@ -85,6 +123,8 @@ def cycle_from_arrays(time_s, speed_kmh, name: str = "cycle") -> Cycle:
 # Column headings as spreadsheets and loggers write them: a quantity and its unit, as
 # ``time_s``, ``time [s]``, ``Time (s)``, ``speed [km/h]``, ``vehicle speed (m/s)``.
 _QUANTITIES = {"time": "time", "t": "time", "speed": "speed", "v": "speed", "velocity": "speed",
+               "grade": "grade", "slope": "grade", "gradient": "grade", "altitude": "altitude",
+               "elevation": "altitude", "height": "altitude",
                "position": "position", "stop position": "position", "distance": "position", "dwell": "dwell",
                "dwell time": "dwell"}
 _UNITS = {  # quantity -> unit -> factor to the unit socp reads (s, km/h, m)
@@ -92,6 +132,8 @@ _UNITS = {  # quantity -> unit -> factor to the unit socp reads (s, km/h, m)
     "speed": {"kmh": 1.0, "km/h": 1.0, "kph": 1.0, "m/s": 3.6, "mps": 3.6, "mph": 1.609344},
     "position": {"m": 1.0, "km": 1000.0},
     "dwell": {"s": 1.0, "sec": 1.0},
+    "grade": {"percent": 1.0, "%": 1.0, "pct": 1.0},
+    "altitude": {"m": 1.0},
 }
 _HEADING = re.compile(r"(?P<name>.+?)\s*[\[(]\s*(?P<unit>[^\])]*?)\s*[\])]")  # name [unit], name (unit)
 
@@ -201,18 +243,22 @@ def read_cycle(path: str | Path) -> Cycle:
     header, data, sep, header_line = _read_table(path, "cycle")
     if not header:
         raise InputError(f"{path}: empty file; expected a header 'time_s,speed_kmh' and samples")
-    cols = _columns(path, header, sep, header_line, {"time": True, "speed": True}, "time_s,speed_kmh")
+    cols = _columns(path, header, sep, header_line, {"time": True, "speed": True, "grade": False, "altitude": False},
+                    "time_s,speed_kmh")
     if not data:
         raise InputError(f"{path}: header only, no samples")
     t = np.empty(len(data))
     v = np.empty(len(data))
+    road = {q: np.empty(len(data)) for q in ("grade", "altitude") if q in cols}
     (ti, tf, t_name), (vi, vf, v_name) = cols["time"], cols["speed"]
     for j, (line, r) in enumerate(data):
         _check_width(path, line, r, header, sep)
-        if len(r) <= max(ti, vi):
-            raise InputError(f"{path}: line {line}: expected values for '{t_name}' and '{v_name}', "
-                             f"got '{sep.join(r)}'")
-        for arr, cell, what, factor in ((t, r[ti], t_name, tf), (v, r[vi], v_name, vf)):
+        if len(r) <= max(ti, vi, *(cols[q][0] for q in road)):
+            raise InputError(f"{path}: line {line}: expected values for '{t_name}' and '{v_name}'"
+                             f"{''.join(f' and {cols[q][2]!r}' for q in road)}, got '{sep.join(r)}'")
+        cells = [(t, r[ti], t_name, tf), (v, r[vi], v_name, vf)]
+        cells += [(road[q], r[cols[q][0]], cols[q][2], cols[q][1]) for q in road]
+        for arr, cell, what, factor in cells:
             try:
                 arr[j] = _number(cell) * factor
             except ValueError:
@@ -221,12 +267,15 @@ def read_cycle(path: str | Path) -> Cycle:
                 raise InputError(f"{path}: line {line}: {what} is {cell.strip()}; expected a finite number")
         if v[j] < 0:
             raise InputError(f"{path}: line {line}: negative speed {v[j]:g} km/h")
+        if "grade" in road and abs(road["grade"][j]) > 40:
+            raise InputError(f"{path}: line {line}: {cols['grade'][2]} {road['grade'][j]:g} %; a road grade is "
+                             f"within +-40 %")
         if j and t[j] <= t[j - 1]:
             what = "repeats" if t[j] == t[j - 1] else "goes back to"
             raise InputError(f"{path}: line {line}: time {what} {t[j]:g} s (previous {t[j - 1]:g} s); time must increase")
     name = path.stem
     try:
-        return cycle_from_arrays(t, v, name=name)
+        return Cycle(t, v * KMH, name=name, grade_percent=road.get("grade"), altitude_m=road.get("altitude"))
     except InputError as exc:
         raise InputError(f"{path}: {exc}") from None
 
@@ -288,9 +337,10 @@ class CycleOptions:
     time_margin: float = 0.02
     budget_quantile: float | None = None  # several runs: None = mean duration
     length_tolerance: float = 0.05  # several runs: relative length disagreement allowed
+    grade_window_m: float = 50.0  # altitude smoothed over this distance before it becomes a grade
 
     def __post_init__(self) -> None:
-        for name in ("standstill_kmh", "envelope_m"):
+        for name in ("standstill_kmh", "envelope_m", "grade_window_m"):
             if not getattr(self, name) > 0:
                 raise InputError(f"cycle options: {name} must be > 0, got {getattr(self, name)!r}")
         for name in ("min_standstill_s", "min_interval_m", "stop_tolerance_m", "speed_margin_kmh", "time_margin", "length_tolerance"):
@@ -425,6 +475,25 @@ def _aligned_distance(cycle: Cycle, stops: RunStops, target: np.ndarray) -> np.n
     return np.interp(cycle.distance_m, stops.position_m, target)
 
 
+def _route_grade(cycles, aligned, s_fine, opts) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The grade over the route's distance: each run's grade (recorded, or from its
+    altitude) on its aligned distance, averaged over the runs that carry one, tabulated
+    every half smoothing window (the route's grade is linear between its points)."""
+    per_run = []
+    for c, s in zip(cycles, aligned):
+        g = c.grade_over_distance(opts.grade_window_m)
+        if g is None:
+            continue
+        order = np.argsort(s, kind="stable")
+        per_run.append(np.interp(s_fine, s[order], g[order]))
+    if not per_run:
+        return None, None
+    mean = np.mean(per_run, axis=0)
+    step = max(opts.grade_window_m / 2, 1.0)
+    pos = np.unique(np.concatenate([np.arange(0.0, s_fine[-1], step), s_fine[-1:]]))
+    return pos, np.interp(pos, s_fine, mean)
+
+
 def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = None,
                     stop_dwell_s: np.ndarray | None = None, opts: CycleOptions | None = None,
                     name: str | None = None) -> CycleRoute:
@@ -493,9 +562,11 @@ def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = N
     bad = np.flatnonzero(budget <= 0)
     if bad.size:
         raise InputError(f"{interval_name(bad[0], target)} has no driving time in the cycle")
+    grade_pos, grade = _route_grade(cycles, aligned, s_fine, opts)
     route = Route(
         stop_positions_m=target, budget_s=budget, dwell_s=dwell,
         speed_limit_positions_m=np.arange(n_bins) * opts.envelope_m, speed_limit_mps=vmax,
+        grade_positions_m=grade_pos, grade_percent=grade,
         name=name or "+".join(c.name for c in cycles), source="cycle",
     )
     return CycleRoute(route=route, reference_s_m=s_fine, reference_v_mps=reference, run_stops=run_stops, cycles=list(cycles))

@@ -102,9 +102,20 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
     filtered = cycle_from_arrays(t, np.round(v * 3.6, 4), name="filtered")  # as written to disk
     return FilterResult(
         result=result, cycle_route=cr, filtered=filtered,
-        original_reports=[backward_simulate(c, vehicle) for c in cycles],
+        original_reports=[backward_simulate(c, vehicle, grade_percent=_step_grade(c, cr_options(options)))
+                          for c in cycles],
         filtered_report=backward_simulate(filtered, vehicle, route=cr.route), relaxations=relaxations,
     )
+
+
+def cr_options(options: CycleOptions | None) -> CycleOptions:
+    return options or CycleOptions()
+
+
+def _step_grade(cycle: Cycle, options: CycleOptions) -> np.ndarray | None:
+    """The grade of each step of a recorded cycle (the mean of its two samples), or None."""
+    g = cycle.grade_over_distance(options.grade_window_m)
+    return None if g is None else 0.5 * (g[:-1] + g[1:])
 
 
 def _as_vehicle(vehicle) -> Vehicle:

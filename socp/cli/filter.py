@@ -26,6 +26,8 @@ def add_parser(subparsers):
                    help="relax budgets the vehicle cannot meet to its minimum time (+1 %%) instead of failing")
     p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, m/s (default 1e-3)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figures")
+    p.add_argument("--cycle-format", choices=("socp", "fastsim"), default="socp",
+                   help="fastsim: also write the 1 Hz cycle as cycle_fastsim.csv (cycSecs,cycMps,cycGrade,cycRoadType)")
     p.set_defaults(func=run)
     return p
 
@@ -68,7 +70,7 @@ def run(args) -> int:
             stops=file_record(args.stops) if args.stops else None, cycle_options=dataclasses.asdict(opts),
             stretch=args.stretch, ds_m=args.ds, eps_mps=args.eps, max_iterations=args.max_iter))
         removed: list[Path] = []
-        written = write_filter_outputs(fr, out, plot=not args.no_plot, summary=summary, removed=removed)
+        written = write_filter_outputs(fr, out, plot=not args.no_plot, summary=summary, removed=removed, cycle_format=args.cycle_format)
     if args.json:
         print(summary_json(fr.result, summary))
     else:

@@ -15,6 +15,8 @@ def add_parser(subparsers):
     p.add_argument("--json", action="store_true", help="print the summary JSON to stdout instead of the table")
     p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, eq. (25), m/s (default 1e-3)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figure")
+    p.add_argument("--cycle-format", choices=("socp", "fastsim"), default="socp",
+                   help="fastsim: also write the 1 Hz cycle as cycle_fastsim.csv (cycSecs,cycMps,cycGrade,cycRoadType)")
     p.set_defaults(func=run)
     return p
 
@@ -46,7 +48,7 @@ def run(args) -> int:
                                   ds_m=args.ds, eps_mps=args.eps, max_iterations=args.max_iter))
         progress.say("writing the files")
         removed: list[Path] = []
-        written = write_outputs(result, out, plot=not args.no_plot, summary=summary, removed=removed)
+        written = write_outputs(result, out, plot=not args.no_plot, summary=summary, removed=removed, cycle_format=args.cycle_format)
     if args.json:
         print(summary_json(result, summary))
     else:

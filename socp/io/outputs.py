@@ -21,7 +21,8 @@ from .atomic import write_text
 from .plots import plot_filter, plot_result
 from .report import csv_text, summary_json
 
-RUN_FILES = ("profile.csv", "cycle.csv", "summary.json", "profile.png", "filter.png")  # socp run and filter
+RUN_FILES = ("profile.csv", "cycle.csv", "cycle_fastsim.csv", "summary.json", "profile.png", "filter.png")  # run, filter
+CYCLE_FORMATS = ("socp", "fastsim")
 SWEEP_FILES = ("results.csv", "results.parquet", "sweep.json", "fuel.png", "fuel_heatmap.png")  # socp sweep
 
 
@@ -52,20 +53,22 @@ def check_out_dir(path: str | Path, writes: str = "run") -> Path:
 
 
 def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dict | None = None,
-                  cycle: tuple[np.ndarray, np.ndarray] | None = None, removed: list | None = None) -> list[Path]:
+                  cycle: tuple[np.ndarray, np.ndarray] | None = None, removed: list | None = None,
+                  cycle_format: str = "socp") -> list[Path]:
     """Profile CSV, 1 Hz cycle CSV, summary JSON (and figure); returns the paths written.
-    ``removed`` (a list) receives the earlier run's files taken out of the folder."""
+    ``removed`` (a list) receives the earlier run's files taken out of the folder;
+    ``cycle_format="fastsim"`` also writes the cycle in FASTSim's CSV."""
     figures = {"profile.png": lambda path: plot_result(result, path)} if plot else {}
-    return _write(result, Path(out_dir), summary, cycle, figures, removed)
+    return _write(result, Path(out_dir), summary, cycle, figures, removed, cycle_format)
 
 
 def write_filter_outputs(fr, out_dir: Path, plot: bool = True, summary: dict | None = None,
-                         removed: list | None = None) -> list[Path]:
+                         removed: list | None = None, cycle_format: str = "socp") -> list[Path]:
     """The filtered cycle, profile, summary (default ``fr.summary()``), and both figures."""
     figures = {"profile.png": lambda path: plot_result(fr.result, path),
                "filter.png": lambda path: plot_filter(fr, path)} if plot else {}
     return _write(fr.result, Path(out_dir), fr.summary() if summary is None else summary,
-                  (fr.filtered.time_s, fr.filtered.speed_mps), figures, removed)
+                  (fr.filtered.time_s, fr.filtered.speed_mps), figures, removed, cycle_format)
 
 
 def _holds_a_run(out_dir: Path) -> bool:
@@ -78,8 +81,21 @@ def _holds_a_run(out_dir: Path) -> bool:
     return isinstance(summary, dict) and ("produced_by" in summary or {"converged", "iterations"} <= set(summary))
 
 
-def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed: list | None) -> list[Path]:
-    writes = ("profile.csv", "cycle.csv", "summary.json", *figures)
+def cycle_columns(result: Result, t: np.ndarray, v: np.ndarray) -> dict[str, np.ndarray]:
+    """The 1 Hz cycle's columns: time, speed, the distance travelled (the trapezoid of the
+    speed, as a simulator integrates it) and the route's grade under the bus there."""
+    route = result.grid.route
+    distance = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
+    return {"time_s": t, "speed_kmh": v * 3.6, "distance_m": distance,
+            "grade_percent": route.grade_at(route.stop_positions_m[0] + distance)}
+
+
+def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed: list | None,
+           cycle_format: str = "socp") -> list[Path]:
+    if cycle_format not in CYCLE_FORMATS:
+        raise ValueError(f"cycle format must be one of {', '.join(CYCLE_FORMATS)}, got {cycle_format!r}")
+    writes = ("profile.csv", "cycle.csv", "summary.json", *figures) + (
+        ("cycle_fastsim.csv",) if cycle_format == "fastsim" else ())
     stale = [out_dir / name for name in RUN_FILES if name not in writes and (out_dir / name).exists()]
     stale = stale if _holds_a_run(out_dir) else []
     for path in stale:  # first, so that a failed write cannot leave two runs side by side
@@ -91,9 +107,15 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
     write_text(path, csv_text(result.profile_table()))
     written.append(path)
     t, v = cycle if cycle is not None else time_cycle(result.grid, result.speed_mps)
+    cols = cycle_columns(result, t, v)
     path = out_dir / "cycle.csv"
-    write_text(path, csv_text({"time_s": t, "speed_kmh": v * 3.6}, fmt="{:.4f}").replace(".0000,", ","))
+    write_text(path, csv_text(cols, fmt="{:.4f}").replace(".0000,", ","))
     written.append(path)
+    if cycle_format == "fastsim":  # FASTSim's drive-cycle CSV: grade as a fraction, road type 0
+        path = out_dir / "cycle_fastsim.csv"
+        write_text(path, csv_text({"cycSecs": t, "cycMps": v, "cycGrade": cols["grade_percent"] / 100.0,
+                                   "cycRoadType": np.zeros(t.size, dtype=int)}, fmt="{:.6g}"))
+        written.append(path)
     path = out_dir / "summary.json"
     write_text(path, summary_json(result, summary) + "\n")
     written.append(path)
@@ -103,4 +125,5 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
     return written
 
 
-__all__ = ["RUN_FILES", "SWEEP_FILES", "check_out_dir", "write_filter_outputs", "write_outputs"]
+__all__ = ["CYCLE_FORMATS", "RUN_FILES", "SWEEP_FILES", "check_out_dir", "cycle_columns", "write_filter_outputs",
+           "write_outputs"]

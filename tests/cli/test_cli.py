@@ -21,7 +21,7 @@ def test_run_route_json(tmp_path, capsys):
     assert summary["distance_m"] == pytest.approx(1400.0)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cycle.csv", "profile.csv", "summary.json"]
     header = (tmp_path / "cycle.csv").read_text().splitlines()[0]
-    assert header == "time_s,speed_kmh"
+    assert header == "time_s,speed_kmh,distance_m,grade_percent"
 
 
 def test_run_writes_plot_and_table(tmp_path, capsys):
