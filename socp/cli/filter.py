@@ -16,6 +16,8 @@ def add_parser(subparsers):
     p.add_argument("--json", action="store_true", help="print the summary JSON to stdout")
     p.add_argument("--speed-margin-kmh", type=float, default=5.0, help="added to the speed envelope (default 5)")
     p.add_argument("--envelope-m", type=float, default=25.0, help="window of the speed envelope (default 25 m)")
+    p.add_argument("--grade-window-m", type=float, default=50.0,
+                   help="a cycle's altitude is smoothed over this distance before it becomes a grade (default 50 m)")
     p.add_argument("--speed-cap-kmh", type=float, help="legal speed limit capping the envelope")
     p.add_argument("--time-margin", type=float, default=0.02,
                    help="relative slack on each interval's duration (default 0.02; 0 = the cycle's own times)")
@@ -47,6 +49,7 @@ def run(args) -> int:
 
     opts = CycleOptions(
         standstill_kmh=args.standstill_kmh, min_standstill_s=args.min_standstill_s, envelope_m=args.envelope_m,
+        grade_window_m=args.grade_window_m,
         speed_margin_kmh=args.speed_margin_kmh, speed_cap_kmh=args.speed_cap_kmh, time_margin=args.time_margin,
         budget_quantile=args.budget_quantile,
     )
