@@ -83,11 +83,12 @@ class SizeResult:
     history: list[Point] = field(repr=False)
     iterations: int  # L-BFGS-B iterations
     message: str  # L-BFGS-B's reason to stop
-    solves: int  # route solves, the figure's included
-    scp_iterations: int
+    solves: int  # route solves of the optimisation
+    scp_iterations: int  # of those solves
     wall_time_s: float  # the optimisation (the figure's solves not included)
     profiles: dict[str, list[dict]] = field(default_factory=dict)  # size -> [{value, total, feasible}]
     profile_time_s: float = 0.0
+    profile_solves: int = 0
 
     @property
     def sizes(self) -> dict[str, float]:
@@ -112,7 +113,7 @@ class SizeResult:
             "routes": routes, "ok": self.ok,
             "iterations": self.iterations, "evaluations": len(self.history), "solves": self.solves,
             "scp_iterations": self.scp_iterations, "optimiser_message": self.message,
-            "wall_time_s": self.wall_time_s, "profile_time_s": self.profile_time_s,
+            "wall_time_s": self.wall_time_s, "profile_time_s": self.profile_time_s, "profile_solves": self.profile_solves,
             "profiles": self.profiles, "history": [p.record() for p in self.history],
         }
 
@@ -300,13 +301,13 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: 
         evaluate = _Evaluations(problem, runner, eps_mps, max_iterations, progress)
         iterations, message = _optimise(problem, evaluate)
         best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
-        wall = time.perf_counter() - begin
+        wall, solves, scp_iterations = time.perf_counter() - begin, evaluate.solves, evaluate.scp_iterations
         profiles = _profiles(problem, evaluate, best, profile_points) if profile_points >= 2 else {}
         aborted = False
     finally:
         runner.close(abort=aborted)
-    return SizeResult(problem, best, evaluate.history, iterations, message, evaluate.solves, evaluate.scp_iterations,
-                      wall, profiles, time.perf_counter() - begin - wall)
+    return SizeResult(problem, best, evaluate.history, iterations, message, solves, scp_iterations, wall, profiles,
+                      time.perf_counter() - begin - wall, evaluate.solves - solves)
 
 
 __all__ = ["PROFILE_POINTS", "Point", "SizeResult", "load_size_file", "size"]

@@ -11,6 +11,7 @@ answer, never an exception: the optimiser treats the size as not feasible.
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,13 +44,15 @@ class RouteJob:
 
 def solve_job(job: RouteJob) -> dict:
     """Solve one route; a failed solve is the answer (``ok`` False with ``error``)."""
+    cpu = time.process_time()
     out = {"index": job.index, "route": job.route.label, "ok": False, "status": None, "iterations": 0, "error": ""}
     try:
         result = solve_on_route(job.route, job.ds, job.vehicle, job.v_start, eps_mps=job.eps_mps,
                                 max_iterations=job.max_iterations)
     except (InfeasibleError, InputError, SolverError) as exc:
         out.update(status="infeasible" if isinstance(exc, InfeasibleError) else "invalid" if isinstance(
-            exc, InputError) else "solver error", error=f"{type(exc).__name__}: {exc}")
+            exc, InputError) else "solver error", error=f"{type(exc).__name__}: {exc}",
+            cpu_time_s=time.process_time() - cpu)
         return out
     summary = result.summary(reference=False, sensitivities=False)
     out.update(ok=result.ok, status=result.status, converged=bool(result.converged), verified=bool(result.verified),
@@ -61,6 +64,7 @@ def solve_job(job: RouteJob) -> dict:
             out["sensitivities"] = {k: v for k, v in result.sensitivities.items() if k != "per_budget_s"}
     else:
         out["error"] = "; ".join([f"result {result.status}"] + list(result.notes))
+    out["cpu_time_s"] = time.process_time() - cpu  # of the solve and its sensitivities, in the worker
     return out
 
 

@@ -52,13 +52,14 @@ def add_parser(subparsers):
 def size_text(result) -> str:
     """The chosen sizes, the cost breakdown, each route's solve, the search."""
     d = result.to_dict()
-    lines = [f"Sizing a {d['vehicle_powertrain']} bus on {len(d['routes'])} route(s), ds {result.problem.ds:g} m", ""]
-    lines.append(f"{'size':<18}{'chosen':>9}   bounds")
+    routes = ", ".join(r["route"] for r in d["routes"])
+    lines = [f"Sizing a {d['vehicle_powertrain']} bus on {routes}, ds {result.problem.ds:g} m", ""]
+    lines.append(f"{'size':<18}{'chosen':>9}   {'bounds':<12}size")
     for key, value in d["sizes"].items():
         lo, hi = d["bounds"][key]
         comp = d["components"][key.removesuffix("_scale")]
         amount = f"{comp['size_kwh']:.3g} kWh" if "size_kwh" in comp else f"{comp['size_kw']:.3g} kW"
-        lines.append(f"{key:<18}{value:>9.3f}   {lo:g} - {hi:g}   ({amount})")
+        lines.append(f"{key:<18}{value:>9.3f}   {f'{lo:g} - {hi:g}':<12}{amount}")
     lines += ["", "Cost (EUR per 100 km)"]
     for key, value in d["cost"].items():
         lines.append(f"  {key.removesuffix('_cost_eur_per_100km'):<16}{value:>9.3f}")
@@ -70,8 +71,8 @@ def size_text(result) -> str:
     lines += ["", f"L-BFGS-B: {d['iterations']} iterations, {d['evaluations']} evaluations ({d['solves']} route "
                   f"solves, {d['scp_iterations']} SCP iterations): {d['optimiser_message']}",
               f"Every route at the chosen sizes converged and verified: {'yes' if d['ok'] else 'NO'}",
-              f"Time: {d['wall_time_s']:.1f} s" + (f" (the figure's solves: {d['profile_time_s']:.1f} s more)"
-                                                   if d["profiles"] else "")]
+              f"Time: {d['wall_time_s']:.1f} s" + (f" (the figure's {d['profile_solves']} solves: "
+                                                   f"{d['profile_time_s']:.1f} s more)" if d["profiles"] else "")]
     return "\n".join(lines)
 
 

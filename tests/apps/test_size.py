@@ -12,6 +12,7 @@ from socp.apps.sizing import _Evaluations, size
 from socp.apps.sizing_routes import InlineRoutes
 from socp.apps.sizing_spec import load_size_file, sizing_problem
 from socp.apps.sweep import sweep
+from socp.apps.sweep.worker import clear_cache
 from socp.cli import main
 from socp.errors import InfeasibleError
 from socp.model import InputError
@@ -29,6 +30,14 @@ def _by_hand(fuel_mj_by_route, distance_m_by_route, x, y, cost=COST):
     energy = np.mean([f * 1e6 / 35.8e6 * cost["fuel_eur_per_l"] / d * 1e5
                       for f, d in zip(fuel_mj_by_route, distance_m_by_route)])
     return energy + (cost["battery_eur_per_kwh"] * 1.2 * x + cost["generator_eur_per_kw"] * 180 * y) * spread
+
+
+@pytest.fixture(scope="module", autouse=True)
+def fresh_worker_cache():
+    """In-process sizing leaves its routes' solvers in this thread's cache: later tests
+    (the sweep's count of reused solvers) expect none."""
+    yield
+    clear_cache()
 
 
 @pytest.fixture(scope="module")

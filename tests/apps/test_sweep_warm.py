@@ -9,7 +9,7 @@ from conftest import DATA, rel
 
 from socp.model import Vehicle
 from socp.apps.sweep import route_spec, run_case, sweep
-from socp.apps.sweep.worker import _Entry, nearest_optimum, solve_on_route
+from socp.apps.sweep.worker import _Entry, clear_cache, nearest_optimum, solve_on_route
 
 SHORT = str(DATA / "short_line.toml")
 GRID = {"battery_energy_max_kwh": [0.6, 0.9, 1.2, 2.4], "egu_power_max_kw": [140.0, 160.0, 180.0]}
@@ -18,6 +18,7 @@ GRID = {"battery_energy_max_kwh": [0.6, 0.9, 1.2, 2.4], "egu_power_max_kw": [140
 @pytest.fixture(scope="module")
 def warm_and_cold():
     seen = []
+    clear_cache()  # no optimum of an earlier test's cases to start from
     warm = sweep(GRID, [SHORT, "dp_line"], ds=10.0, workers=0, frame=False, on_row=seen.append)
     cold = sweep(GRID, [SHORT, "dp_line"], ds=10.0, workers=0, frame=False,
                  _runner=functools.partial(run_case, warm=False))

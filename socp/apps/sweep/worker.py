@@ -44,6 +44,11 @@ class _Entry:
 _local = threading.local()  # one cache per thread: a Dask worker may run cases in several
 
 
+def clear_cache() -> None:
+    """Forget this thread's routes, solvers and warm starts (a benchmark's fresh start)."""
+    _local.__dict__.clear()
+
+
 def _entry(task: Task) -> _Entry:
     return _route_entry(task.route, task.ds)
 
@@ -160,4 +165,4 @@ def failed_row(task: Task, message: str) -> dict:
     return row
 
 
-__all__ = ["WORKER_FAILED", "failed_row", "nearest_optimum", "run_case", "solve_on_route"]
+__all__ = ["WORKER_FAILED", "clear_cache", "failed_row", "nearest_optimum", "run_case", "solve_on_route"]

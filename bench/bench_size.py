@@ -1,0 +1,178 @@
+"""Sizing benchmark: ``socp size`` against a 7 x 5 sweep over the same bounds.
+
+Run (not part of the test suite; about 2-3 minutes on 2 idle cores):
+
+    python bench/bench_size.py
+
+Options: --file (default examples/size.toml), --workers (default: every core),
+--repeats (default 2), --out (default bench/results/size.json), --wait-idle S.
+
+The sizing file's routes, bounds and prices, solved two ways on the same worker processes:
+
+1. the sweep: a 7 x 5 grid spanning the bounds (``socp.sweep``, warm-started cases, and
+   once more cold, as the sweep was before warm starts), each case's total cost per 100 km
+   computed with the sizing's own cost model; the best grid case is the cheapest one at
+   which every route is optimal;
+2. the sizing: ``socp.size`` (L-BFGS-B on the sensitivities), without the figure's solves.
+
+Each is run ``--repeats`` times, in the order sweep, size, cold sweep, then the reverse,
+so that a drift of the machine's load cancels in the means; wall times include starting the worker processes.
+The targets (issue 16): the sizing's total cost at or below the best grid case plus
+0.1 %, in at most 1/5 of the sweep's time. The CPU time other processes took during each
+run (the machine's busy time less this process's and its workers' solves) is recorded
+next to it: the machine may be shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+
+from bench_sweep import Phase, other_load, wait_idle  # noqa: E402
+
+from socp.apps.sizing import load_size_file, size  # noqa: E402
+from socp.apps.sizing_costs import component_costs, energy_cost_eur  # noqa: E402
+from socp.apps.sizing_spec import sizing_problem  # noqa: E402
+from socp.apps.sweep import prepare, run_case, sweep  # noqa: E402
+from socp.apps.sweep.backends import cores  # noqa: E402
+
+GRID_POINTS = {"battery_scale": 7, "generator_scale": 5}
+COLD = functools.partial(run_case, warm=False)
+
+
+def common_options(ap: argparse.ArgumentParser, file: str, out: str) -> None:
+    """--file, --repeats, --out and --wait-idle of this benchmark and bench_sweep_warm.py."""
+    ap.add_argument("--file", default=str(REPO / "examples" / file))
+    ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--out", default=str(REPO / "bench" / "results" / out))
+    ap.add_argument("--wait-idle", type=float, default=0.0, metavar="S")
+
+
+def repo_path(path: str) -> str:
+    resolved = Path(path).resolve()
+    return str(resolved.relative_to(REPO)) if resolved.is_relative_to(REPO) else path
+
+
+def write_result(out: str, benchmark: str, command: str, **fields) -> None:
+    """The results JSON: what ran, when, at which commit, on which machine, then ``fields``."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True, text=True).stdout.strip()
+    except OSError:
+        commit = None
+    result = {"benchmark": benchmark, "command": command, "date": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+              "commit": commit, "machine": {"cpus": os.cpu_count(), "platform": platform.platform(),
+                                            "python": platform.python_version()}, **fields}
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"Wrote {path}")
+
+
+def grid_costs(rows: list[dict], problem) -> list[dict]:
+    """Each grid case's total cost per 100 km (None unless every route is optimal)."""
+    length = {spec.label: prepare(spec, problem.ds)[0].length_m for spec in problem.routes}
+    weight = {spec.label: w for spec, w in zip(problem.routes, problem.weights)}
+    cases: dict[tuple, dict] = {}
+    for r in rows:
+        sizes = {k: r[k] for k in problem.sized}
+        case = cases.setdefault(tuple(sizes.values()), {"sizes": sizes, "energy": 0.0, "ok": True})
+        if r["status"] != "optimal":
+            case["ok"] = False
+            continue
+        vehicle = problem.vehicle.resized(**sizes)
+        case["energy"] += weight[r["route"]] * energy_cost_eur({"fuel_mj": r["fuel_mj"]}, vehicle, problem.prices) \
+            * 1e5 / length[r["route"]]
+    out = []
+    for case in cases.values():
+        parts = component_costs(problem.vehicle, problem.prices, case["sizes"])
+        total = case["energy"] + sum(c["cost_eur_per_100km"] for c in parts.values()) if case["ok"] else None
+        out.append({"sizes": case["sizes"], "total_cost_eur_per_100km": total})
+    return out
+
+
+def run_sweep(spec: dict, problem, workers: int, warm: bool = True) -> dict:
+    grid = {k: [float(v) for v in np.linspace(*problem.bounds[k], GRID_POINTS[k])] for k in problem.sized}
+    with Phase() as ph:
+        rows = sweep(grid, spec["routes"], ds=problem.ds, vehicle=problem.vehicle, base_dir=spec["base_dir"],
+                     workers=workers, frame=False, _runner=None if warm else COLD)
+    cpu = sum(r["cpu_time_s"] or 0.0 for r in rows) if workers else 0.0  # in this process: Phase counts it
+    costs = [c for c in grid_costs(rows, problem) if c["total_cost_eur_per_100km"] is not None]
+    best = min(costs, key=lambda c: c["total_cost_eur_per_100km"])
+    out = {"warm": warm, "wall_s": ph.wall_s, "cases": len(rows), "optimal_cases": sum(r["status"] == "optimal" for r in rows),
+           "grid_points_all_routes_optimal": len(costs), "scp_iterations": sum(r["iterations"] or 0 for r in rows),
+           "best": best, "other_processes_cores": ph.other_cores(cpu)}
+    print(f"  sweep ({'warm' if warm else 'cold'}): {len(rows)} cases in {ph.wall_s:.1f} s; best grid case {best['sizes']}: "
+          f"{best['total_cost_eur_per_100km']:.4f} EUR/100 km ({len(costs)} of {len(rows) // len(problem.routes)} "
+          f"grid points drive every route); other processes used {out['other_processes_cores'] or 0:.2f} cores",
+          flush=True)
+    return out
+
+
+def run_size(spec: dict, workers: int) -> dict:
+    with Phase() as ph:
+        result = size(**spec, workers=workers)
+    cpu = sum(r.get("cpu_time_s", 0.0) for p in result.history for r in p.routes) if workers else 0.0
+    d = result.to_dict()
+    out = {"wall_s": ph.wall_s, "sizes": d["sizes"], "total_cost_eur_per_100km": d["cost"]["total_cost_eur_per_100km"],
+           "cost": d["cost"], "ok": d["ok"], "iterations": d["iterations"], "evaluations": d["evaluations"],
+           "solves": d["solves"], "scp_iterations": d["scp_iterations"], "optimiser_message": d["optimiser_message"],
+           "other_processes_cores": ph.other_cores(cpu)}
+    print(f"  size: {d['sizes']} {out['total_cost_eur_per_100km']:.4f} EUR/100 km in {ph.wall_s:.1f} s "
+          f"({d['evaluations']} evaluations, {d['solves']} solves, {d['scp_iterations']} SCP iterations; "
+          f"{d['optimiser_message']}); other processes used {out['other_processes_cores'] or 0:.2f} cores", flush=True)
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    common_options(ap, "size.toml", "size.json")
+    ap.add_argument("--workers", type=int, default=cores())
+    args = ap.parse_args()
+    idle_load, waited = wait_idle(args.wait_idle) if args.wait_idle > 0 else (other_load(), 0.0)
+    spec = load_size_file(args.file)
+    problem = sizing_problem(**spec)
+    print(f"Sizing benchmark: {args.file}, {len(problem.routes)} routes, bounds {problem.bounds}, {args.workers} "
+          f"workers, {os.cpu_count()} CPUs; other processes use {idle_load or 0:.2f} cores (waited {waited:.0f} s)",
+          flush=True)
+    sweeps, sizes = [], []
+    for i in range(args.repeats):
+        order = ("sweep", "size", "cold sweep") if i % 2 == 0 else ("cold sweep", "size", "sweep")
+        for what in order:
+            if what == "size":
+                sizes.append(run_size(spec, args.workers))
+            else:
+                sweeps.append(run_sweep(spec, problem, args.workers, warm=what == "sweep"))
+    sweep_s = statistics.mean(s["wall_s"] for s in sweeps if s["warm"])
+    cold_s = statistics.mean(s["wall_s"] for s in sweeps if not s["warm"])
+    size_s = statistics.mean(s["wall_s"] for s in sizes)
+    best_grid = min(s["best"]["total_cost_eur_per_100km"] for s in sweeps)
+    worst_size = max(s["total_cost_eur_per_100km"] for s in sizes)
+    ratios = {"time_size_over_sweep": size_s / sweep_s, "time_size_over_cold_sweep": size_s / cold_s,
+              "cost_size_over_best_grid": worst_size / best_grid,
+              "cost_target_met": worst_size <= best_grid * 1.001, "time_target_met": size_s <= sweep_s / 5}
+    print(f"  mean: sweep {sweep_s:.1f} s (cold {cold_s:.1f} s), size {size_s:.1f} s: size takes "
+          f"{ratios['time_size_over_sweep']:.3f} of the sweep's time ({ratios['time_size_over_cold_sweep']:.3f} of the "
+          f"cold sweep's) (target <= 0.2: {'met' if ratios['time_target_met'] else 'NOT met'}); its cost is "
+          f"{100 * (ratios['cost_size_over_best_grid'] - 1):+.3f} % against the best grid case (target <= +0.1 %: "
+          f"{'met' if ratios['cost_target_met'] else 'NOT met'})", flush=True)
+    write_result(args.out, "socp size against a 7 x 5 sweep", "python bench/bench_size.py",
+                 file=repo_path(args.file), workers=args.workers, grid_points=GRID_POINTS,
+                 other_processes_cores_at_start=idle_load, waited_for_idle_s=waited, sweeps=sweeps, sizes=sizes,
+                 mean_sweep_s=sweep_s, mean_cold_sweep_s=cold_s, mean_size_s=size_s, ratios=ratios)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
