@@ -28,8 +28,9 @@ def test_version_and_package_data():
     assert {"example_line", "dp_line"} <= set(bundled_lines())
     assert line_path("dp_line").is_file()
     assert (Path(socp.model.__file__).parent / "cycles" / "PROVENANCE.md").is_file()
-    if not _editable():  # the tests run against the installed package, not the checkout
-        assert CHECKOUT not in Path(socp.__file__).resolve().parents
+    if not _editable():  # the tests run against the installed package, not the checkout's folders
+        assert Path(socp.__file__).resolve().parent != CHECKOUT / "socp"
+        assert Path(socp.model.__file__).resolve().parent != CHECKOUT / "model"
 
 
 @pytest.mark.parametrize("shadow", ["modules", "package"])
