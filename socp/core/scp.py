@@ -184,6 +184,7 @@ class ScpSolver:
                 final = True  # the stopping rule is only ever met by a tight solve
                 solver.set_settings(FAST_SETTINGS)
         setup_s = solver.take_setup_s()  # each result reports the set-ups since the last
+        del solver  # so that release() really frees the KKT system before the exact re-drive
         if release:
             self.release()
         if not evaluate:

@@ -177,11 +177,11 @@ class ScreenedSolver:
 
     def _rebuild(self) -> None:
         """A Clarabel solver for the new row set, in the current settings."""
-        old = self._inner
-        self._inner = None  # free the old KKT system before the new one is built
-        inner = ConicSolver(self.reduced, **old.user_settings)
-        inner.set_settings(old.settings)
-        inner.retries = old.retries
+        user, settings, retries = self._inner.user_settings, self._inner.settings, self._inner.retries
+        self._inner = None  # free the old KKT system before the new one is built (no reference left)
+        inner = ConicSolver(self.reduced, **user)
+        inner.set_settings(settings)
+        inner.retries = retries
         self._changed = self._carried(self.problem.update.changed_entries())
         self._setup_s += inner.take_setup_s()
         self._inner = inner
