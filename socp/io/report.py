@@ -21,7 +21,17 @@ TABLE_ROWS = [  # (label, key, format)
     ("Max speed (km/h)", "max_speed_kmh", "{:.1f}"),
     ("Mean speed (km/h)", "mean_speed_kmh", "{:.1f}"),
     ("EGU energy (kWh)", "egu_energy_kwh", "{:.3f}"),
+    # the other powertrains' headline figures: a row is shown when the optimum has the key
+    ("Hydrogen (kg/100 km)", "hydrogen_kg_per_100km", "{:.3f}"),
+    ("Battery energy used (kWh)", "battery_energy_used_kwh", "{:.3f}"),
+    ("Energy (kWh/km)", "energy_kwh_per_km", "{:.3f}"),
+    ("Auxiliary energy (kWh)", "auxiliary_energy_kwh", "{:.3f}"),
+    ("Grid electricity (kWh)", "electricity_kwh", "{:.3f}"),
+    ("Energy cost (EUR)", "cost_eur", "{:.2f}"),
 ]
+# rows left out for a charge-sustaining bus without auxiliary load (the paper's Table IV)
+_OPTIONAL_ROWS = {"hydrogen_kg_per_100km", "battery_energy_used_kwh", "energy_kwh_per_km", "auxiliary_energy_kwh",
+                  "electricity_kwh", "cost_eur"}
 
 
 def summary_text(result: Result) -> str:
@@ -31,7 +41,11 @@ def summary_text(result: Result) -> str:
              f"{s['nodes']} nodes (ds {s['ds_m']:.2f} m)", ""]
     w = max(len(r[0]) for r in TABLE_ROWS) + 2
     lines.append(f"{'':<{w}}{'reference':>14}{'optimum':>14}")
+    veh = result.vehicle
+    paper_bus = veh.charge_sustaining and not veh.auxiliary_power_w and veh.fuel == "diesel"
     for label, key, fmt in TABLE_ROWS:
+        if (key in _OPTIONAL_ROWS and paper_bus) or (key not in s and key not in ref):
+            continue
         rv = fmt.format(ref[key]) if key in ref else "-"
         ov = fmt.format(s[key]) if s.get(key) is not None else "-"
         lines.append(f"{label:<{w}}{rv:>14}{ov:>14}")
@@ -39,8 +53,12 @@ def summary_text(result: Result) -> str:
         lines.append(f"  reference not drivable: {ref['reason']}")
     if "fuel_mj" in ref and s.get("fuel_mj") is not None:
         lines.append(f"  fuel saved against the reference: {100 * (1 - s['fuel_mj'] / ref['fuel_mj']):.1f} %")
+    elif not veh.has_generator and ref.get("battery_energy_used_kwh") and s.get("battery_energy_used_kwh") is not None:
+        saved = 1 - s["battery_energy_used_kwh"] / ref["battery_energy_used_kwh"]
+        lines.append(f"  battery energy saved against the reference: {100 * saved:.1f} %")
     lines += ["", "SCP iterations (eq. 25: sum |v_r - v*| ds / s_f)",
-              f"{'it':>3}{'delta m/s':>12}{'model fuel MJ':>15}{'IPM its':>9}{'solve s':>9}{'rows':>9}  status"]
+              f"{'it':>3}{'delta m/s':>12}{'model fuel MJ' if veh.has_generator and veh.charge_sustaining else 'objective MJ':>15}"
+              f"{'IPM its':>9}{'solve s':>9}{'rows':>9}  status"]
     for it in s["history"]:
         lines.append(f"{it['iteration']:>3}{it['delta_mps']:>12.2e}{it['objective_mj']:>15.4f}"
                      f"{it['ipm_iterations']:>9}{it['solve_time_s']:>9.3f}{it['rows']:>9}  {it['status']}")
