@@ -28,8 +28,6 @@ def add_parser(subparsers):
                    help="relax budgets the vehicle cannot meet to its minimum time (+1 %%) instead of failing")
     p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, m/s (default 1e-3)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figures")
-    p.add_argument("--cycle-format", choices=("socp", "fastsim"), default="socp",
-                   help="fastsim: also write the 1 Hz cycle as cycle_fastsim.csv (cycSecs,cycMps,cycGrade,cycRoadType)")
     p.set_defaults(func=run)
     return p
 

@@ -10,12 +10,14 @@ from pathlib import Path
 
 
 def solve_options() -> argparse.ArgumentParser:
-    """``--ds``, ``--out``, ``--max-iter`` of ``socp run`` and ``socp filter``."""
+    """``--ds``, ``--out``, ``--max-iter``, ``--cycle-format`` of ``socp run`` and ``socp filter``."""
     p = argparse.ArgumentParser(add_help=False)
     p.add_argument("--ds", type=float, default=10.0, help="node spacing in metres (default 10)")
     p.add_argument("--out", default="socp-out",
                    help="output folder (default ./socp-out); socp's files of an earlier run there are replaced or removed")
     p.add_argument("--max-iter", type=int, default=20, help="maximum SCP iterations (default 20)")
+    p.add_argument("--cycle-format", choices=("socp", "fastsim"), default="socp",
+                   help="fastsim: also write the 1 Hz cycle as cycle_fastsim.csv (cycSecs,cycMps,cycGrade,cycRoadType)")
     return p
 
 

@@ -15,8 +15,6 @@ def add_parser(subparsers):
     p.add_argument("--json", action="store_true", help="print the summary JSON to stdout instead of the table")
     p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, eq. (25), m/s (default 1e-3)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figure")
-    p.add_argument("--cycle-format", choices=("socp", "fastsim"), default="socp",
-                   help="fastsim: also write the 1 Hz cycle as cycle_fastsim.csv (cycSecs,cycMps,cycGrade,cycRoadType)")
     p.set_defaults(func=run)
     return p
 
