@@ -64,6 +64,16 @@ class Result:
                 self._sensitivities = sensitivities(self.grid, self.vehicle, v_ref, x, z, use_numba)
         return self._sensitivities
 
+    def sensitivities_of(self, keys) -> dict:
+        """Only the sensitivities ``keys`` (and ``objective_unit``, ``per_budget_s``): a sizing
+        step needs its sizes' alone, and each costs two re-assemblies."""
+        if self._sensitivities is not None:
+            return {k: v for k, v in self._sensitivities.items() if k in keys or k in ("objective_unit", "per_budget_s")}
+        if not (self.converged and self.dual_point is not None):
+            return {}
+        x, z, v_ref, use_numba = self.dual_point
+        return sensitivities(self.grid, self.vehicle, v_ref, x, z, use_numba, keys=keys)
+
     @property
     def reference(self) -> Evaluation:
         """The reference profile driven exactly, for the comparison columns. Computed on

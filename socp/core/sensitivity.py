@@ -36,9 +36,11 @@ def _lagrangian(p: ConicProblem, x: np.ndarray, z: np.ndarray) -> float:
 
 
 def sensitivities(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, x: np.ndarray, z: np.ndarray,
-                  use_numba: bool = True) -> dict:
+                  use_numba: bool = True, keys=None) -> dict:
     """Marginal objective per unit of each budget (per s) and size (per kWh, kW, kg, unit
-    of scale), at the optimum ``x`` with duals ``z`` of the SCP problem at ``v_ref``."""
+    of scale), at the optimum ``x`` with duals ``z`` of the SCP problem at ``v_ref``;
+    ``keys`` (e.g. ``("per_battery_scale",)``) computes only those (each size costs two
+    re-assemblies)."""
     unit, kj_per_unit = objective_unit(vehicle)
     base = build_scp_problem(grid, vehicle, v_ref, use_numba=use_numba)
     schedule = base.layout.block("schedule")
@@ -65,10 +67,11 @@ def sensitivities(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, x: np.ndarray
             slope = (up - down) / (2 * h)
         return slope * scale / kj_per_unit
 
-    out["per_battery_scale"] = derivative("battery_scale", vehicle.battery_scale)
-    out["per_battery_energy_max_kwh"] = derivative("battery_energy_max_j", vehicle.battery_energy_max_j, KWH_J)
-    out["per_mass_kg"] = derivative("mass_kg", vehicle.mass_kg)
+    entries = [("per_battery_scale", "battery_scale", 1.0), ("per_battery_energy_max_kwh", "battery_energy_max_j", KWH_J),
+               ("per_mass_kg", "mass_kg", 1.0)]
     if vehicle.has_generator:
-        out["per_generator_scale"] = derivative("generator_scale", vehicle.generator_scale)
-        out["per_egu_power_max_kw"] = derivative("egu_power_max_w", vehicle.egu_power_max_w, 1e3)
+        entries += [("per_generator_scale", "generator_scale", 1.0), ("per_egu_power_max_kw", "egu_power_max_w", 1e3)]
+    for key, field, scale in entries:
+        if keys is None or key in keys:
+            out[key] = derivative(field, getattr(vehicle, field), scale)
     return out
