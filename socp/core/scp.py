@@ -151,7 +151,7 @@ class ScpSolver:
         notes: list[str] = []
         final = False  # loose interior-point tolerances until the SCP is close
         solver = self._live_solver()
-        solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
+        solver.set_settings(LOOSE_SETTINGS)
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v)
