@@ -30,10 +30,15 @@ def road_force_at_n(vehicle: Vehicle, grade_percent, mass=None) -> np.ndarray:
     return m * vehicle.gravity_mps2 * (vehicle.rolling_resistance * np.cos(alpha) + np.sin(alpha))
 
 
+def mean_road_force_n(vehicle: Vehicle, grades, mass) -> np.ndarray:
+    """Distance mean of the road force over segments whose grade is ``grades`` (a
+    ``SegmentGrades``: the exact means of sin and cos of the angle), at ``mass`` on each."""
+    return mass * vehicle.gravity_mps2 * (vehicle.rolling_resistance * grades.mean_cos + grades.mean_sin)
+
+
 def road_force_n(vehicle: Vehicle, grid: Grid) -> np.ndarray:
     """Distance mean of the road force over each segment (exact for the route's grade)."""
-    g = grid.grades
-    return mass_kg(vehicle, grid) * vehicle.gravity_mps2 * (vehicle.rolling_resistance * g.mean_cos + g.mean_sin)
+    return mean_road_force_n(vehicle, grid.grades, mass_kg(vehicle, grid))
 
 
 def road_deviation_n(vehicle: Vehicle, grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Cycle, Route, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, road_force_at_n
+from ..model.physics import drag_coefficient_n_per_m2s2, mean_road_force_n, road_force_at_n
 
 # Relative slack of the limits, so that round-off in a trace written with 4 decimals does
 # not count as a miss (1e-4 of a limit is 1.8 N of force, 20 W of power).
@@ -81,7 +81,7 @@ def backward_simulate(cycle: Cycle, vehicle: Vehicle, grade_percent: np.ndarray 
         j = np.clip(np.searchsorted(route.stop_positions_m, 0.5 * (s[:-1] + s[1:]), side="right") - 1, 0,
                     route.n_intervals - 1)
         payload = route.payload_kg[j]  # on board over the interval the step is in
-        road = (veh.mass_kg + payload) * veh.gravity_mps2 * (veh.rolling_resistance * g.mean_cos + g.mean_sin)
+        road = mean_road_force_n(veh, g, veh.mass_kg + payload)
     else:
         grade = np.zeros(n) if grade_percent is None else np.asarray(grade_percent, dtype=float)
         road = road_force_at_n(veh, grade)

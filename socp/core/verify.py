@@ -15,7 +15,8 @@ import numpy as np
 
 from ..model import Grid, Vehicle
 from ..model.physics import (
-    battery_energy_j, distance_mean_speed, drag_coefficient_n_per_m2s2, dwell_drain_j, road_force_at_n, segment_times_s,
+    battery_energy_j, distance_mean_speed, drag_coefficient_n_per_m2s2, dwell_drain_j, mean_road_force_n, road_force_at_n,
+    segment_times_s,
 )
 
 # One table of tolerances, relative to the rating named with each (docs/method.md: a result the
@@ -136,7 +137,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     # value at every node and breakpoint; the EM force follows it (brakes a constant share)
     grades = route.grade_over(s_node)
     payload = route.payload_kg[grid.interval]  # the route's, per segment of its interval
-    road_mean = (veh.mass_kg + payload) * veh.gravity_mps2 * (veh.rolling_resistance * grades.mean_cos + grades.mean_sin)
+    road_mean = mean_road_force_n(veh, grades, veh.mass_kg + payload)
     drag = drag_coefficient_n_per_m2s2(veh)
     inertia = (veh.effective_mass_kg + payload) * np.diff(z) / (2 * grid.ds_m)
     f_t = inertia + road_mean + drag * 0.5 * (z[:-1] + z[1:])
