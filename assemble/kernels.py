@@ -8,6 +8,8 @@ Outputs are written in place into ``a_data`` (``A.data``), ``b`` and ``p_data`` 
 - loss cone     entry ``-2 sqrt(c v)`` on ``F_B`` (times ``l_scale``: F_B is a difference of E),
                 ``v`` the faster node of the segment
 - fuel          ``P`` diagonal ``2 a2 ds vbar``, ``vbar`` the distance-mean segment speed
+- signal rows   time to a signal bounded below by tangents (``problem.SignalSpec``): entries
+                ``sum ds / (u_r^2 v)`` on z, right-hand side ``sum 3 ds / u_r - (a - D)``
 """
 
 from __future__ import annotations
@@ -42,7 +44,41 @@ def _update_kernel(v_ref, v_floor, t_node, t_power, t_offset, t_rhs, t_pos_a, t_
         p_data[f_pos[i]] = f_coef[i] * vbar
 
 
+@_jit
+def _signal_kernel(v_ref, v_floor, row, rhs, pair_row, pair_seg, pair_ds, pair_entry, entry_node, pos_a, moving,
+                   a_data, b):
+    for e in range(pos_a.size):
+        a_data[pos_a[e]] = 0.0
+    for r in range(row.size):
+        b[row[r]] = rhs[r]
+    for p in range(pair_seg.size):
+        k = pair_seg[p]
+        u = moving[k] * max(v_ref[k], v_floor) + moving[k + 1] * max(v_ref[k + 1], v_floor)
+        b[row[pair_row[p]]] += 3.0 * pair_ds[p] / u
+        for side in range(2):
+            e = pair_entry[p, side]
+            if e >= 0:
+                a_data[pos_a[e]] += pair_ds[p] / (u * u * max(v_ref[entry_node[e]], v_floor))
+
+
+def _signal_numpy(sp, v_ref, v_floor, a_data, b) -> None:
+    vf = np.maximum(v_ref, v_floor)
+    k = sp.pair_seg
+    u = sp.moving[k] * vf[k] + sp.moving[k + 1] * vf[k + 1]
+    b[sp.row] = sp.rhs + np.bincount(sp.pair_row, weights=3.0 * sp.pair_ds / u, minlength=sp.row.size)
+    acc = np.zeros(sp.pos_a.size)
+    for side in range(2):
+        e = sp.pair_entry[:, side]
+        has = e >= 0
+        np.add.at(acc, e[has], sp.pair_ds[has] / (u[has] ** 2 * vf[sp.entry_node[e[has]]]))
+    a_data[sp.pos_a] = acc
+
+
 def update_numba(spec, v_ref, a_data, b, p_data) -> None:
+    sp = spec.signal
+    if sp is not None:
+        _signal_kernel(np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor, sp.row, sp.rhs, sp.pair_row,
+                       sp.pair_seg, sp.pair_ds, sp.pair_entry, sp.entry_node, sp.pos_a, sp.moving, a_data, b)
     _update_kernel(
         np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor,
         spec.t_node, spec.t_power, spec.t_offset, spec.t_rhs, spec.t_pos_a, spec.t_pos_b,
@@ -54,6 +90,8 @@ def update_numba(spec, v_ref, a_data, b, p_data) -> None:
 
 def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
     """NumPy twin of the numba kernel (same results, used by the tests)."""
+    if spec.signal is not None:
+        _signal_numpy(spec.signal, np.asarray(v_ref, float), spec.v_floor, a_data, b)
     v = np.maximum(v_ref[spec.t_node], spec.v_floor)
     a_data[spec.t_pos_a] = spec.t_power / (2.0 * v**3) + spec.t_offset
     b[spec.t_pos_b] = 1.5 * spec.t_power / v + spec.t_rhs

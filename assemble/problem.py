@@ -35,12 +35,35 @@ class UpdateSpec:
     f_seg: np.ndarray  # fuel quadratic: segment
     f_coef: np.ndarray  # 2 a2' ds (P holds 2 a2' ds vbar)
     f_pos: np.ndarray  # position in P.data
+    signal: "SignalSpec | None" = None  # the earliest-passing rows of signals (kernels.signal_update)
 
     def changed_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every value a re-linearisation rewrites: (positions in A.data, rows of b,
         positions in P.data), each sorted and unique."""
-        return (np.unique(np.concatenate([self.t_pos_a, self.l_pos])), np.unique(self.t_pos_b),
-                np.unique(self.f_pos))
+        a, b = [self.t_pos_a, self.l_pos], [self.t_pos_b]
+        if self.signal is not None:
+            a.append(self.signal.pos_a)
+            b.append(self.signal.row)
+        return np.unique(np.concatenate(a)), np.unique(np.concatenate(b)), np.unique(self.f_pos)
+
+
+@dataclass
+class SignalSpec:
+    """Rows ``time to the signal >= a - D`` (pass no earlier than the green start), written
+    with the exact segment time bounded below by tangents (both valid at any reference):
+    speed ``sqrt(z) <= (z + v_r^2) / (2 v_r)`` and ``2 ds / u >= 2 ds (2 / u_r - u / u_r^2)``
+    for ``u`` the sum of the segment's two node speeds. Per row: its b row and constant; per
+    (row, segment) pair: the segment and the entry of each end node's z (-1 at a stop)."""
+
+    row: np.ndarray  # (n_rows,) row in b
+    rhs: np.ndarray  # (n_rows,) constant part of b: -(a - D)
+    pair_row: np.ndarray  # (n_pairs,) index into ``row``
+    pair_seg: np.ndarray  # (n_pairs,) segment
+    pair_ds: np.ndarray  # (n_pairs,) its length
+    pair_entry: np.ndarray  # (n_pairs, 2) entry of z at the segment's start and end node, -1 at a stop
+    entry_node: np.ndarray  # (n_entries,) node of each entry
+    pos_a: np.ndarray  # (n_entries,) position in A.data
+    moving: np.ndarray  # (n_nodes,) 1.0 where the node carries z, 0.0 at stops
 
 
 @dataclass

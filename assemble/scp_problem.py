@@ -31,7 +31,7 @@ from .power_split import (
     add_battery_force, battery_rows, battery_value, battery_window_rows, demand_rows, dwell_drain_kj, fuel_coefficients,
     loss_coefficient, loss_cone_rows, start_charge_row,
 )
-from .problem import V_FLOOR_MPS, ConicProblem, UpdateSpec, diagonal_p
+from .problem import V_FLOOR_MPS, ConicProblem, SignalSpec, UpdateSpec, diagonal_p
 
 
 def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True,
@@ -145,6 +145,9 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         t.add(r + j, lay.extra_s, -1.0)
         r = t.rows(np.zeros(grid.n_intervals))
         t.add(r + j, lay.extra_s, -1.0)
+    first = t.n_rows
+    signal_entries = signal_rows(t, grid, lay)
+    block("signals", first, t.n_rows - first)
     n_nonneg = t.n_rows - n_zero
 
     # -- second-order cones
@@ -188,11 +191,54 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         f_coef=f_coef,
         f_pos=f_pos,
     )
+    if signal_entries is not None:
+        signal_entries.pos_a = position[signal_entries.pos_a]
+        spec.signal = signal_entries
     lay.m = A.shape[0]
     problem = ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n_soc,
                            layout=lay, constant_kj=constant, update=spec, screenable=lay.screenable())
     relinearise(problem, v_ref, use_numba=use_numba)
     return problem
+
+
+def signal_rows(t: Triplets, grid: Grid, lay) -> SignalSpec | None:
+    """Nonnegative cone: pass each signal in its planned green window [a, b]. The moment
+    the bus passes is its timetable departure D from the stop before plus the segment times
+    to the signal: ``sum dt <= b - D`` is exact (dt bounds the true time from above); the
+    earliest-passing row ``true time >= a - D`` is written with tangents
+    (``problem.SignalSpec``). Returns the spec of those rows (entry numbers in ``pos_a``)."""
+    route = grid.route
+    windows = route.signal_windows_s()
+    passing = np.flatnonzero(np.isfinite(windows[:, 0])) if windows.size else np.zeros(0, dtype=np.int64)
+    if not passing.size:
+        return None
+    depart = route.timetable_departures_s()
+    n = grid.signal_nodes[passing]
+    j = grid.interval[n - 1]
+    first_seg = grid.stop_nodes[j]
+    d = depart[j]
+    a, b = windows[passing, 0], windows[passing, 1]
+    r = t.rows(b - d)
+    for i in range(passing.size):
+        t.add(r + i, lay.dt[first_seg[i]:n[i]], 1.0)
+    early = np.flatnonzero(a > d)
+    if not early.size:
+        return None
+    r = t.rows(np.zeros(early.size))
+    pair_row = np.concatenate([np.full(n[i] - first_seg[i], q) for q, i in enumerate(early)])
+    pair_seg = np.concatenate([np.arange(first_seg[i], n[i]) for i in early])
+    nodes = np.concatenate([np.arange(first_seg[i] + 1, n[i] + 1) for i in early])  # every z of the span is free
+    node_row = np.concatenate([np.full(n[i] - first_seg[i], q) for q, i in enumerate(early)])
+    ids = t.add(r + node_row, lay.z_of_node[nodes], 0.0)
+    # entry of the start node of a pair = the previous pair's end entry (none at the stop)
+    end_entry = np.arange(nodes.size)
+    start_entry = np.where(pair_seg == first_seg[early][pair_row], -1, end_entry - 1)
+    moving = np.ones(grid.n_nodes)
+    moving[grid.is_stop] = 0.0
+    return SignalSpec(row=(r + np.arange(early.size)).astype(np.int64), rhs=-(a[early] - d[early]),
+                      pair_row=pair_row.astype(np.int64), pair_seg=pair_seg.astype(np.int64),
+                      pair_ds=grid.ds_m[pair_seg], pair_entry=np.stack([start_entry, end_entry], axis=1).astype(np.int64),
+                      entry_node=nodes.astype(np.int64), pos_a=ids, moving=moving)
 
 
 def objective(vehicle: Vehicle, grid: Grid, lay, drain_stop_kj: np.ndarray):

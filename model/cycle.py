@@ -17,6 +17,10 @@ several recorded runs of a line to a distance-domain :class:`Route`:
   ``1 + time_margin`` (default 0.02, a test-cycle style tolerance: Braunschweig has two
   105 m intervals in 16 s that need 2.4 m/s^2 where the default bus gives 1.2, 1 % short;
   0 keeps the cycle's own times exactly); dwell times: the standstill durations.
+- with traffic signals (``signal_position_m,t_first_green_s,green_s,red_s`` CSV), whose
+  timings run on the trip's clock, the timetable is the runs' own: budgets without the
+  time margin and the recorded dwell at each stop, so the bus leaves every stop when the
+  runs did (on average).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from ._toml import did_you_mean
 from .errors import InputError
 from .resources import bundled_cycles
 from .route import Route, interval_name
+from .signals import FIELDS as SIGNAL_FIELDS, Signals
 from .units import KMH
 
 
@@ -126,7 +131,8 @@ _QUANTITIES = {"time": "time", "t": "time", "speed": "speed", "v": "speed", "vel
                "grade": "grade", "slope": "grade", "gradient": "grade", "altitude": "altitude",
                "elevation": "altitude", "height": "altitude",
                "position": "position", "stop position": "position", "distance": "position", "dwell": "dwell",
-               "dwell time": "dwell"}
+               "dwell time": "dwell", "signal position": "position", "t first green": "first green",
+               "first green": "first green", "green": "green", "red": "red"}
 _UNITS = {  # quantity -> unit -> factor to the unit socp reads (s, km/h, m)
     "time": {"s": 1.0, "sec": 1.0},
     "speed": {"kmh": 1.0, "km/h": 1.0, "kph": 1.0, "m/s": 3.6, "mps": 3.6, "mph": 1.609344},
@@ -134,6 +140,9 @@ _UNITS = {  # quantity -> unit -> factor to the unit socp reads (s, km/h, m)
     "dwell": {"s": 1.0, "sec": 1.0},
     "grade": {"percent": 1.0, "%": 1.0, "pct": 1.0},
     "altitude": {"m": 1.0},
+    "first green": {"s": 1.0, "sec": 1.0},
+    "green": {"s": 1.0, "sec": 1.0},
+    "red": {"s": 1.0, "sec": 1.0},
 }
 _HEADING = re.compile(r"(?P<name>.+?)\s*[\[(]\s*(?P<unit>[^\])]*?)\s*[\])]")  # name [unit], name (unit)
 
@@ -323,6 +332,31 @@ def read_stops(path: str | Path) -> tuple[np.ndarray, np.ndarray]:
     return pos_a, np.array(dwell)
 
 
+def read_signals(path: str | Path) -> Signals:
+    """Read a ``signal_position_m,t_first_green_s,green_s,red_s`` CSV (as measured bus
+    data comes with it; model/signals.py says what the fields mean). Spreadsheet files as
+    :func:`read_cycle` reads them; an error names the line."""
+    path = Path(path)
+    expected = ",".join(SIGNAL_FIELDS)
+    header, data, sep, header_line = _read_table(path, "signals")
+    if not header:
+        raise InputError(f"{path}: empty file; expected a header '{expected}' and signals")
+    wanted = {"position": True, "first green": True, "green": True, "red": True}
+    cols = _columns(path, header, sep, header_line, wanted, expected)
+    values, rows = [], []
+    for line, r in data:
+        _check_width(path, line, r, header, sep)
+        try:
+            values.append([_number(r[cols[q][0]]) * cols[q][1] if cols[q][0] < len(r) else float("nan") for q in wanted])
+        except ValueError:
+            raise InputError(f"{path}: line {line}: '{sep.join(r)}' is not four numbers ({expected})") from None
+        rows.append(f"line {line}")
+    if not values:
+        raise InputError(f"{path}: no signals under the header")
+    v = np.array(values)
+    return Signals(v[:, 0], v[:, 1], v[:, 2], v[:, 3], source=str(path), rows=tuple(rows))
+
+
 @dataclass(frozen=True)
 class CycleOptions:
     """How a cycle becomes a route (see the module docstring)."""
@@ -430,7 +464,12 @@ def match_stops(cycle: Cycle, positions: np.ndarray, opts: CycleOptions) -> RunS
     alignment minimising the total distance, each pair within ``stop_tolerance_m``); a stop
     without a standstill takes the moment the run passes its position."""
     s, t = cycle.distance_m, cycle.time_s
-    runs = standstill_runs(cycle, opts)
+    runs: list[list[int]] = []
+    for a, b in standstill_runs(cycle, opts):
+        if runs and s[a] - s[runs[-1][1]] < opts.min_interval_m:
+            runs[-1][1] = b  # creeping in a queue or along the platform: one standstill
+        else:
+            runs.append([a, b])
     run_pos = np.array([0.5 * (s[a] + s[b]) for a, b in runs])
     match = _align(positions, run_pos, opts.stop_tolerance_m)
     arr, dep = np.empty(positions.size), np.empty(positions.size)
@@ -496,7 +535,7 @@ def _route_grade(cycles, aligned, s_fine, opts) -> tuple[np.ndarray | None, np.n
 
 def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = None,
                     stop_dwell_s: np.ndarray | None = None, opts: CycleOptions | None = None,
-                    name: str | None = None) -> CycleRoute:
+                    name: str | None = None, signals: Signals | None = None) -> CycleRoute:
     """Build a route from one or several runs of one line (docs/method.md, section 7)."""
     opts = opts or CycleOptions()
     if not cycles:
@@ -554,11 +593,14 @@ def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = N
         budget = durations.mean(axis=0)
     else:
         budget = np.quantile(durations, opts.budget_quantile, axis=0)
-    budget = budget * (1 + opts.time_margin)
-    if stop_dwell_s is not None:
-        dwell = np.asarray(stop_dwell_s, dtype=float)
+    recorded_dwell = np.mean([rs.departure_s - rs.arrival_s for rs in run_stops], axis=0)
+    if signals is not None:
+        # signal timings run on the trip's clock: the timetable is the runs' own (recorded
+        # departures), so no time margin and the recorded dwell
+        dwell = recorded_dwell
     else:
-        dwell = np.mean([rs.departure_s - rs.arrival_s for rs in run_stops], axis=0)
+        budget = budget * (1 + opts.time_margin)
+        dwell = recorded_dwell if stop_dwell_s is None else np.asarray(stop_dwell_s, dtype=float)
     bad = np.flatnonzero(budget <= 0)
     if bad.size:
         raise InputError(f"{interval_name(bad[0], target)} has no driving time in the cycle")
@@ -566,7 +608,7 @@ def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = N
     route = Route(
         stop_positions_m=target, budget_s=budget, dwell_s=dwell,
         speed_limit_positions_m=np.arange(n_bins) * opts.envelope_m, speed_limit_mps=vmax,
-        grade_positions_m=grade_pos, grade_percent=grade,
+        grade_positions_m=grade_pos, grade_percent=grade, signals=signals,
         name=name or "+".join(c.name for c in cycles), source="cycle",
     )
     return CycleRoute(route=route, reference_s_m=s_fine, reference_v_mps=reference, run_stops=run_stops, cycles=list(cycles))

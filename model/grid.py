@@ -2,7 +2,9 @@
 
 Nodes ``s_0 < ... < s_N``; every stop is a node. Interval j is split into
 ``max(2, ceil(L_j / ds))`` equal segments, so each interval has at least one node where
-the vehicle moves. Speed limits are made conservative on each segment: a segment takes
+the vehicle moves. Traffic signals are nodes too (the moment the bus passes one is a sum
+of segment times): an interval holding signals is split at them, each piece into
+``max(1, ceil(L / ds))`` equal segments. Speed limits are made conservative on each segment: a segment takes
 the lowest ``v_max`` (highest ``v_min``) found anywhere on it, and a node the tighter of
 its two segments. Because the speed is monotone on a segment (constant force), limits at
 the nodes then hold on the whole segment.
@@ -37,6 +39,7 @@ class Grid:
     budget_s: np.ndarray  # (n_intervals,)
     dwell_s: np.ndarray  # (n_stops,)
     route: Route
+    signal_nodes: np.ndarray = None  # (n_signals,) node of each signal (a halted one: its stop)
 
     @property
     def n_nodes(self) -> int:
@@ -85,13 +88,19 @@ def make_grid(route: Route, ds_m: float) -> Grid:
     if n_seg.sum() + 1 > MAX_NODES:
         raise InputError(f"route '{route.name}': ds {ds_m:g} m gives {int(n_seg.sum()) + 1} nodes; at most {MAX_NODES} "
                          f"(about 19 KiB of solver memory each); use a larger ds")
-    interval = np.repeat(np.arange(lengths.size), n_seg)
-    first = np.concatenate(([0], np.cumsum(n_seg)))  # first segment of each interval
-    local = np.arange(interval.size) - first[interval]
-    step = lengths / n_seg
-    s = np.empty(interval.size + 1)
-    s[:-1] = stops[interval] + local * step[interval]
-    s[-1] = stops[-1]
+    signals = np.zeros(0) if route.signals is None else route.signals.position_m - route.stop_positions_m[0]
+    inner = signals[~np.isin(signals, stops)]  # a halted signal is a stop already
+    if inner.size:
+        s, interval, n_seg = _pieces(stops, inner, ds_m)
+    else:
+        interval = np.repeat(np.arange(lengths.size), n_seg)
+        first = np.concatenate(([0], np.cumsum(n_seg)))  # first segment of each interval
+        local = np.arange(interval.size) - first[interval]
+        step = lengths / n_seg
+        s = np.empty(interval.size + 1)
+        s[:-1] = stops[interval] + local * step[interval]
+        s[-1] = stops[-1]
+    first = np.concatenate(([0], np.cumsum(n_seg)))
     ds = np.diff(s)
     is_stop = np.zeros(s.size, dtype=bool)
     is_stop[first] = True
@@ -126,4 +135,18 @@ def make_grid(route: Route, ds_m: float) -> Grid:
         budget_s=route.budget_s.copy(),
         dwell_s=route.dwell_s.copy(),
         route=route,
+        signal_nodes=np.searchsorted(s, signals - 1e-9).astype(np.int64),
     )
+
+
+def _pieces(stops: np.ndarray, signals: np.ndarray, ds_m: float):
+    """Node positions with every stop and signal a node: (s, interval of each segment,
+    segments per interval)."""
+    breaks = np.union1d(stops, signals)
+    whole = np.isin(breaks[:-1], stops) & np.isin(breaks[1:], stops)  # an interval without a signal
+    per = np.maximum(np.where(whole, 2, 1), np.ceil(np.diff(breaks) / ds_m - 1e-9).astype(np.int64))
+    s = np.concatenate([np.linspace(a, b, n, endpoint=False) for a, b, n in zip(breaks[:-1], breaks[1:], per)]
+                       + [stops[-1:]])
+    interval = np.searchsorted(stops, s[:-1], side="right") - 1
+    n_seg = np.bincount(interval, minlength=stops.size - 1)
+    return s, interval, n_seg

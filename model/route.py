@@ -14,7 +14,7 @@ from ._toml import check_keys, read_toml
 from .errors import InputError
 from .units import KMH
 from .resources import line_path
-
+from .signals import Signals, signals_from_tables
 
 
 def _array(values, name: str, where: str) -> np.ndarray:
@@ -69,6 +69,12 @@ class Route:
     grade_positions_m: np.ndarray | None = None
     grade_percent: np.ndarray | None = None
     payload_kg: np.ndarray | None = None  # on board over each interval (passengers), default 0
+    signals: Signals | None = None  # traffic signals (model/signals.py)
+    # a choice of green window per signal (``SignalPlan``), made by the solver
+    # (socp/core/signals.py); a signal planned as a halt is a stop of this route, flagged in
+    # ``signal_stop``, whose budgets split at the green start it leaves at
+    signal_plan: "SignalPlan | None" = None
+    signal_stop: np.ndarray | None = None
     name: str = "route"
     source: str = field(default="", compare=False)
 
@@ -145,6 +151,91 @@ class Route:
                 raise InputError(f"{w}: grade must be within +-40 %, got {gv[np.argmax(np.abs(gv))]:g}")
             set_("grade_positions_m", gp)
             set_("grade_percent", gv)
+        flag = np.zeros(stops.size, dtype=bool) if self.signal_stop is None else np.asarray(self.signal_stop, bool)
+        set_("signal_stop", flag)
+        if self.signals is not None:
+            sig = self.signals
+            for i in range(sig.n):
+                p = sig.position_m[i]
+                at = np.flatnonzero(np.isclose(stops, p, rtol=0, atol=1e-9))
+                if p <= stops[0] or p >= stops[-1]:
+                    raise InputError(f"{sig.source}: {sig.rows[i]}: the signal at {p:g} m lies outside {w}, which runs "
+                                     f"from {stops[0]:g} m to {stops[-1]:g} m")
+                if at.size and not flag[at[0]]:
+                    raise InputError(f"{sig.source}: {sig.rows[i]}: the signal at {p:g} m stands at a stop of {w}; "
+                                     f"a bus leaving a stop passes no signal there (move it or leave it out)")
+
+    def timetable_departures_s(self) -> np.ndarray:
+        """When the bus leaves each stop on its timetable: the budgets and dwells before
+        it and its own dwell (time 0 is the arrival at the first stop)."""
+        return np.cumsum(self.dwell_s) + np.concatenate([[0.0], np.cumsum(self.budget_s)])
+
+    def signal_interval(self) -> np.ndarray:
+        """The interval each signal lies in (a halted signal: the one it ends)."""
+        p = self.signals.position_m
+        return np.clip(np.searchsorted(self.stop_positions_m, p, side="left") - 1, 0, self.n_intervals - 1)
+
+    def with_signal_plan(self, plan: "SignalPlan") -> "Route":
+        """This route with ``plan``'s halts as stops (each leaves at the start of its green
+        window: the interval's budget splits there) and its pass windows recorded. Raises
+        InputError when a halt's green start leaves no time on either side of it."""
+        import dataclasses
+
+        base = self.without_signal_plan()
+        sig = base.signals
+        depart = base.timetable_departures_s()
+        stops, budget, dwell, load = [], [], [], []
+        flag = []
+        halts = [i for i in range(sig.n) if plan.halt[i]]
+        j_of = base.signal_interval()
+        for j in range(base.n_intervals):
+            stops.append(base.stop_positions_m[j])
+            dwell.append(base.dwell_s[j])
+            flag.append(False)
+            t = depart[j]
+            for i in (h for h in halts if j_of[h] == j):
+                a = sig.window(i, plan.window[i])[0]
+                if not t < a < depart[j] + base.budget_s[j]:
+                    raise InputError(f"{sig.describe(i)}: a halt there leaving at green start {a:.1f} s leaves no time "
+                                     f"in {base.interval_name(j)} (it runs from {depart[j]:.1f} s to "
+                                     f"{depart[j] + base.budget_s[j]:.1f} s)")
+                budget.append(a - t)
+                load.append(base.payload_kg[j])
+                stops.append(sig.position_m[i])
+                dwell.append(0.0)
+                flag.append(True)
+                t = a
+            budget.append(depart[j] + base.budget_s[j] - t)
+            load.append(base.payload_kg[j])
+        stops.append(base.stop_positions_m[-1])
+        dwell.append(base.dwell_s[-1])
+        flag.append(False)
+        return dataclasses.replace(base, stop_positions_m=np.array(stops), budget_s=np.array(budget),
+                                   dwell_s=np.array(dwell), payload_kg=np.array(load), signal_stop=np.array(flag),
+                                   signal_plan=plan)
+
+    def without_signal_plan(self) -> "Route":
+        """The route as given: halts taken out again (their budgets joined)."""
+        import dataclasses
+
+        if self.signal_plan is None:
+            return self
+        keep = ~self.signal_stop
+        j_of = np.cumsum(keep)[:-1] - 1  # the user's interval of each interval here
+        budget = np.bincount(j_of, weights=self.budget_s)
+        return dataclasses.replace(self, stop_positions_m=self.stop_positions_m[keep], budget_s=budget,
+                                   dwell_s=self.dwell_s[keep], payload_kg=self.payload_kg[keep[:-1]],
+                                   signal_stop=None, signal_plan=None)
+
+    def signal_windows_s(self) -> np.ndarray:
+        """(n_signals, 2) green window each signal must be passed in under the plan; NaN
+        for halted signals (they leave at their green start) and without a plan."""
+        out = np.full((0 if self.signals is None else self.signals.n, 2), np.nan)
+        if self.signal_plan is not None:
+            for i in range(out.shape[0]):
+                if not self.signal_plan.halt[i]:
+                    out[i] = self.signals.window(i, self.signal_plan.window[i])
+        return out
 
     @property
     def n_intervals(self) -> int:
@@ -189,6 +280,18 @@ class Route:
         import dataclasses
 
         return dataclasses.replace(self, budget_s=np.asarray(budget_s, dtype=float))
+
+
+@dataclass(frozen=True, eq=False)
+class SignalPlan:
+    """Per signal: the index of the green window it is passed in (or, halted, left at the
+    start of), and whether the bus halts at it."""
+
+    window: tuple
+    halt: tuple
+
+    def describe(self, signals: Signals) -> str:
+        return ", ".join(f"{i + 1}:{'halt ' if h else ''}{n}" for i, (n, h) in enumerate(zip(self.window, self.halt)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -244,7 +347,7 @@ def segment_grades(route: "Route", s_nodes: np.ndarray) -> SegmentGrades:
                          mean_sin=mean_sin, mean_cos=mean_cos)
 
 
-_TOP_KEYS = {"name", "stops", "speed_limit", "speed_min", "grade", "description"}
+_TOP_KEYS = {"name", "stops", "speed_limit", "speed_min", "grade", "signals", "description"}
 _STOP_KEYS = {"position_m", "dwell_s", "max_time_s", "load_kg", "name"}
 _TABLE_KEYS = {"speed_limit": {"position_m", "kmh"}, "speed_min": {"position_m", "kmh"}, "grade": {"position_m", "percent"}}
 
@@ -309,6 +412,7 @@ def route_from_mapping(data: dict, where: str = "route") -> Route:
         speed_min_mps=kmh("speed_min"),
         grade_positions_m=tables.get(("grade", "position_m")),
         grade_percent=tables.get(("grade", "percent")),
+        signals=signals_from_tables(data["signals"], where) if "signals" in data else None,
         source=where,
     )
 

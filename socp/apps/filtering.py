@@ -12,7 +12,7 @@ import numpy as np
 
 from ..model import (
     Cycle, CycleOptions, CycleRoute, InputError, Vehicle, cycle_from_arrays, cycles_to_route, load_vehicle, make_grid,
-    read_stops, resolve_cycle, vehicle_from_mapping,
+    Signals, read_signals, read_stops, resolve_cycle, vehicle_from_mapping,
 )
 from ..model._toml import unknown_key_error
 
@@ -21,6 +21,7 @@ from ..errors import ScheduleError
 from ..core.reference import check_schedule
 from ..core.result import Result, node_times_s, schedule_dwell_s, time_cycle
 from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ..core.signals import solve_with_signals
 
 # --stretch relaxes an infeasible budget to the minimum achievable time plus this share,
 # so the relaxed interval is not driven at the traction limit all the way.
@@ -39,7 +40,8 @@ class FilterResult:
     def filtered_arrivals_s(self) -> np.ndarray:
         """Arrival time at each stop in the filtered cycle (timetable kept: waits included)."""
         g, v = self.result.grid, self.result.speed_mps
-        return node_times_s(g, v, schedule_dwell_s(g, v))[g.stop_nodes]
+        own = ~g.route.signal_stop  # a halt at a red signal is no stop of the line
+        return node_times_s(g, v, schedule_dwell_s(g, v))[g.stop_nodes[own]]
 
     def summary(self) -> dict:
         s = self.result.summary()
@@ -79,25 +81,35 @@ def _stretch(route, ds: float, vehicle):
 
 def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float = 10.0, *,
                   stop_positions_m=None, stop_dwell_s=None, options: CycleOptions | None = None,
-                  stretch: bool = False, eps_mps: float = DEFAULT_EPS_MPS,
+                  signals: Signals | None = None, stretch: bool = False, eps_mps: float = DEFAULT_EPS_MPS,
                   max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None) -> FilterResult:
     """Filter one or several recorded runs of a line for ``vehicle`` (default bus).
 
     The route comes from :func:`model.cycles_to_route`; the initial reference is the runs'
     mean speed over distance, so the table's reference column is the recorded driving.
     With ``stretch``, budgets below the minimum achievable time are relaxed to it (plus
-    ``STRETCH_SLACK``) and reported; otherwise :class:`ScheduleError` names them.
+    ``STRETCH_SLACK``) and reported; otherwise :class:`ScheduleError` names them. With
+    ``signals`` (:class:`model.Signals`, on the runs' clock), each is passed on green or
+    halted at until green (``core/signals.py``; the timetable is then the runs' own).
     ``progress(stage, iteration)`` is called after every SCP iteration (:meth:`ScpSolver.run`).
     """
     vehicle = vehicle or Vehicle()
-    cr = cycles_to_route(cycles, stop_positions_m, stop_dwell_s, options)
+    cr = cycles_to_route(cycles, stop_positions_m, stop_dwell_s, options, signals=signals)
     relaxations = []
     if stretch:
         route, relaxations = _stretch(cr.route, ds, vehicle)
         cr = dataclasses.replace(cr, route=route)
-    grid = make_grid(cr.route, ds)
-    solver = ScpSolver(grid, vehicle, v_ref=cr.reference_on(grid))
-    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, progress=progress)
+    def solve(route, v_ref=None):
+        grid = make_grid(route, ds)
+        recorded = cr.reference_on(grid)
+        solver = ScpSolver(grid, vehicle, v_ref=recorded if v_ref is None else v_ref, table_reference=recorded)
+        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, progress=progress)
+
+    if cr.route.signals is not None:
+        result = solve_with_signals(cr.route, vehicle, ds, solve, progress=progress)
+    else:
+        result = solve(cr.route)
+    grid = result.grid
     t, v = time_cycle(grid, result.speed_mps, keep_schedule=True)
     filtered = cycle_from_arrays(t, np.round(v * 3.6, 4), name="filtered")  # as written to disk
     return FilterResult(
@@ -129,7 +141,7 @@ def _as_vehicle(vehicle) -> Vehicle:
                      f"got {vehicle!r}")
 
 
-def filter_cycle(cycle, vehicle=None, ds: float = 10.0, *, stops=None, stretch: bool = False,
+def filter_cycle(cycle, vehicle=None, ds: float = 10.0, *, stops=None, signals=None, stretch: bool = False,
                  eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None,
                  **options) -> FilterResult:
     """One call, as ``socp filter`` does it: ``socp.filter_cycle("braunschweig")``.
@@ -138,6 +150,8 @@ def filter_cycle(cycle, vehicle=None, ds: float = 10.0, *, stops=None, stretch: 
     of one line). ``vehicle``: a :class:`Vehicle`, a mapping of vehicle-file keys in their
     units (``{"egu_power_max_kw": 150}``) or a vehicle TOML path; default the bus.
     ``stops``: a ``stop_position_m,dwell_s`` CSV path or ``(positions_m, dwell_s)``.
+    ``signals``: a ``signal_position_m,t_first_green_s,green_s,red_s`` CSV path or a
+    :class:`model.Signals`.
     ``options``: fields of :class:`CycleOptions` (``speed_margin_kmh=3``, ``time_margin=0``,
     ...). Returns the :class:`FilterResult` (``.result``, ``.filtered``, ``.summary()``).
     """
@@ -152,7 +166,9 @@ def filter_cycle(cycle, vehicle=None, ds: float = 10.0, *, stops=None, stretch: 
         positions, dwell = read_stops(stops)
     elif stops is not None:
         positions, dwell = stops
-    return filter_cycles(cycles, _as_vehicle(vehicle), ds, stop_positions_m=positions, stop_dwell_s=dwell,
+    if isinstance(signals, (str, Path)):
+        signals = read_signals(signals)
+    return filter_cycles(cycles, _as_vehicle(vehicle), ds, stop_positions_m=positions, stop_dwell_s=dwell, signals=signals,
                          options=CycleOptions(**options), stretch=stretch, eps_mps=eps_mps,
                          max_iterations=max_iterations, progress=progress)
 

@@ -10,6 +10,7 @@ from .continuation import coarse_start, wants_continuation
 from .reference import initial_reference
 from .result import Result
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from .signals import solve_with_signals
 
 DEFAULT_DS_M = 10.0
 
@@ -43,9 +44,22 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
     Returns
     -------
     Result
-        ``result.ok`` is True only when SCP converged and the exact re-check passed.
+        ``result.ok`` is True only when SCP converged and the exact re-check passed. A route
+        with traffic signals is solved with each signal passed on green (or halted at, until
+        green): ``result.signal_report`` says how (``core/signals.py``).
     """
     vehicle = vehicle or Vehicle()
+    kwargs = dict(eps_mps=eps_mps, max_iterations=max_iterations, continuation=continuation, progress=progress,
+                  **clarabel_settings)
+    if route.signals is not None and route.signal_plan is None:
+        return solve_with_signals(route, vehicle, ds,
+                                  lambda r, v: _solve_route(r, vehicle, ds, v_ref=v_ref if v is None else v, **kwargs),
+                                  progress=progress)
+    return _solve_route(route, vehicle, ds, v_ref=v_ref, **kwargs)
+
+
+def _solve_route(route: Route, vehicle: Vehicle, ds: float, *, v_ref, eps_mps, max_iterations, continuation,
+                 progress, **clarabel_settings) -> Result:
     grid = make_grid(route, ds)
     if v_ref is not None or not continuation or not wants_continuation(grid):
         solver = ScpSolver(grid, vehicle, v_ref=v_ref, **clarabel_settings)

@@ -48,6 +48,8 @@ class Result:
     evaluate_reference: bool = field(default=True, repr=False)  # False: a level whose reference is not driven
     # (x, z, v_ref, use_numba) of the last convex solve: the sensitivities' dual point
     dual_point: tuple | None = field(default=None, repr=False)
+    # traffic signals: which green windows were chosen and how they were met (core/signals.py)
+    signal_report: "SignalReport | None" = field(default=None, repr=False)
     _reference: Evaluation | None = field(default=None, repr=False, init=False)
     _sensitivities: dict | None = field(default=None, repr=False, init=False)
 
@@ -152,6 +154,8 @@ class Result:
                 for c in (self.optimum.verification.checks if self.optimum.verification else [])
             ],
         )
+        if self.signal_report is not None:
+            out["signals"] = self.signal_report.summary()
         if reference if sensitivities is None else sensitivities:
             out["sensitivities"] = self.sensitivities
         if reference:

@@ -97,6 +97,23 @@ def _segment_points(grid: Grid) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return seg, frac, pos
 
 
+def signal_passing_s(route, positions_m: np.ndarray, s_node: np.ndarray, dt: np.ndarray) -> np.ndarray:
+    """When the bus passes each position on the route's timetable (it leaves stop j at the
+    budgets and dwells before it): the departure from the stop before plus the exact
+    segment times up to the position, which must be a node; at a stop (a halt at a red
+    signal), the departure from it."""
+    depart = route.timetable_departures_s()
+    stops = route.stop_positions_m
+    node = np.searchsorted(s_node, positions_m - 1e-9)
+    if np.any(np.abs(s_node[np.minimum(node, s_node.size - 1)] - positions_m) > 1e-6):
+        raise ValueError("every signal must be a node of the grid")
+    at_stop = np.isclose(stops[:, None], positions_m[None, :], rtol=0, atol=1e-6)
+    j = np.searchsorted(stops, positions_m - 1e-9, side="right") - 1
+    first = np.searchsorted(s_node, stops[j] - 1e-9)
+    cum = np.concatenate([[0.0], np.cumsum(dt)])
+    return np.where(at_stop.any(axis=0), depart[np.argmax(at_stop, axis=0)], depart[j] + cum[node] - cum[first])
+
+
 def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np.ndarray, f_b: np.ndarray,
            battery_start_j: float) -> Verification:
     """Check node speeds ``v`` (m/s) and segment forces ``f_m, f_g, f_b`` (N) exactly.
@@ -192,6 +209,11 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
 
     t_int = grid.interval_sums(dt)
     add("schedule", t_int - route.budget_s, "s", float(np.max(route.budget_s)), s_node[grid.stop_nodes[1:]])
+    if route.signals is not None:
+        sig = route.signals
+        passing = signal_passing_s(route, sig.position_m, s_node, dt)
+        add("signals passed on green", np.array([sig.outside_s(i, passing[i]) for i in range(sig.n)]), "s",
+            float(np.max(sig.cycle_s)), sig.position_m)
 
     fuel = (veh.fuel_a0_w * dt + veh.fuel_a1 * f_g * grid.ds_m
             + veh.fuel_a2_per_w * f_g**2 * grid.ds_m * distance_mean_speed(v)) if veh.has_generator else np.zeros(1)
