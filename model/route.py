@@ -194,7 +194,7 @@ class Route:
             flag.append(False)
             t = depart[j]
             for i in (h for h in halts if j_of[h] == j):
-                a = sig.window(i, plan.window[i])[0]
+                a = sig.aimed_window(i, plan.window[i])[0]
                 if not t < a < depart[j] + base.budget_s[j]:
                     raise InputError(f"{sig.describe(i)}: a halt there leaving at green start {a:.1f} s leaves no time "
                                      f"in {base.interval_name(j)} (it runs from {depart[j]:.1f} s to "
@@ -228,13 +228,14 @@ class Route:
                                    signal_stop=None, signal_plan=None)
 
     def signal_windows_s(self) -> np.ndarray:
-        """(n_signals, 2) green window each signal must be passed in under the plan; NaN
-        for halted signals (they leave at their green start) and without a plan."""
+        """(n_signals, 2) green window each signal must be passed in under the plan (its
+        aimed part, ``Signals.aimed_window``); NaN for halted signals (they leave at their
+        green start) and without a plan."""
         out = np.full((0 if self.signals is None else self.signals.n, 2), np.nan)
         if self.signal_plan is not None:
             for i in range(out.shape[0]):
                 if not self.signal_plan.halt[i]:
-                    out[i] = self.signals.window(i, self.signal_plan.window[i])
+                    out[i] = self.signals.aimed_window(i, self.signal_plan.window[i])
         return out
 
     @property

@@ -17,6 +17,10 @@ import numpy as np
 from .errors import InputError
 
 FIELDS = ("signal_position_m", "t_first_green_s", "green_s", "red_s")
+# The solver aims this far inside each green window (s): the 1 Hz cycle written out, which a
+# simulator interpolates linearly between samples, then passes on green too (a bus leaving a
+# halt at the green start would otherwise seem to roll a fraction of a second early).
+GREEN_MARGIN_S = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +74,13 @@ class Signals:
         """Green window ``n`` (0 = the first) of signal ``i``: (start, end) in s."""
         a = float(self.first_green_s[i] + n * self.cycle_s[i])
         return a, a + float(self.green_s[i])
+
+    def aimed_window(self, i: int, n: int) -> tuple[float, float]:
+        """The part of window ``n`` the solver aims at: ``GREEN_MARGIN_S`` inside each edge
+        (a third of the window where it is shorter than three margins)."""
+        a, b = self.window(i, n)
+        margin = min(GREEN_MARGIN_S, (b - a) / 3)
+        return a + margin, b - margin
 
     def windows_meeting(self, i: int, lo: float, hi: float) -> list[int]:
         """Indices of the green windows of signal ``i`` that meet the time span [lo, hi]."""

@@ -26,7 +26,7 @@ def run(args) -> int:
     from ..errors import InfeasibleError
     from ..io.outputs import check_out_dir, write_outputs
     from ..io.provenance import file_record
-    from ..io.report import summary_json, summary_text, written_text
+    from ..io.report import signals_text, summary_json, summary_text, written_text
     from .messages import add_hints
     from .progress import Progress, wanted
 
@@ -51,6 +51,8 @@ def run(args) -> int:
         print(summary_json(result, summary))
     else:
         print(summary_text(result))
+        if result.signal_report is not None:
+            print("\n" + signals_text(result))
         print("\n" + written_text(written, removed))
     if not result.ok:
         print(f"socp: result is {result.status}", file=sys.stderr)

@@ -53,6 +53,10 @@ class SignalReport:
     figures_without: dict = field(repr=False)
     trials: list[dict] = field(default_factory=list)
     time_s: float = 0.0
+    # the optimum without the signals, for the figure: node positions, speeds, timetable times
+    without_m: np.ndarray = field(default=None, repr=False)
+    without_mps: np.ndarray = field(default=None, repr=False)
+    without_time_s: np.ndarray = field(default=None, repr=False)
 
     def summary(self) -> dict:
         return {"signals": self.signals, "objective_without_signals_mj": self.objective_without_mj,
@@ -102,7 +106,8 @@ def choose_windows(route: Route, vehicle: Vehicle, ds: float, target_s: np.ndarr
     for i in range(sig.n):
         if i and j_of[i] == j_of[i - 1]:
             lo[i] = max(lo[i], aim[i - 1] + cum[n[i]] - cum[n[i - 1]])
-        found = sig.windows_meeting(i, lo[i], hi[i])
+        found = [w for w in sig.windows_meeting(i, lo[i], hi[i])
+                 if sig.aimed_window(i, w)[0] <= hi[i] and sig.aimed_window(i, w)[1] >= lo[i]]
         if not found:
             raise ScheduleError(
                 f"{sig.describe(i)}: no green window can be reached in {route.interval_name(j_of[i])}: the bus passes "
@@ -112,17 +117,16 @@ def choose_windows(route: Route, vehicle: Vehicle, ds: float, target_s: np.ndarr
                 [])
 
         def gap(w):
-            a, b = sig.window(i, w)
+            a, b = sig.aimed_window(i, w)
             return max(0.0, max(a, lo[i]) - target_s[i], target_s[i] - min(b, hi[i]))
         best = min(found, key=gap)
-        a, b = sig.window(i, best)
+        a, b = sig.aimed_window(i, best)
         a, b = max(a, lo[i]), min(b, hi[i])
-        margin = min(1.0, 0.25 * (b - a))  # aim inside the window, not on its edge
-        aim[i] = float(np.clip(target_s[i], a + margin, b - margin))
+        aim[i] = float(np.clip(target_s[i], a, b)) if a <= b else 0.5 * (a + b)
         windows.append(best)
-        halts.append(bool(aim[i] - target_s[i] > HALT_DELAY_S and sig.window(i, best)[0] > lo[i]))
+        halts.append(bool(aim[i] - target_s[i] > HALT_DELAY_S and sig.aimed_window(i, best)[0] > lo[i]))
         if halts[-1]:
-            aim[i] = sig.window(i, best)[0]  # it leaves at the green start
+            aim[i] = sig.aimed_window(i, best)[0]  # it leaves at the green start
     return SignalPlan(window=tuple(windows), halt=tuple(halts)), aim
 
 
@@ -212,7 +216,8 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
     best.signal_report = SignalReport(
         signals=signal_table(best.grid, best.speed_mps), objective_without_mj=objective_mj(free),
         objective_mj=objective_mj(best), figures_without=figures(free.grid, vehicle, free.optimum), trials=trials,
-        time_s=time.perf_counter() - begin)
+        time_s=time.perf_counter() - begin, without_m=free.distance_m, without_mps=free.speed_mps,
+        without_time_s=node_times_s(free.grid, free.speed_mps, schedule_dwell_s(free.grid, free.speed_mps)))
     best.solve_time_s = time.perf_counter() - begin
     return best
 
@@ -222,9 +227,8 @@ def _aim_for(best: Result, candidate: SignalPlan, i: int) -> np.ndarray:
     changed, inside its new window (its green start when halted)."""
     sig = best.grid.route.signals
     aim = passing_times_s(best.grid, best.speed_mps)
-    a, b = sig.window(i, candidate.window[i])
-    margin = min(1.0, 0.25 * (b - a))
-    aim[i] = a if candidate.halt[i] else float(np.clip(aim[i], a + margin, b - margin))
+    a, b = sig.aimed_window(i, candidate.window[i])
+    aim[i] = a if candidate.halt[i] else float(np.clip(aim[i], a, b))
     return aim
 
 
@@ -233,7 +237,7 @@ def _neighbours(best: Result, plan: SignalPlan, i: int):
     presses on an edge, and halting instead of passing (or passing instead of halting)."""
     sig = best.grid.route.signals
     t = passing_times_s(best.grid, best.speed_mps)[i]
-    a, b = sig.window(i, plan.window[i])
+    a, b = sig.aimed_window(i, plan.window[i])
 
     def with_(window=None, halt=None):
         w, h = list(plan.window), list(plan.halt)

@@ -18,10 +18,11 @@ from ..model import InputError
 
 from ..core.result import Result, time_cycle
 from .atomic import write_text
-from .plots import plot_filter, plot_result
+from .plots import plot_filter, plot_result, plot_signals
 from .report import csv_text, summary_json
 
-RUN_FILES = ("profile.csv", "cycle.csv", "cycle_fastsim.csv", "summary.json", "profile.png", "filter.png")  # run, filter
+RUN_FILES = ("profile.csv", "cycle.csv", "cycle_fastsim.csv", "signals.csv", "summary.json", "profile.png", "filter.png",
+             "signals.png")  # run, filter
 CYCLE_FORMATS = ("socp", "fastsim")
 SWEEP_FILES = ("results.csv", "results.parquet", "sweep.json", "fuel.png", "fuel_heatmap.png")  # socp sweep
 
@@ -59,6 +60,8 @@ def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dic
     ``removed`` (a list) receives the earlier run's files taken out of the folder;
     ``cycle_format="fastsim"`` also writes the cycle in FASTSim's CSV."""
     figures = {"profile.png": lambda path: plot_result(result, path)} if plot else {}
+    if plot and result.signal_report is not None:
+        figures["signals.png"] = lambda path: plot_signals(result, path)
     return _write(result, Path(out_dir), summary, cycle, figures, removed, cycle_format)
 
 
@@ -67,6 +70,8 @@ def write_filter_outputs(fr, out_dir: Path, plot: bool = True, summary: dict | N
     """The filtered cycle, profile, summary (default ``fr.summary()``), and both figures."""
     figures = {"profile.png": lambda path: plot_result(fr.result, path),
                "filter.png": lambda path: plot_filter(fr, path)} if plot else {}
+    if plot and fr.result.signal_report is not None:
+        figures["signals.png"] = lambda path: plot_signals(fr.result, path, fr.cycle_route.cycles)
     return _write(fr.result, Path(out_dir), fr.summary() if summary is None else summary,
                   (fr.filtered.time_s, fr.filtered.speed_mps), figures, removed, cycle_format)
 
@@ -94,8 +99,9 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
            cycle_format: str = "socp") -> list[Path]:
     if cycle_format not in CYCLE_FORMATS:
         raise ValueError(f"cycle format must be one of {', '.join(CYCLE_FORMATS)}, got {cycle_format!r}")
+    signals = result.signal_report
     writes = ("profile.csv", "cycle.csv", "summary.json", *figures) + (
-        ("cycle_fastsim.csv",) if cycle_format == "fastsim" else ())
+        ("cycle_fastsim.csv",) if cycle_format == "fastsim" else ()) + (("signals.csv",) if signals else ())
     stale = [out_dir / name for name in RUN_FILES if name not in writes and (out_dir / name).exists()]
     stale = stale if _holds_a_run(out_dir) else []
     for path in stale:  # first, so that a failed write cannot leave two runs side by side
@@ -106,7 +112,9 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
     path = out_dir / "profile.csv"
     write_text(path, csv_text(result.profile_table()))
     written.append(path)
-    t, v = cycle if cycle is not None else time_cycle(result.grid, result.speed_mps)
+    # with signals the bus keeps its timetable (their timings are on its clock)
+    t, v = cycle if cycle is not None else time_cycle(result.grid, result.speed_mps,
+                                                     keep_schedule=result.grid.route.signals is not None)
     cols = cycle_columns(result, t, v)
     path = out_dir / "cycle.csv"
     write_text(path, csv_text(cols, fmt="{:.4f}").replace(".0000,", ","))
@@ -115,6 +123,11 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
         path = out_dir / "cycle_fastsim.csv"
         write_text(path, csv_text({"cycSecs": t, "cycMps": v, "cycGrade": cols["grade_percent"] / 100.0,
                                    "cycRoadType": np.zeros(t.size, dtype=int)}, fmt="{:.6g}"))
+        written.append(path)
+    if signals:
+        path = out_dir / "signals.csv"
+        rows = signals.signals
+        write_text(path, csv_text({k: np.array([r[k] for r in rows]) for k in rows[0]}))
         written.append(path)
     path = out_dir / "summary.json"
     write_text(path, summary_json(result, summary) + "\n")

@@ -15,6 +15,7 @@ from ..model.units import KWH_J
 from ..apps.sweep.store import as_records
 from ..core.result import Result
 from .atomic import save_figure
+from .report import headline_figure
 
 PLOT_METRIC = ("fuel_l_per_100km", "fuel (l/100 km)")
 
@@ -34,6 +35,7 @@ def plot_result(result: Result, path: Path) -> None:
     ax.plot(s_km, result.reference.v_mps * 3.6, "-.", color="tab:gray", lw=1.2, label="initial reference")
     ax.plot(s_km, result.speed_mps * 3.6, "-", color="tab:blue", lw=1.6, label="optimum (filtered)")
     ax.plot(s_km[g.stop_nodes], np.zeros(g.stop_nodes.size), "v", color="k", ms=5, label="stops")
+    _mark_signals(ax, result)
     ax.set_ylabel("speed (km/h)")
     ax.set_ylim(0, np.nanmax(vmax) * 1.08)
     summary = result.summary()
@@ -65,6 +67,21 @@ def plot_result(result: Result, path: Path) -> None:
     save_figure(fig, path)
 
 
+def _mark_signals(ax, result: Result) -> None:
+    """Signals as vertical lines over a speed-distance axis: green where passed, red where
+    the bus halted until green."""
+    sig = result.grid.route.signals
+    if sig is None:
+        return
+    rows = result.signal_report.signals if result.signal_report is not None else []
+    halted = {r["signal"] for r in rows if r["stopped"]}
+    for i in range(sig.n):
+        stop = (i + 1) in halted
+        ax.axvline(sig.position_m[i] / 1e3, color="tab:red" if stop else "tab:green", lw=0.9, ls="--", alpha=0.8,
+                   label=("signal (halted at red)" if stop else "signal (passed on green)")
+                   if i == min((j for j in range(sig.n) if ((j + 1) in halted) == stop), default=i) else None)
+
+
 def plot_filter(fr, path: Path) -> None:
     """Original vs filtered speed over time and over distance, with the stops."""
     from matplotlib.figure import Figure
@@ -92,12 +109,66 @@ def plot_filter(fr, path: Path) -> None:
     ax_s.plot(cr.reference_s_m / 1e3, cr.reference_v_mps * 3.6, "-.", color="tab:gray", lw=1.0, label="original (mean of runs)" if len(cr.cycles) > 1 else "original")
     ax_s.plot(s_km, res.speed_mps * 3.6, color="tab:blue", lw=1.3, label="filtered")
     ax_s.plot(s_km[g.stop_nodes], np.zeros(g.stop_nodes.size), "v", color="k", ms=5, label="stops")
+    _mark_signals(ax_s, res)
     ax_s.set_xlabel("distance (km)")
     ax_s.set_ylabel("speed (km/h)")
     ax_s.legend(loc="upper right", fontsize=8, ncol=4)
     for a in (ax_t, ax_s):
         a.grid(alpha=0.3)
         a.set_ylim(bottom=0)
+    fig.tight_layout()
+    save_figure(fig, path)
+
+
+def plot_signals(result: Result, path: Path, recorded=()) -> None:
+    """Distance over time, the signals' green windows as bars at their positions (red in
+    between): the filtered bus, the optimum without signals, and any recorded runs."""
+    from matplotlib.figure import Figure
+
+    from ..core.result import node_times_s, schedule_dwell_s
+
+    g, rep = result.grid, result.signal_report
+    sig = g.route.signals
+    v = result.speed_mps
+    dwell = schedule_dwell_s(g, v)
+    t_arr = node_times_s(g, v, dwell)
+    leave = np.zeros(g.n_nodes)
+    leave[g.stop_nodes] = dwell
+    # the trajectory: arrival at every node, and departure after a wait there
+    order = np.argsort(np.concatenate([t_arr, t_arr + leave]), kind="stable")
+    t_path = np.concatenate([t_arr, t_arr + leave])[order]
+    s_path = np.concatenate([result.distance_m, result.distance_m])[order]
+    fig = Figure(figsize=(12, 7))
+    ax = fig.subplots()
+    t_end = float(t_path[-1]) * 1.02
+    for i in range(sig.n):
+        y = sig.position_m[i] / 1e3
+        ax.axhline(y, color="tab:red", lw=2.5, alpha=0.5, zorder=1)
+        for n in sig.windows_meeting(i, 0.0, t_end):
+            a, b = sig.window(i, n)
+            ax.plot([a, min(b, t_end)], [y, y], color="tab:green", lw=4, solid_capstyle="butt", zorder=2)
+    for k, c in enumerate(recorded):
+        ax.plot(c.time_s - c.time_s[0], c.distance_m / 1e3, color="0.6", lw=0.9,
+                label="recorded" if k == 0 else None, zorder=3)
+    if rep.without_time_s is not None:
+        ax.plot(rep.without_time_s, rep.without_m / 1e3, "--", color="tab:orange", lw=1.1,
+                label="optimum without signals", zorder=4)
+    ax.plot(t_path, s_path / 1e3, color="tab:blue", lw=1.6, label="filtered (signals passed on green)", zorder=5)
+    stopped = [r for r in rep.signals if r["stopped"]]
+    if stopped:
+        ax.plot([r["passing_time_s"] for r in stopped], [r["position_m"] / 1e3 for r in stopped], "o", mfc="none",
+                color="k", ms=7, label="halted at red, leaves at green", zorder=6)
+    ax.plot(t_arr[g.stop_nodes[~g.route.signal_stop]], result.distance_m[g.stop_nodes[~g.route.signal_stop]] / 1e3,
+            "v", color="k", ms=4, label="stops", zorder=6)
+    label, with_, unit = headline_figure(result.summary(reference=False))
+    _, without, _ = headline_figure(rep.figures_without)
+    ax.set_title(f"{g.route.name}: {sig.n} signals (green bars), {len(stopped)} halts; {label} {with_:.2f} {unit} "
+                 f"against {without:.2f} {unit} without signals")
+    ax.set_xlabel("time on the timetable (s)")
+    ax.set_ylabel("distance (km)")
+    ax.set_xlim(0, t_end)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=8, framealpha=0.95)
     fig.tight_layout()
     save_figure(fig, path)
 
@@ -196,4 +267,4 @@ def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
     return written
 
 
-__all__ = ["plot_filter", "plot_result", "plot_sweep"]
+__all__ = ["plot_filter", "plot_result", "plot_signals", "plot_sweep"]

@@ -37,8 +37,11 @@ _OPTIONAL_ROWS = {"hydrogen_kg_per_100km", "battery_energy_used_kwh", "energy_kw
 def summary_text(result: Result) -> str:
     s = result.summary()
     ref = s["reference"]
-    lines = [f"Route '{s['route']}': {s['distance_m'] / 1e3:.2f} km, {len(s['interval_times_s'])} intervals, "
-             f"{s['nodes']} nodes (ds {s['ds_m']:.2f} m)", ""]
+    halts = int(result.grid.route.signal_stop.sum())
+    intervals = len(s["interval_times_s"]) - halts
+    lines = [f"Route '{s['route']}': {s['distance_m'] / 1e3:.2f} km, {intervals} intervals"
+             + (f" (split by {halts} halts at red signals)" if halts else "")
+             + f", {s['nodes']} nodes (ds {s['ds_m']:.2f} m)", ""]
     w = max(len(r[0]) for r in TABLE_ROWS) + 2
     lines.append(f"{'':<{w}}{'reference':>14}{'optimum':>14}")
     veh = result.vehicle
@@ -80,6 +83,37 @@ def _json_default(value):
     raise TypeError(f"not JSON serialisable: {type(value)}")
 
 
+def headline_figure(fig: dict) -> tuple[str, float, str]:
+    """The figure a powertrain is judged by: fuel, hydrogen, cost or battery energy."""
+    for key, label, unit in (("cost_eur", "energy cost", "EUR"), ("fuel_mj", "fuel", "MJ"),
+                             ("hydrogen_kg", "hydrogen", "kg"), ("battery_energy_used_kwh", "battery energy", "kWh")):
+        if fig.get(key) is not None:
+            return label, float(fig[key]), unit
+    return "objective", float("nan"), ""
+
+
+def signals_text(result: Result) -> str:
+    """How the signals were met: the price, then a line per signal."""
+    rep = result.signal_report
+    s = result.summary(reference=False)
+    label, with_, unit = headline_figure(s)
+    _, without, _ = headline_figure(rep.figures_without)
+    rows = rep.signals
+    halted = [r for r in rows if r["stopped"]]
+    on_green = sum(r["outside_green_s"] <= 1e-6 for r in rows)
+    lines = [f"Signals: {len(rows)}; passed on green (checked against the signal timings): {on_green}; "
+             f"halted at red until green: {len(halted)}",
+             f"  price of the signals: {label} {with_:.3f} {unit} against {without:.3f} {unit} without them "
+             f"({with_ - without:+.3f} {unit}, {100 * (with_ / without - 1):+.1f} %); {len(rep.trials)} trial solves "
+             f"choosing the windows in {rep.time_s:.1f} s",
+             f"  {'#':>3}{'at m':>8}{'green window s':>20}{'passes s':>10}{'km/h':>7}  stopped{'wait s':>8}"]
+    for r in rows:
+        window = f"{r['green_from_s']:.1f}-{r['green_to_s']:.1f}"
+        lines.append(f"  {r['signal']:>3}{r['position_m']:>8.0f}{window:>20}{r['passing_time_s']:>10.1f}"
+                     f"{r['speed_kmh']:>7.1f}  {'yes' if r['stopped'] else 'no':>7}{r['wait_s']:>8.1f}")
+    return "\n".join(lines)
+
+
 def summary_json(result: Result, summary: dict | None = None) -> str:
     def clean(x):
         if isinstance(x, float) and not np.isfinite(x):
@@ -117,6 +151,8 @@ def csv_text(columns: dict[str, np.ndarray], fmt: str | None = None) -> str:
 def filter_text(fr) -> str:
     s = fr.summary()
     lines = [summary_text(fr.result), "", "Backward simulation (time domain, every step of the cycle):"]
+    if fr.result.signal_report is not None:
+        lines[1:1] = ["", signals_text(fr.result)]
     for c, rep in zip(fr.cycle_route.cycles, fr.original_reports):
         lines.append(f"  original '{c.name}': {rep.describe()}")
     lines.append(f"  filtered: {fr.filtered_report.describe()}")
