@@ -204,9 +204,13 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
 def signal_rows(t: Triplets, grid: Grid, lay) -> SignalSpec | None:
     """Nonnegative cone: pass each signal in its planned green window [a, b]. The moment
     the bus passes is its timetable departure D from the stop before plus the segment times
-    to the signal: ``sum dt <= b - D`` is exact (dt bounds the true time from above); the
-    earliest-passing row ``true time >= a - D`` is written with tangents
-    (``problem.SignalSpec``). Returns the spec of those rows (entry numbers in ``pos_a``)."""
+    to the signal: ``sum dt <= b - D`` is exact (dt bounds the true time from above). The
+    earliest passing, ``true time >= a - D``, is not convex: ``sum dt >= a - D`` holds it
+    where dt is the true time (the time cone is tight, as where time costs idle fuel or
+    auxiliary energy), which the verification checks; where the plan asks for it
+    (``SignalPlan.tangent``), the row is written with tangents instead, valid at any
+    reference and exact at it (``problem.SignalSpec``; the SCP then converges more slowly).
+    Returns the spec of the tangent rows (entry numbers in ``pos_a``)."""
     route = grid.route
     windows = route.signal_windows_s()
     passing = np.flatnonzero(np.isfinite(windows[:, 0])) if windows.size else np.zeros(0, dtype=np.int64)
@@ -222,6 +226,13 @@ def signal_rows(t: Triplets, grid: Grid, lay) -> SignalSpec | None:
     for i in range(passing.size):
         t.add(r + i, lay.dt[first_seg[i]:n[i]], 1.0)
     early = np.flatnonzero(a > d)
+    plan = route.signal_plan
+    tangent = np.array([bool(plan.tangent[i]) for i in passing[early]], dtype=bool)
+    linear = early[~tangent]  # sum dt >= a - D: exact where dt is the true time (module docstring)
+    r = t.rows(-(a[linear] - d[linear]))
+    for q, i in enumerate(linear):
+        t.add(r + q, lay.dt[first_seg[i]:n[i]], -1.0)
+    early = early[tangent]
     if not early.size:
         return None
     r = t.rows(np.zeros(early.size))

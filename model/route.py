@@ -286,10 +286,16 @@ class Route:
 @dataclass(frozen=True, eq=False)
 class SignalPlan:
     """Per signal: the index of the green window it is passed in (or, halted, left at the
-    start of), and whether the bus halts at it."""
+    start of), whether the bus halts at it, and whether its earliest-passing row is written
+    with tangents (``assemble.scp_problem.signal_rows``; default: on the time variables)."""
 
     window: tuple
     halt: tuple
+    tangent: tuple | None = None
+
+    def __post_init__(self) -> None:
+        if self.tangent is None:
+            object.__setattr__(self, "tangent", (False,) * len(self.window))
 
     def describe(self, signals: Signals) -> str:
         return ", ".join(f"{i + 1}:{'halt ' if h else ''}{n}" for i, (n, h) in enumerate(zip(self.window, self.halt)))

@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import ScheduleError, SocpError
 from ..model import Grid, InputError, Route, SignalPlan, Vehicle, make_grid
 from ..model.physics import segment_times_s
-from .reference import minimum_time_profile
+from .reference import check_schedule, minimum_time_profile
 from .result import Result, node_times_s, schedule_dwell_s
 
 # A passing time this close to a window's edge (s) counts as pressing on it.
@@ -127,7 +127,32 @@ def choose_windows(route: Route, vehicle: Vehicle, ds: float, target_s: np.ndarr
         halts.append(bool(aim[i] - target_s[i] > HALT_DELAY_S and sig.aimed_window(i, best)[0] > lo[i]))
         if halts[-1]:
             aim[i] = sig.aimed_window(i, best)[0]  # it leaves at the green start
-    return SignalPlan(window=tuple(windows), halt=tuple(halts)), aim
+    plan = SignalPlan(window=tuple(windows), halt=tuple(halts))
+    while any(plan.halt):  # a halt the bus cannot stop at, or leave in time from, passes instead
+        bad = _infeasible_halts(route, vehicle, ds, plan)
+        if not bad:
+            break
+        plan = SignalPlan(window=plan.window, halt=tuple(h and i not in bad for i, h in enumerate(plan.halt)))
+        for i in bad:
+            a, b = sig.aimed_window(i, plan.window[i])
+            aim[i] = float(np.clip(target_s[i], max(a, lo[i]), max(min(b, hi[i]), a)))
+    return plan, aim
+
+
+def _infeasible_halts(route: Route, vehicle: Vehicle, ds: float, plan: SignalPlan) -> set[int]:
+    """Halts of ``plan`` next to an interval whose budget the fastest profile misses."""
+    try:
+        planned = route.with_signal_plan(plan)
+        check_schedule(make_grid(planned, ds), vehicle)
+        return set()
+    except ScheduleError as exc:
+        short = {d["interval"] for d in exc.intervals}
+    except InputError:  # a green start outside its interval's time
+        return {i for i, h in enumerate(plan.halt) if h}
+    # interval k of the planned route ends at stop k + 1: halts are its stops k and k + 1
+    halted = np.flatnonzero(planned.signal_stop)
+    of_stop = {int(k): i for k, i in zip(halted, np.flatnonzero(plan.halt))}
+    return {of_stop[k] for j in short for k in (j, j + 1) if k in of_stop}
 
 
 def timed_reference(grid: Grid, free: Result, aim_s: np.ndarray) -> np.ndarray:
@@ -191,6 +216,17 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
         except (SocpError, InputError) as exc:  # InputError: a halt left with no time before or after it
             trials.append({"plan": candidate.describe(sig), "why": why, "outcome": f"infeasible: {exc}"[:300]})
             return None
+        if not result.ok and _only_signals_failed(result):
+            # the time cone was slack where the bus must wait for green: the earliest-passing
+            # rows again, with tangents, from where this solve ended
+            candidate = dataclasses.replace(candidate, tangent=tuple(not h for h in candidate.halt))
+            planned = base.with_signal_plan(candidate)
+            try:
+                result = solve(planned, timed_reference(make_grid(planned, ds), result, aim_s))
+            except (SocpError, InputError) as exc:
+                trials.append({"plan": candidate.describe(sig), "why": why + " (tangent rows)",
+                               "outcome": f"infeasible: {exc}"[:300]})
+                return None
         ok = result.ok
         trials.append({"plan": candidate.describe(sig), "why": why,
                        "outcome": f"objective {objective_mj(result):.6f} MJ" if ok else f"not kept: {result.status}"})
@@ -220,6 +256,11 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
         without_time_s=node_times_s(free.grid, free.speed_mps, schedule_dwell_s(free.grid, free.speed_mps)))
     best.solve_time_s = time.perf_counter() - begin
     return best
+
+
+def _only_signals_failed(result: Result) -> bool:
+    ver = result.optimum.verification
+    return result.converged and ver is not None and [c.name for c in ver.failed()] == ["signals passed on green"]
 
 
 def _aim_for(best: Result, candidate: SignalPlan, i: int) -> np.ndarray:

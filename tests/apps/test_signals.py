@@ -120,15 +120,28 @@ def test_a_route_file_signal_is_passed_on_green():
 
 
 def test_a_halt_at_red_when_the_window_is_late():
-    # first green at 70 s for 8 s: crawling 400 m for 70 s costs the hybrid idle fuel;
-    # halting at the line costs none while it stands
+    # first green at 150 s: crawling 400 m for 150 s costs the hybrid 25 kW of idle fuel
+    # all the way; halting at the line costs none while it stands (measured: 6.16 MJ
+    # against 7.82 MJ passing); the choice records both trials
+    route = _line_with_signal(150.0, 10.0, 190.0, budget=220.0)
+    res = socp.solve(route, ds=10.0)
+    assert res.ok
+    row = res.signal_report.signals[0]
+    assert row["stopped"] and row["wait_s"] > 30
+    assert 150.0 <= row["passing_time_s"] <= 160.0
+    assert res.grid.route.signal_stop.sum() == 1
+    outcomes = {t["why"]: t["outcome"] for t in res.signal_report.trials}
+    passing = float(outcomes["signal 1: pass instead of halting"].split()[1])
+    assert passing > res.signal_report.objective_mj
+
+
+def test_passing_wins_where_halting_costs_a_hard_start():
+    # green at 70-78 s, budget 110 s: a halt leaves 400 m for 39 s from standstill
     route = _line_with_signal(70.0, 8.0, 92.0, budget=110.0)
     res = socp.solve(route, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert row["stopped"] and row["wait_s"] > 0
-    assert 70.0 <= row["passing_time_s"] <= 78.0
-    assert res.grid.route.signal_stop.sum() == 1
+    assert not row["stopped"] and 70.0 <= row["passing_time_s"] <= 78.0 and row["speed_kmh"] > 20
 
 
 def test_no_reachable_green_window_names_the_signal():
@@ -156,7 +169,7 @@ def test_earliest_passing_row_is_a_valid_bound_at_any_reference():
     from socp.assemble.kernels import update_numba, update_numpy
 
     route = _line_with_signal(50.0, 10.0, 90.0)
-    planned = route.with_signal_plan(SignalPlan(window=(0,), halt=(False,)))
+    planned = route.with_signal_plan(SignalPlan(window=(0,), halt=(False,), tangent=(True,)))
     grid = make_grid(planned, 10.0)
     rng = np.random.default_rng(3)
     veh = socp.Vehicle()
@@ -234,3 +247,27 @@ def test_green_windows_follow_the_definition():
     assert sig.outside_s(0, 10.0) == 20.0  # red before the first green
     assert sig.outside_s(0, 95.0) == 0.0 and sig.outside_s(0, 111.0) == 1.0
     assert sig.windows_meeting(0, 45.0, 95.0) == [0, 1]
+
+
+def test_tangent_rows_reach_the_optimum_of_the_time_rows():
+    """Both ways of writing the earliest passing (on dt, exact where the time cone is
+    tight; with tangents, valid at any reference) reach one optimum on the example line."""
+    import dataclasses
+
+    from socp.core.scp import ScpSolver
+    from socp.core.signals import objective_mj, timed_reference
+
+    route = socp.load_route(Path(__file__).resolve().parents[2] / "examples" / "signal_line.toml")
+    free = socp.solve(dataclasses.replace(route, signals=None), ds=10.0)
+    results = []
+    for tangent in (False, True):
+        planned = route.with_signal_plan(SignalPlan(window=(0, 2), halt=(False, False), tangent=(tangent, tangent)))
+        grid = make_grid(planned, 10.0)
+        # tangents need a reference on time: at the free optimum's speeds they cannot
+        # certify the 58 s the bus must take to the first signal (at most twice its time)
+        v_ref = timed_reference(grid, free, np.array([70.0, 170.0]))
+        res = ScpSolver(grid, socp.Vehicle(), v_ref=v_ref).run(max_iterations=60)
+        assert res.ok, res.status
+        results.append(res)
+    assert {c.name for c in results[1].optimum.verification.checks} >= {"signals passed on green"}
+    assert objective_mj(results[1]) == pytest.approx(objective_mj(results[0]), rel=1e-4)
