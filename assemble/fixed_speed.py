@@ -28,10 +28,10 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     """Power-split problem along node speeds ``v`` (m/s). Columns: E, F_M, y, F_G, F_B."""
     n = grid.n_segments
     k = np.arange(n)
-    drain_stop, drain_seg = dwell_drain_kj(vehicle, grid)
+    dt = segment_times_s(grid, v)
+    drain_stop, drain_seg = dwell_drain_kj(vehicle, grid, dt)  # the waits at halts are known here
     lay = FixedSpeedLayout.of(grid.ds_m, drain_seg, vehicle.charge_sustaining, vehicle.has_generator)
     v_fast = np.maximum(v[:-1], v[1:])
-    dt = segment_times_s(grid, v)
     f_t = traction_force_n(vehicle, grid, v * v)
     lo, hi = em_force_bounds_n(vehicle, grid, v)
     lay.traction_n, lay.em_min_n, lay.em_max_n = f_t, lo, hi

@@ -20,8 +20,10 @@ from ..model.units import KJ, KN
 from .csc import Triplets
 
 
-def battery_rows(t: Triplets, grid: Grid, lay) -> None:
-    """Zero cone, where F_B is a column: E_next - E_k + ds F_B,k = -c_k (kJ)."""
+def battery_rows(t: Triplets, grid: Grid, lay, vehicle: Vehicle | None = None) -> None:
+    """Zero cone, where F_B is a column: E_next - E_k + ds F_B,k = -c_k (kJ). Given the
+    ``vehicle`` and a layout with dt columns, the wait at a halt is variable: its drain is
+    c_k = P (T - sum dt) over the interval before (:func:`add_wait_drain`)."""
     k = np.flatnonzero(lay.FB >= 0)
     if not k.size:
         return
@@ -29,6 +31,23 @@ def battery_rows(t: Triplets, grid: Grid, lay) -> None:
     t.add(r, lay.E_next[k], 1.0)
     t.add(r, lay.E[k], -1.0)
     t.add(r, lay.FB[k], grid.ds_m[k])
+    if vehicle is not None:
+        row_of_seg = np.full(grid.n_segments, -1)
+        row_of_seg[k] = r
+        add_wait_drain(t, grid, lay, vehicle, lambda stop: row_of_seg[grid.stop_nodes[stop]], -1.0)
+
+
+def add_wait_drain(t: Triplets, grid: Grid, lay, vehicle: Vehicle, row_of_halt, sign: float) -> None:
+    """The driving-time part of a halt's wait drain, ``-P sum dt`` (kJ) over the interval
+    ending at the halt, added with ``sign`` to ``row_of_halt(stop index)`` (the constant
+    part P T is in the drains, ``physics.standing_s``)."""
+    dt = getattr(lay, "dt", None)
+    power_kw = vehicle.dwell_battery_power_w / 1e3
+    if dt is None or not power_kw:
+        return
+    for stop in np.flatnonzero(grid.route.signal_stop):
+        segs = np.arange(grid.stop_nodes[stop - 1], grid.stop_nodes[stop])
+        t.add(np.full(segs.size, row_of_halt(stop)), dt[segs], sign * power_kw)
 
 
 def add_battery_force(t: Triplets, rows: np.ndarray, seg: np.ndarray, vals, grid: Grid, lay):
@@ -85,6 +104,9 @@ def battery_window_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay, drain_at
     if after.size:
         r = t.rows(-e_min - drain[after]) + np.arange(after.size)
         t.add(r, lay.E[stops[after]], -1.0)
+        row_of_stop = np.full(drain.size, -1)
+        row_of_stop[after] = r
+        add_wait_drain(t, grid, lay, vehicle, lambda stop: row_of_stop[stop], -1.0)
     if lay.cyclic:
         if drain[-1] > 0:  # arrival at the last stop is E_0 + D_last
             r = t.rows(np.array([e_max - drain[-1]]))
@@ -152,11 +174,12 @@ def battery_value(vehicle: Vehicle) -> float:
     return eur_per_j_grid / eur_per_j_fuel
 
 
-def dwell_drain_kj(vehicle: Vehicle, grid: Grid) -> tuple[np.ndarray, np.ndarray]:
-    """The auxiliary load's battery drain during each stop's dwell (kJ, per stop), and per
-    segment the ``c_k`` of ``layout.py`` (the drain at its start stop; the cyclic closure
-    adds the last stop's to the last segment)."""
-    per_stop = dwell_drain_j(vehicle, grid) / KJ
+def dwell_drain_kj(vehicle: Vehicle, grid: Grid, dt: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The auxiliary load's battery drain while the bus stands at each stop (kJ, per stop;
+    ``physics.standing_s``: with ``dt`` None a halt's whole budget, the constant part), and
+    per segment the ``c_k`` of ``layout.py`` (the drain at its start stop; the cyclic
+    closure adds the last stop's to the last segment)."""
+    per_stop = dwell_drain_j(vehicle, grid, dt) / KJ
     seg = np.zeros(grid.n_segments)
     seg[grid.stop_nodes[:-1]] = per_stop[:-1]
     if vehicle.charge_sustaining:

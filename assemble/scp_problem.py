@@ -57,7 +57,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     # -- zero cone: the battery dynamics where F_B is a column (a dwell drain), the start charge
     if np.any(lay.FB >= 0):
         block("battery", t.n_rows, int(np.sum(lay.FB >= 0)))
-    battery_rows(t, grid, lay)
+    battery_rows(t, grid, lay, vehicle)
     start_charge_row(t, vehicle, lay)
     n_zero = t.n_rows
 

@@ -134,15 +134,31 @@ def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
     return grid.interval_sums(segment_times_s(grid, v))
 
 
-def dwell_drain_j(vehicle: Vehicle, grid: Grid) -> np.ndarray:
-    """Battery energy (chemical, J) the auxiliary load takes during each stop's dwell, when
-    the battery alone supplies it (the generator is off at standstill)."""
-    return vehicle.dwell_battery_power_w * grid.dwell_s
+def standing_s(grid: Grid, dt: np.ndarray | None) -> np.ndarray:
+    """How long the bus stands at each stop: its dwell, and at a halt at a red signal
+    (model/route.py) the wait for green, the time the interval before it leaves unused of
+    its budget (segment times ``dt``; ``dt=None``: the whole budget, the constant part of
+    the assembled rows, which take the driving time off on the dt columns)."""
+    out = grid.dwell_s.astype(float).copy()
+    halts = np.flatnonzero(grid.route.signal_stop)
+    if halts.size:
+        used = 0.0 if dt is None else grid.interval_sums(dt)[halts - 1]
+        out[halts] += np.maximum(grid.budget_s[halts - 1] - used, 0.0) if dt is not None else grid.budget_s[halts - 1]
+    return out
 
 
-def battery_energy_j(vehicle: Vehicle, grid: Grid, start_j: float, f_b: np.ndarray) -> np.ndarray:
+def dwell_drain_j(vehicle: Vehicle, grid: Grid, dt: np.ndarray | None = None) -> np.ndarray:
+    """Battery energy (chemical, J) the auxiliary load takes while the bus stands at each
+    stop (:func:`standing_s`), when the battery alone supplies it (the generator is off at
+    standstill)."""
+    return vehicle.dwell_battery_power_w * standing_s(grid, dt)
+
+
+def battery_energy_j(vehicle: Vehicle, grid: Grid, start_j: float, f_b: np.ndarray,
+                     dt: np.ndarray | None = None) -> np.ndarray:
     """Battery energy on arrival at every node for battery forces ``f_b`` (N): dE/ds = -F_B
-    exactly on a segment (F_B is constant there), less each stop's dwell drain after it."""
+    exactly on a segment (F_B is constant there), less the drain while standing at each
+    stop after it (segment times ``dt`` give the waits at halts)."""
     drain = np.zeros(grid.n_segments)
-    drain[grid.stop_nodes[:-1]] = dwell_drain_j(vehicle, grid)[:-1]
+    drain[grid.stop_nodes[:-1]] = dwell_drain_j(vehicle, grid, dt)[:-1]
     return start_j - np.concatenate([[0.0], np.cumsum(grid.ds_m * f_b + drain)])

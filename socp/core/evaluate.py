@@ -14,7 +14,7 @@ import numpy as np
 
 from ..assemble import build_fixed_speed_problem
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, em_node_forces_n, segment_times_s, traction_force_n
+from ..model.physics import drag_coefficient_n_per_m2s2, em_node_forces_n, segment_times_s, standing_s, traction_force_n
 from ..model.units import KWH_J
 
 from ..errors import SolverError
@@ -58,7 +58,7 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
     out = {
         "distance_m": dist,
         "driving_time_s": driving,
-        "total_time_s": driving + float(grid.dwell_s.sum()),
+        "total_time_s": driving + float(standing_s(grid, dt).sum()),
         "interval_times_s": t_int.tolist(),
         "drag_energy_kwh": float(np.sum(drag * grid.ds_m)) / KWH_J,
         "max_speed_kmh": float(v.max()) * 3.6,
@@ -74,7 +74,7 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
         out.update(
             braking_energy_kwh=float(np.sum((ev.f_m_n - f_t) * grid.ds_m)) / KWH_J,
             regenerated_energy_kwh=float(np.sum(regen * grid.ds_m)) / KWH_J,
-            auxiliary_energy_kwh=vehicle.auxiliary_power_w * (driving + float(grid.dwell_s.sum())) / KWH_J,
+            auxiliary_energy_kwh=vehicle.auxiliary_power_w * (driving + float(standing_s(grid, dt).sum())) / KWH_J,
             battery_energy_start_kwh=float(ev.battery_j[0]) / KWH_J,
             battery_energy_used_kwh=used_j / KWH_J,
             energy_kwh_per_km=(ver.fuel_j + used_j) / KWH_J / (dist / 1e3),

@@ -193,8 +193,8 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
 
     # battery energy on arrival at every node (dE_B/ds = -F_B exactly, F_B constant on a
     # segment), less each dwell's drain; the window holds on arrival and after each dwell
-    e_b = battery_energy_j(veh, grid, battery_start_j, f_b)
-    drain = dwell_drain_j(veh, grid)
+    e_b = battery_energy_j(veh, grid, battery_start_j, f_b, dt)
+    drain = dwell_drain_j(veh, grid, dt)  # a halt's wait from the exact times
     after = e_b[grid.stop_nodes] - drain
     e_scale = veh.battery_energy_max_j
     add("battery energy max", e_b - veh.battery_energy_max_j, "J", e_scale, s_node)

@@ -271,3 +271,31 @@ def test_tangent_rows_reach_the_optimum_of_the_time_rows():
         results.append(res)
     assert {c.name for c in results[1].optimum.verification.checks} >= {"signals passed on green"}
     assert objective_mj(results[1]) == pytest.approx(objective_mj(results[0]), rel=1e-4)
+
+
+def test_the_wait_at_a_halt_drains_the_battery_with_the_auxiliary_load():
+    """A battery-electric bus with 10 kW of auxiliaries halted at red: the convex problem
+    prices the wait (its driving-time part on the dt columns) as the exact re-check counts
+    it, and the auxiliary energy includes the wait."""
+    import dataclasses
+
+    from socp.core.scp import ScpSolver
+    from socp.core.signals import objective_mj, timed_reference
+
+    bev = socp.vehicle(powertrain="battery-electric", auxiliary_power_kw=10.0)
+    route = _line_with_signal(150.0, 10.0, 190.0, budget=220.0)
+    free = socp.solve(dataclasses.replace(route, signals=None), bev, ds=10.0)
+    planned = route.with_signal_plan(SignalPlan(window=(0,), halt=(True,)))
+    grid = make_grid(planned, 10.0)
+    res = ScpSolver(grid, bev, v_ref=timed_reference(grid, free, np.array([151.0]))).run()
+    assert res.ok
+    s = res.summary(reference=False)
+    assert objective_mj(res) / 3.6 == pytest.approx(s["battery_energy_used_kwh"], rel=1e-5)
+    driving = s["driving_time_s"]
+    wait = 151.0 - res.grid.interval_sums(res.optimum.verification.time_s)[0]
+    assert wait > 30
+    assert s["auxiliary_energy_kwh"] == pytest.approx(10.0 * (driving + wait) / 3600, rel=1e-9)
+    # and pricing the wait moves the choice: this bus passes (crawling costs no idle fuel)
+    chosen = socp.solve(route, bev, ds=10.0)
+    assert not chosen.signal_report.signals[0]["stopped"]
+    assert objective_mj(chosen) < objective_mj(res)
