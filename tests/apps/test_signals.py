@@ -274,28 +274,33 @@ def test_tangent_rows_reach_the_optimum_of_the_time_rows():
 
 
 def test_the_wait_at_a_halt_drains_the_battery_with_the_auxiliary_load():
-    """A battery-electric bus with 10 kW of auxiliaries halted at red: the convex problem
-    prices the wait (its driving-time part on the dt columns) as the exact re-check counts
-    it, and the auxiliary energy includes the wait."""
-    import dataclasses
+    """A hybrid with 10 kW of auxiliaries halts at red (driving costs idle fuel): the wait
+    drains the battery, the convex problem prices it (its driving-time part on the dt
+    columns) as the exact re-drive counts it, and the auxiliary energy includes it."""
+    from socp.core.signals import objective_mj
 
-    from socp.core.scp import ScpSolver
-    from socp.core.signals import objective_mj, timed_reference
+    hybrid = socp.vehicle(auxiliary_power_kw=10.0)
+    route = _line_with_signal(150.0, 10.0, 190.0, budget=220.0)
+    res = socp.solve(route, hybrid, ds=10.0)
+    assert res.ok
+    row = res.signal_report.signals[0]
+    assert row["stopped"] and row["wait_s"] > 30
+    s = res.summary(reference=False)
+    assert objective_mj(res) == pytest.approx(s["fuel_mj"], rel=1e-5)
+    assert s["auxiliary_energy_kwh"] == pytest.approx(10.0 * (s["driving_time_s"] + row["wait_s"]) / 3600, rel=1e-9)
+    # the same halt without auxiliaries: the wait's drain is what the fuel pays for
+    quiet = socp.solve(route, socp.Vehicle(), ds=10.0)
+    assert quiet.signal_report.signals[0]["stopped"]
+    assert s["fuel_mj"] > quiet.summary(reference=False)["fuel_mj"] + 10e3 * row["wait_s"] / 1e6
+
+
+def test_a_battery_bus_with_auxiliaries_crawls_rather_than_waits():
+    """Standing costs a battery-electric bus its auxiliary load as driving does, and a stop
+    costs kinetic energy: pricing the wait makes it pass (halting was tried and lost)."""
+    from socp.core.signals import objective_mj
 
     bev = socp.vehicle(powertrain="battery-electric", auxiliary_power_kw=10.0)
-    route = _line_with_signal(150.0, 10.0, 190.0, budget=220.0)
-    free = socp.solve(dataclasses.replace(route, signals=None), bev, ds=10.0)
-    planned = route.with_signal_plan(SignalPlan(window=(0,), halt=(True,)))
-    grid = make_grid(planned, 10.0)
-    res = ScpSolver(grid, bev, v_ref=timed_reference(grid, free, np.array([151.0]))).run()
-    assert res.ok
-    s = res.summary(reference=False)
-    assert objective_mj(res) / 3.6 == pytest.approx(s["battery_energy_used_kwh"], rel=1e-5)
-    driving = s["driving_time_s"]
-    wait = 151.0 - res.grid.interval_sums(res.optimum.verification.time_s)[0]
-    assert wait > 30
-    assert s["auxiliary_energy_kwh"] == pytest.approx(10.0 * (driving + wait) / 3600, rel=1e-9)
-    # and pricing the wait moves the choice: this bus passes (crawling costs no idle fuel)
-    chosen = socp.solve(route, bev, ds=10.0)
-    assert not chosen.signal_report.signals[0]["stopped"]
-    assert objective_mj(chosen) < objective_mj(res)
+    chosen = socp.solve(_line_with_signal(150.0, 10.0, 190.0, budget=220.0), bev, ds=10.0)
+    assert chosen.ok and not chosen.signal_report.signals[0]["stopped"]
+    halts = [t for t in chosen.signal_report.trials if t["plan"].startswith("1:halt") and "objective" in t["outcome"]]
+    assert halts and all(float(t["outcome"].split()[1]) > objective_mj(chosen) for t in halts)
