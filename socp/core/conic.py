@@ -6,7 +6,9 @@ talks to either the same way: ``push()`` the re-linearised entries, ``solve()``,
 
 from __future__ import annotations
 
+import threading
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import clarabel
@@ -165,9 +167,47 @@ class ConicSolver:
         )
 
 
+_kept = threading.local()  # the solvers solve_once keeps in this thread, inside keeping_solvers()
+
+
+@contextmanager
+def keeping_solvers(store: dict):
+    """Within this block, :func:`solve_once` keeps its Clarabel solvers in ``store`` (one per
+    structure and settings; the caller keeps ``store``, e.g. per route grid) and moves a kept
+    one to the next problem of the same sparsity pattern in place (``replace``) instead of
+    building a new one: a sweep's exact re-drives of one grid share the ordering and the
+    symbolic factorisation. A solver that needed its retry is not kept (it now has other
+    settings)."""
+    before = getattr(_kept, "store", None)
+    _kept.store = store
+    try:
+        yield store
+    finally:
+        _kept.store = before
+
+
 def solve_once(problem: ConicProblem, **settings) -> ConicSolution:
     """Solve a one-off problem (a failure retried once, as always); the status is the caller's."""
-    solver = ConicSolver(problem, **settings)
+    store = getattr(_kept, "store", None)
+    if store is None:
+        solver = ConicSolver(problem, **settings)
+        sol = solver.solve()
+        sol.setup_time_s = solver.setup_time_s
+        return sol
+    key = (problem.n_zero, problem.n_nonneg, problem.n_soc, problem.P.shape, problem.A.shape, problem.A.nnz,
+           problem.P.nnz, tuple(sorted(settings.items())))
+    solver = store.pop(key, None)
+    setup_s = 0.0
+    if solver is not None:
+        try:
+            solver.replace(problem)
+        except ValueError:  # another pattern of the same size: a new solver
+            solver = None
+    if solver is None:
+        solver = ConicSolver(problem, **settings)
+        setup_s = solver.setup_time_s
     sol = solver.solve()
-    sol.setup_time_s = solver.setup_time_s
+    sol.setup_time_s = setup_s
+    if not solver.retries:
+        store[key] = solver
     return sol

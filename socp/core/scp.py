@@ -40,6 +40,8 @@ DEFAULT_MAX_ITERATIONS = 20
 # iterations and the SCP settled at a fixed point 1e-4 worse: 1e-6 stays.
 LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
 LOOSE_UNTIL = 10.0
+# the note of a run whose given reference made the first convex problem infeasible
+RESTART_NOTE = "the first convex problem was infeasible at the given reference; restarted from the automatic reference"
 
 
 def node_weights(grid: Grid) -> np.ndarray:
@@ -131,14 +133,18 @@ class ScpSolver:
         return sol, (self.layout.speeds_mps(sol.x) if sol.solved else None)
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
-            evaluate: bool = True, release: bool = False, progress=None) -> Result:
+            evaluate: bool = True, release: bool = False, progress=None, tight_start: bool = False) -> Result:
         """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
         when ``result.reference`` is first read). ``evaluate=False`` (a continuation level,
         only its speed is used) skips that step and the result is never ``ok``.
         ``release=True`` (one-shot solves) frees the Clarabel solver before the exact
         re-drive, so the two never hold memory at once; this solver cannot run again.
         ``progress(stage, iteration)`` is called after every SCP iteration (``stage`` names
-        the grid) and once before the exact re-drive (``iteration`` None)."""
+        the grid) and once before the exact re-drive (``iteration`` None).
+        ``tight_start=True`` (the reference is a nearby case's optimum, e.g. a sweep's warm
+        start): the first solve already uses the final tolerances, so eq. (25) can be met by
+        it; if its delta is above ``LOOSE_UNTIL * eps`` (or the reference is replaced by the
+        automatic one) the loop steers with the loose tolerances as usual."""
         if not eps_mps > 0:
             raise ValueError(f"eps must be > 0 m/s, got {eps_mps!r}")
         if int(max_iterations) < 1:
@@ -149,9 +155,10 @@ class ScpSolver:
         update_s = 0.0
         sol = v = None
         notes: list[str] = []
-        final = False  # loose interior-point tolerances until the SCP is close
+        # loose interior-point tolerances until the SCP is close (from a nearby optimum: tight)
+        final = bool(tight_start)
         solver = self._live_solver()
-        solver.set_settings(LOOSE_SETTINGS)
+        solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v)
@@ -159,8 +166,10 @@ class ScpSolver:
             if v_new is None and it == 1 and self.user_reference and sol.infeasible:
                 # the paper's warning: a poor reference can make the first problem infeasible
                 # (tangents cut speeds above sqrt(3) v_r); restart from the derived reference
-                notes.append("the first convex problem was infeasible at the given reference; "
-                             "restarted from the automatic reference")
+                notes.append(RESTART_NOTE)
+                if final:  # the automatic reference is far from the optimum: steer loosely
+                    final = False
+                    solver.set_settings(LOOSE_SETTINGS)
                 update_s = self.set_reference(initial_reference(self.grid, self.vehicle, check_schedule(self.grid, self.vehicle)))
                 sol, v_new = self.solve_convex()
             if v_new is None:
@@ -183,6 +192,9 @@ class ScpSolver:
             if not final and delta <= LOOSE_UNTIL * eps_mps:
                 final = True  # the stopping rule is only ever met by a tight solve
                 solver.set_settings(FAST_SETTINGS)
+            elif final and it == 1 and tight_start and delta > LOOSE_UNTIL * eps_mps:
+                final = False  # the start was not near this vehicle's optimum: steer loosely
+                solver.set_settings(LOOSE_SETTINGS)
         setup_s = solver.take_setup_s()  # each result reports the set-ups since the last
         del solver  # so that release() really frees the KKT system before the exact re-drive
         if release:

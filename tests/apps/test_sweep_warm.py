@@ -54,3 +54,29 @@ def test_a_start_the_vehicle_cannot_follow_falls_back_to_the_automatic_reference
     warm = solve_on_route(spec, 10.0, Vehicle(), crawl)
     assert warm.ok and rel(warm.summary(reference=False)["fuel_mj"], cold.summary(reference=False)["fuel_mj"]) < 1e-4
     assert any("restarted from the automatic reference" in note for note in warm.notes)
+
+
+def test_nearest_case_weighs_each_parameter_by_how_far_it_moved_the_optimum():
+    entry = _Entry(None, None)
+    a = {"battery_energy_max_kwh": 0.8, "egu_power_max_kw": 150.0}
+    b = {"battery_energy_max_kwh": 2.4, "egu_power_max_kw": 160.0}
+    entry.optima.extend([(a, np.full(3, 1.0)), (b, np.full(3, 2.0))])
+    query = {"battery_energy_max_kwh": 0.8, "egu_power_max_kw": 160.0}
+    assert nearest_optimum(entry, query)[0] == 1  # nothing seen yet: relative differences alike
+    entry.observe({**a, "battery_energy_max_kwh": 1.2}, a, 1e-4)  # a battery size barely moved the optimum
+    entry.observe({**a, "egu_power_max_kw": 160.0}, a, 9.5e-3)  # the EGU power did
+    entry.observe(a, b, 1.0)  # two parameters changed: says nothing about either, ignored
+    assert set(entry.moves) == {"battery_energy_max_kwh", "egu_power_max_kw"}
+    assert nearest_optimum(entry, query)[0] == 2  # the same EGU power, another battery
+    w = entry.weights()
+    assert w["mass_kg"] == w["egu_power_max_kw"]  # never seen alone: weighs as the heaviest
+
+
+def test_lanes_are_contiguous_runs_and_a_finished_lane_takes_the_end_of_the_longest():
+    from socp.apps.sweep.backends import _lanes, _next_task
+
+    lanes = _lanes(list(range(7)), 2)
+    assert [list(x) for x in lanes] == [[0, 1, 2, 3], [4, 5, 6]]
+    order = [_next_task(lanes, 1) for _ in range(4)]
+    assert order == [4, 5, 6, 3]  # lane 1 done: the end of lane 0
+    assert [_next_task(lanes, 0) for _ in range(4)] == [0, 1, 2, None]

@@ -11,6 +11,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from collections import deque
 
 from ...errors import SocpError
 from .cases import Task
@@ -88,9 +89,30 @@ def _stop(executor) -> None:
         proc.join(timeout=5)
 
 
+def _lanes(tasks: list[Task], n: int) -> list[deque]:
+    """``tasks`` (route-major, grid order) cut into ``n`` contiguous runs, one per worker."""
+    size = -(-len(tasks) // n)
+    return [deque(tasks[i:i + size]) for i in range(0, len(tasks), size)]
+
+
+def _next_task(lanes: list[deque], lane: int) -> Task | None:
+    """The next case of ``lane``; when it has none left, the last case of the lane with the
+    most left (a neighbour of the one before it, far from where that lane's worker is)."""
+    if lanes[lane]:
+        return lanes[lane].popleft()
+    other = max(lanes, key=len)
+    return other.pop() if other else None
+
+
 def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[list[Task], dict[str, str]]:
     """Run ``tasks`` on a fresh pool. Returns (tasks never started, {case_id: error}) of the
-    tasks that did not finish: started ones (suspects) and those that raised."""
+    tasks that did not finish: started ones (suspects) and those that raised.
+
+    Each worker walks its own contiguous run of the cases (a lane): one case per worker is
+    in flight, and a lane's next case is submitted when its last one returns, so that the
+    worker that just finished (the only one idle) takes it, and its warm starts come from
+    the neighbours it solved itself. A worker whose lane is done takes cases from the end
+    of the longest one."""
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -104,16 +126,35 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
         while not queue.empty():
             started.add(queue.get())
 
-    executor = ProcessPoolExecutor(max_workers=max(1, min(workers, len(tasks))), mp_context=ctx,
-                                   initializer=_worker_init, initargs=(queue, os.getpid()))
+    n = max(1, min(workers, len(tasks)))
+    lanes = _lanes(tasks, n)
+    executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init,
+                                   initargs=(queue, os.getpid()))
+    futures: dict = {}
+    pending: set = set()
+
+    def submit(lane: int) -> None:
+        nonlocal broken
+        task = None if broken is not None else _next_task(lanes, lane)
+        if task is None:
+            return
+        try:
+            f = executor.submit(_pool_call, runner, task)
+        except BrokenProcessPool as exc:  # the task stays unstarted: the next round runs it
+            broken = exc
+            return
+        futures[f] = (task, lane)
+        pending.add(f)
+
     try:
-        futures = {executor.submit(_pool_call, runner, t): t for t in tasks}
-        pending = set(futures)
+        for lane in range(len(lanes)):
+            submit(lane)
         while pending:
-            done, pending = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            done, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            pending.difference_update(done)
             drain()
             for f in done:
-                task = futures[f]
+                task, lane = futures[f]
                 try:
                     row = f.result()
                 except BrokenProcessPool as exc:
@@ -123,6 +164,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
                 else:
                     finished.add(task.case_id)
                     record(row)
+                submit(lane)
     except BaseException:
         _stop(executor)
         raise
@@ -130,7 +172,9 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
     drain()
     unfinished = [t for t in tasks if t.case_id not in finished and t.case_id not in failed]
     if broken is not None:
-        suspects = [t for t in unfinished if t.case_id in started] or unfinished
+        submitted = {t.case_id for t, _ in futures.values()}
+        suspects = ([t for t in unfinished if t.case_id in started]
+                    or [t for t in unfinished if t.case_id in submitted])
         for t in suspects:
             failed[t.case_id] = f"worker process died ({type(broken).__name__}: {broken})"
         ids = {t.case_id for t in suspects}

@@ -4,7 +4,12 @@ solver to the case's vehicle, solve, and return the row. A failure of the case i
 
 Warm starts: a worker keeps the optimum speed of the last cases it finished on each route,
 and a case starts its SCP from the one nearest in the swept parameters (relative
-differences, so kWh and kW weigh alike). A profile the new vehicle cannot follow costs
+differences; once the worker has seen how far the optimum moves per relative change of each
+parameter, from the first SCP deltas of its warm-started cases that changed that parameter
+alone, each parameter's difference is weighed by it: a battery size whose window does not
+bind leaves the optimum where it was, a generator power moves it). The first solve from a
+neighbour already uses the final interior-point tolerances, so a case whose optimum is its
+neighbour's meets eq. (25) after one solve. A profile the new vehicle cannot follow costs
 nothing: if the first convex problem is infeasible at that reference, the SCP restarts
 from the automatic one (:meth:`ScpSolver.run`). The optimum is the same to the SCP's
 tolerance, in fewer iterations."""
@@ -20,8 +25,9 @@ import numpy as np
 
 from ...model import InputError, Vehicle
 
+from ...core.conic import keeping_solvers
 from ...core.result import Result
-from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
 from ...errors import InfeasibleError, SolverError
 from .cases import RESULT_COLUMNS, RouteSpec, Task, case_vehicle, prepare
 
@@ -31,14 +37,49 @@ _OPTIMA_PER_ROUTE = 16  # warm starts a route keeps: enough for a neighbour, bou
 
 
 class _Entry:
-    """A route prepared in this worker thread: its grid, initial reference, last solver and
-    the optimum speeds of the last cases finished on it, with their parameters."""
+    """A route prepared in this worker thread: its grid, initial reference, last solver, the
+    optimum speeds of the last cases finished on it with their parameters, per parameter
+    the observed first SCP delta per relative change of it (m/s), and the solver of the
+    exact re-drive (the fixed-speed problem has one pattern per grid)."""
 
-    __slots__ = ("grid", "v_ref", "solver", "optima")
+    __slots__ = ("grid", "v_ref", "solver", "optima", "moves", "kept")
 
     def __init__(self, grid, v_ref):
         self.grid, self.v_ref, self.solver = grid, v_ref, None
+        self.kept: dict = {}  # the exact re-drive's Clarabel solver (conic.keeping_solvers)
         self.optima: deque[tuple[dict, np.ndarray]] = deque(maxlen=_OPTIMA_PER_ROUTE)
+        self.moves: dict[str, deque[float]] = {}
+
+    def weights(self) -> dict[str, float] | None:
+        """Weight of each parameter's relative difference: the median observed move of the
+        optimum per unit of it; a parameter never seen alone weighs as the heaviest seen
+        (None: nothing seen yet, all weigh alike)."""
+        seen = {k: float(np.median(m)) for k, m in self.moves.items() if m}
+        if not seen:
+            return None
+        return _Weights(seen, max(seen.values()))
+
+    def observe(self, start: dict, params: dict, delta_mps: float) -> None:
+        """A warm start from ``start`` moved the first SCP delta by ``delta_mps``: recorded
+        when exactly one parameter differs."""
+        if start.keys() != params.keys() or not math.isfinite(delta_mps):
+            return
+        diff = {k: _relative(start[k], params[k]) for k in params}
+        moved = [k for k, d in diff.items() if d > 0]
+        if len(moved) == 1:
+            k = moved[0]
+            self.moves.setdefault(k, deque(maxlen=_OPTIMA_PER_ROUTE)).append(delta_mps / diff[k])
+
+
+class _Weights(dict):
+    """Observed weights; a parameter without observations weighs ``default``."""
+
+    def __init__(self, seen: dict, default: float):
+        super().__init__(seen)
+        self.default = default
+
+    def __missing__(self, key):
+        return self.default
 
 
 _local = threading.local()  # one cache per thread: a Dask worker may run cases in several
@@ -68,18 +109,31 @@ def _route_entry(route: RouteSpec, ds: float) -> _Entry:
     return entry
 
 
-def _distance(a: dict, b: dict) -> float:
-    """Between two cases' parameters: the root sum of squared relative differences; inf
-    when they set different parameters."""
+def _relative(a: float, b: float) -> float:
+    return abs(a - b) / max(abs(a), abs(b), 1e-12)
+
+
+def _distance(a: dict, b: dict, weights: dict | None = None) -> float:
+    """Between two cases' parameters: the root sum of squared relative differences (each
+    times its weight, when given); inf when they set different parameters."""
     if a.keys() != b.keys():
         return math.inf
-    return math.sqrt(sum(((a[k] - b[k]) / max(abs(a[k]), abs(b[k]), 1e-12)) ** 2 for k in a))
+    if weights is None:
+        return math.sqrt(sum(_relative(a[k], b[k]) ** 2 for k in a))
+    return math.sqrt(sum((weights[k] * _relative(a[k], b[k])) ** 2 for k in a))
+
+
+def _nearest(entry: _Entry, params: dict) -> tuple[dict, np.ndarray] | None:
+    """The finished case nearest to ``params`` on this route (parameters, optimum speed), if any."""
+    weights = entry.weights()
+    best = min(entry.optima, key=lambda item: _distance(item[0], params, weights), default=None)
+    return None if best is None or _distance(best[0], params) == math.inf else best
 
 
 def nearest_optimum(entry: _Entry, params: dict) -> np.ndarray | None:
     """The optimum speed of the finished case nearest to ``params`` on this route, if any."""
-    best = min(entry.optima, key=lambda item: _distance(item[0], params), default=None)
-    return None if best is None or _distance(best[0], params) == math.inf else best[1]
+    best = _nearest(entry, params)
+    return None if best is None else best[1]
 
 
 def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | None = None) -> tuple[ScpSolver, bool]:
@@ -131,14 +185,21 @@ def run_case(task: Task, warm: bool = True) -> dict:
         params = dict(task.params)
         vehicle = case_vehicle(task.vehicle, params)
         entry = _entry(task)
-        v_start = nearest_optimum(entry, params) if warm else None
+        near = _nearest(entry, params) if warm else None
+        v_start = None if near is None else near[1]
         solver, reused = _solver(entry, vehicle, task.reuse, v_start)
         row["reused"] = reused
         row["warm_start"] = v_start is not None  # not a CSV column: seen by on_row and tests
         row["assembly_time_s"] = solver.assembly_time_s
-        result = solver.run(eps_mps=task.eps_mps, max_iterations=task.max_iterations)
+        # from a neighbour's optimum the first solve is tight: where the neighbour's optimum is
+        # this case's too (e.g. a battery size whose window does not bind), eq. (25) holds after it
+        with keeping_solvers(entry.kept):
+            result = solver.run(eps_mps=task.eps_mps, max_iterations=task.max_iterations,
+                                tight_start=v_start is not None)
         if result.ok:
             entry.optima.append((params, result.speed_mps.copy()))
+        if near is not None and result.history and RESTART_NOTE not in result.notes:
+            entry.observe(near[0], params, result.history[0].delta_mps)
         s = result.summary(reference=False)  # the row holds the optimum only
         row.update(
             status=result.status, converged=bool(result.converged), verified=bool(result.verified),
