@@ -507,6 +507,9 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     start = time.perf_counter()
     vehicle = vehicle or Vehicle()
     grid = route_or_grid if isinstance(route_or_grid, Grid) else make_grid(route_or_grid, ds)
+    if grid.route.signals is not None:
+        raise InputError(f"route '{grid.route.name}': validate-dp does not model traffic signals (its DP is in "
+                         f"distance and speed only); leave out the [[signals]] tables")
     # the DP is the check of the paper's convexification: its model is the series hybrid
     if vehicle.powertrain != "series-hybrid" or vehicle.auxiliary_power_w or np.any(grid.payload_kg):
         raise InputError("validate-dp checks the charge-sustaining series hybrid without auxiliary load or "
