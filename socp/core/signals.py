@@ -164,6 +164,7 @@ def timed_reference(grid: Grid, free: Result, aim_s: np.ndarray) -> np.ndarray:
     would not."""
     route = grid.route
     v = np.interp(grid.positions_m, free.distance_m, free.speed_mps)
+    v = np.maximum(v, 0.1)  # a node that stands in ``free`` (a stop there, not here) moves slowly
     v[grid.is_stop] = 0.0
     dt = segment_times_s(grid, v)
     cum = np.concatenate([[0.0], np.cumsum(dt)])
