@@ -29,6 +29,7 @@ import numpy as np
 
 from ..errors import ScheduleError, SocpError
 from ..model import Grid, InputError, Route, SignalPlan, Vehicle, make_grid
+from ..model.signals import GREEN_MARGIN_S
 from ..model.physics import segment_times_s
 from .reference import check_schedule, minimum_time_profile
 from .result import Result, node_times_s, schedule_dwell_s
@@ -111,8 +112,8 @@ def choose_windows(route: Route, vehicle: Vehicle, ds: float, target_s: np.ndarr
         if not found:
             raise ScheduleError(
                 f"{sig.describe(i)}: no green window can be reached in {route.interval_name(j_of[i])}: the bus passes "
-                f"between {lo[i]:.1f} s and {hi[i]:.1f} s on its timetable, and the signal is red all that time "
-                f"(its greens: {_windows_text(sig, i, lo[i], hi[i])}); a longer budget (--stretch or max_time_s) "
+                f"between {lo[i]:.1f} s and {hi[i]:.1f} s on its timetable, and no green of the signal lies in that "
+                f"span with {GREEN_MARGIN_S:g} s to spare (its greens: {_windows_text(sig, i, lo[i], hi[i])}); a longer budget (--stretch or max_time_s) "
                 f"or a different signal timing is needed",
                 [])
 
@@ -235,16 +236,26 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
 
     best = attempt(plan, free, aim, "the nearest reachable windows")
     if best is None:
-        raise ScheduleError(f"the signals' nearest reachable green windows ({plan.describe(sig)}) cannot all be met: "
-                            f"{trials[-1]['outcome']}", [])
+        # the first choice cannot be met as a whole (the reachable spans are bounds, not a
+        # proof): the first change of one signal's window or halt that can, from the same start
+        first_outcome = trials[-1]["outcome"]
+        for i in range(sig.n):
+            for candidate, why in _neighbours(sig, plan, i, None):
+                if best is None and len(trials) < MAX_TRIALS:
+                    best = attempt(candidate, free, _aim_for(sig, aim, candidate, i), why)
+                    plan = candidate if best is not None else plan
+        if best is None:
+            raise ScheduleError(f"the signals' nearest reachable green windows ({plan.describe(sig)}) cannot all be "
+                                f"met ({first_outcome}), nor with any one signal's window or halt changed", [])
     improved = True
     while improved and len(trials) < MAX_TRIALS:
         improved = False
         for i in range(sig.n):
-            for candidate, why in _neighbours(best, plan, i):
+            passing = passing_times_s(best.grid, best.speed_mps)
+            for candidate, why in _neighbours(sig, plan, i, passing[i]):
                 if len(trials) >= MAX_TRIALS:
                     break
-                result = attempt(candidate, best, _aim_for(best, candidate, i), why)
+                result = attempt(candidate, best, _aim_for(sig, passing, candidate, i), why)
                 if result is not None and objective_mj(result) < objective_mj(best) - 1e-9 * abs(objective_mj(best)):
                     best, plan, improved = result, candidate, True
                     break
@@ -264,21 +275,19 @@ def _only_signals_failed(result: Result) -> bool:
     return result.converged and ver is not None and [c.name for c in ver.failed()] == ["signals passed on green"]
 
 
-def _aim_for(best: Result, candidate: SignalPlan, i: int) -> np.ndarray:
-    """Passing times to aim at under ``candidate``: the best result's, and for the signal
-    changed, inside its new window (its green start when halted)."""
-    sig = best.grid.route.signals
-    aim = passing_times_s(best.grid, best.speed_mps)
+def _aim_for(sig, aim: np.ndarray, candidate: SignalPlan, i: int) -> np.ndarray:
+    """Passing times to aim at under ``candidate``: ``aim``, and for the signal changed,
+    inside its new window (its green start when halted)."""
+    aim = aim.copy()
     a, b = sig.aimed_window(i, candidate.window[i])
     aim[i] = a if candidate.halt[i] else float(np.clip(aim[i], a, b))
     return aim
 
 
-def _neighbours(best: Result, plan: SignalPlan, i: int):
-    """Step 2's candidates for signal ``i``: the neighbouring window where the optimum
-    presses on an edge, and halting instead of passing (or passing instead of halting)."""
-    sig = best.grid.route.signals
-    t = passing_times_s(best.grid, best.speed_mps)[i]
+def _neighbours(sig, plan: SignalPlan, i: int, t: float | None):
+    """Step 2's candidates for signal ``i`` passed at ``t``: the neighbouring window where
+    it presses on an edge (either, with ``t`` None), and halting instead of passing (or
+    passing instead of halting)."""
     a, b = sig.aimed_window(i, plan.window[i])
 
     def with_(window=None, halt=None):
@@ -295,9 +304,9 @@ def _neighbours(best: Result, plan: SignalPlan, i: int):
             yield with_(window=plan.window[i] - 1), f"signal {i + 1}: halt, leave at the green start before"
         yield with_(window=plan.window[i] + 1), f"signal {i + 1}: halt, leave at the next green start"
         return
-    if t - a < EDGE_S and plan.window[i] > 0:
+    if (t is None or t - a < EDGE_S) and plan.window[i] > 0:
         yield with_(window=plan.window[i] - 1), f"signal {i + 1} passes at its green start: the window before"
-    if b - t < EDGE_S:
+    if t is None or b - t < EDGE_S:
         yield with_(window=plan.window[i] + 1), f"signal {i + 1} passes at its green end: the window after"
     yield with_(halt=True), f"signal {i + 1}: halt at the line, leave at its green start"
 
