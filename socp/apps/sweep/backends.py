@@ -68,7 +68,8 @@ def _mp_context():
     if "forkserver" in methods:
         ctx = mp.get_context("forkserver")
         try:
-            ctx.set_forkserver_preload([__package__])  # workers fork from a server with the imports done
+            # workers fork from a server with the imports done and numba's kernels loaded
+            ctx.set_forkserver_preload([__package__ + "._preload"])
         except Exception:  # noqa: BLE001 - only an optimisation
             pass
         return ctx
