@@ -36,6 +36,14 @@ RETRY = frozenset({Status.NumericalError, Status.MaxIterations, Status.Insuffici
                    Status.AlmostSolved, Status.MaxTime})
 
 
+def same_structure(a: ConicProblem, b: ConicProblem) -> bool:
+    """The same cones and the same sparsity pattern of ``P`` and ``A``."""
+    return (a.n_zero, a.n_nonneg, a.n_soc) == (b.n_zero, b.n_nonneg, b.n_soc) and all(
+        getattr(a, m).shape == getattr(b, m).shape
+        and np.array_equal(getattr(a, m).indptr, getattr(b, m).indptr)
+        and np.array_equal(getattr(a, m).indices, getattr(b, m).indices) for m in ("P", "A"))
+
+
 def make_settings(**overrides) -> clarabel.DefaultSettings:
     settings = clarabel.DefaultSettings()
     for key, value in {**BASE_SETTINGS, **overrides}.items():
@@ -98,6 +106,7 @@ class ConicSolver:
         self.setup_time_s = time.perf_counter() - start  # Clarabel's set-up (ordering, symbolic factor)
         self._setup_untaken = self.setup_time_s
         self._changed = problem.update.changed_entries() if problem.update is not None else None
+        self._hold(problem)
 
     @property
     def rows(self) -> int:
@@ -124,26 +133,40 @@ class ConicSolver:
         self.settings = {**settings, **self.user_settings}
         self._apply(self.settings)
 
+    def _hold(self, problem: ConicProblem) -> None:
+        """Remember the values Clarabel now holds (``replace`` pushes only those that differ)."""
+        self._held = {"P": problem.P.data.copy(), "q": problem.q.copy(), "A": problem.A.data.copy(),
+                      "b": problem.b.copy()}
+
     def push(self, changed: tuple | None = None) -> None:
         """Push, in place, the current values of the entries a re-linearisation rewrites
         (or ``changed = (A.data positions, rows of b, P.data positions)``): Clarabel's
         partial update, about 4x cheaper than all of A."""
         a, b, q = self._changed if changed is None else changed
         p = self.problem
-        self._solver.update(P=(q, p.P.data[q]), A=(a, p.A.data[a]), b=(b, p.b[b]))
+        values = {"P": p.P.data[q], "A": p.A.data[a], "b": p.b[b]}
+        self._solver.update(P=(q, values["P"]), A=(a, values["A"]), b=(b, values["b"]))
+        held = self._held
+        held["P"][q], held["A"][a], held["b"][b] = values["P"], values["A"], values["b"]
 
-    def replace(self, problem: ConicProblem) -> None:
-        """Push all of ``P, q, A, b`` of ``problem`` (same sparsity pattern, e.g. another
-        vehicle on the same grid) into the solver in place."""
-        old = self.problem
-        same = (problem.n_zero, problem.n_nonneg, problem.n_soc) == (old.n_zero, old.n_nonneg, old.n_soc) and all(
-            np.array_equal(getattr(problem, m).indptr, getattr(old, m).indptr)
-            and np.array_equal(getattr(problem, m).indices, getattr(old, m).indices) for m in ("P", "A"))
-        if not same:
+    def replace(self, problem: ConicProblem, same_pattern: bool = False) -> None:
+        """Move the solver to ``problem`` (same sparsity pattern, e.g. another vehicle on the
+        same grid) in place: the values of ``P, q, A, b`` that differ from those Clarabel
+        holds are pushed. ``same_pattern``: the caller has checked the pattern."""
+        if not (same_pattern or same_structure(problem, self.problem)):
             raise ValueError("the new problem's sparsity pattern differs; build a new solver")
         self.problem = problem
         self._changed = problem.update.changed_entries() if problem.update is not None else None
-        self._solver.update(P=problem.P.data, q=problem.q, A=problem.A.data, b=problem.b)
+        held = self._held
+        new = {"P": problem.P.data, "q": problem.q, "A": problem.A.data, "b": problem.b}
+        parts = {}
+        for name, values in new.items():
+            where = np.flatnonzero(values != held[name])
+            if where.size:
+                parts[name] = (where, values[where])
+                held[name][where] = values[where]
+        if parts:
+            self._solver.update(**parts)
 
     def solve(self) -> ConicSolution:
         """Solve; a numerical failure is retried once with Clarabel's defaults, then reported."""
@@ -158,6 +181,7 @@ class ConicSolver:
             built = make_settings(**self.user_settings)
             self._fixed = {k: getattr(built, k) for k in IMMUTABLE_SETTINGS}
             self._solver = clarabel.DefaultSolver(p.P, p.q, p.A, p.b, cones(p), built)
+            self._hold(p)
             sol = self._solver.solve()
             self._apply(current)
         wall = time.perf_counter() - start

@@ -15,12 +15,14 @@ whether rows are left out.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..assemble import ConicProblem, row_subset
-from .conic import ConicSolution, ConicSolver
+from .conic import ConicSolution, ConicSolver, same_structure
 
 # keep a limit row whose slack is below this fraction of max(|b|, 1) (units of the row)
 NEAR_FRACTION = 0.5
@@ -31,6 +33,17 @@ VIOLATION_TOL = 1e-7
 # and screen again (e.g. a guess's rows at a real solution) only if this fraction or less stays
 WORTH_IT = 0.85
 RESCREEN_GAIN = 0.9
+
+
+def _same_update(a, b) -> bool:
+    """Two problems' re-linearised entries are the same positions (same rows and entries)."""
+    fields = ("t_pos_a", "l_pos", "t_pos_b", "f_pos")
+    if not all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields):
+        return False
+    sa, sb = a.signal, b.signal
+    if sa is None or sb is None:
+        return sa is sb
+    return np.array_equal(sa.pos_a, sb.pos_a) and np.array_equal(sa.row, sb.row)
 
 
 class ScreenedSolver:
@@ -91,14 +104,23 @@ class ScreenedSolver:
 
     def replace(self, problem: ConicProblem) -> None:
         """Another full problem with the same pattern (another vehicle): the same rows kept
-        (left-out rows that bind for it are put back by the next solve's check)."""
+        (left-out rows that bind for it are put back by the next solve's check). The
+        reduced problem keeps its pattern and takes the new values by the gather; raises
+        ValueError if the full pattern differs."""
+        if not same_structure(problem, self.problem):
+            raise ValueError("the new problem's sparsity pattern differs; build a new solver")
+        before = self.problem.update
         self.problem = problem
         if self.keep is None:
             self.reduced = problem
         else:
-            self.reduced, self._entries = row_subset(problem, self.keep)
-        self._inner.replace(self.reduced)
-        self._changed = self._carried(problem.update.changed_entries())
+            red = self.reduced
+            A = sp.csc_matrix((problem.A.data[self._entries], red.A.indices, red.A.indptr), shape=red.A.shape)
+            self.reduced = dataclasses.replace(red, P=problem.P, q=problem.q, A=A, b=problem.b[self.keep],
+                                               layout=problem.layout, constant_kj=problem.constant_kj)
+        self._inner.replace(self.reduced, same_pattern=True)
+        if not _same_update(before, problem.update):  # else the re-linearised entries are where they were
+            self._changed = self._carried(problem.update.changed_entries())
 
     def solve(self) -> ConicSolution:
         """Solve the reduced problem; while its solution violates a left-out row, put the

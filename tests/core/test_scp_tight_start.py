@@ -45,3 +45,33 @@ def test_kept_solver_gives_the_fresh_answer(short_grid):
     # outside the block nothing is kept
     evaluate_profile(short_grid, Vehicle(), v)
     assert len(store) == 1
+
+
+def test_replace_pushes_what_differs_and_solves_as_a_fresh_solver(short_grid):
+    from socp.assemble import build_scp_problem
+    from socp.core.conic import ConicSolver
+    from socp.core.reference import initial_reference
+
+    v = initial_reference(short_grid, Vehicle())
+    problems = [build_scp_problem(short_grid, veh, v) for veh in
+                (Vehicle(), Vehicle(egu_power_max_w=150e3, battery_energy_max_j=4e6), Vehicle())]
+    kept = ConicSolver(problems[0])
+    for p in problems:
+        kept.replace(p)
+        for name in ("P", "A"):  # what Clarabel holds is the problem's values
+            assert np.array_equal(kept._held[name], getattr(p, name).data)
+        assert np.array_equal(kept._held["q"], p.q) and np.array_equal(kept._held["b"], p.b)
+        a, b = kept.solve(), ConicSolver(p).solve()
+        assert a.solved and rel(a.objective, b.objective) < TOL["kernel_twin"]
+
+
+def test_screened_replace_refuses_another_pattern(short_grid, short_route):
+    from socp.model import make_grid
+
+    solver = ScpSolver(short_grid, Vehicle())
+    solver.run()
+    other = ScpSolver(make_grid(short_route, 20.0), Vehicle())
+    import pytest
+
+    with pytest.raises(ValueError, match="pattern"):
+        solver.solver.replace(other.problem)
