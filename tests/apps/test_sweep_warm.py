@@ -80,3 +80,16 @@ def test_lanes_are_contiguous_runs_and_a_finished_lane_takes_the_end_of_the_long
     order = [_next_task(lanes, 1) for _ in range(4)]
     assert order == [4, 5, 6, 3]  # lane 1 done: the end of lane 0
     assert [_next_task(lanes, 0) for _ in range(4)] == [0, 1, 2, None]
+
+
+def test_pool_workers_walk_their_own_lanes_warm(warm_and_cold):
+    """On 2 processes each worker starts cold once and warm-starts every later case from its
+    own finished ones; the optima are those of the in-process sweep to the SCP tolerance."""
+    warm, _, _ = warm_and_cold
+    seen = []
+    rows = sweep(GRID, [SHORT], ds=10.0, workers=2, frame=False, on_row=seen.append)
+    assert all(r["status"] == "optimal" for r in rows)
+    assert 1 <= sum(not r["warm_start"] for r in seen) <= 2  # one cold start per worker at most
+    inline = {r["case_id"]: r["fuel_mj"] for r in warm}
+    for r in rows:
+        assert rel(r["fuel_mj"], inline[r["case_id"]]) < 1e-4

@@ -13,8 +13,12 @@ Execution
     ``scheduler`` is an address, a ``Client`` or ``"local-cluster"``. One task per case, so
     a row is recorded the moment its case finishes; each worker (thread) keeps the
     assembled problem of the last routes it solved and moves to the next vehicle with
-    :meth:`ScpSolver.set_vehicle` (a fresh solver when the sparsity pattern changes).
-    Tasks are submitted route by route so a worker mostly stays on one route.
+    :meth:`ScpSolver.set_vehicle` (a fresh solver when the sparsity pattern changes), and
+    the solver of the exact re-drive likewise. On the process pool each worker walks its
+    own contiguous run of the cases (route-major, grid order; one case in flight per
+    worker), so it stays on one route and its warm starts are its own nearest neighbours;
+    a worker done with its run takes cases from the end of the longest one. Dask gets
+    every task at once, route by route.
 
 Nothing lost
     A case that fails (infeasible schedule, solver failure, invalid vehicle) is a row with

@@ -20,6 +20,7 @@ import math
 import threading
 import time
 from collections import OrderedDict, deque
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -34,6 +35,9 @@ from .cases import RESULT_COLUMNS, RouteSpec, Task, case_vehicle, prepare
 WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
 _ROUTES_PER_WORKER = 2  # assembled problems a worker thread keeps (least recently used dropped)
 _OPTIMA_PER_ROUTE = 16  # warm starts a route keeps: enough for a neighbour, bounded on fine grids
+# the exact re-drive's Clarabel solver is kept between cases up to this many nodes (its set-up
+# is about a quarter of a re-drive; above, the memory of a second KKT system counts more)
+_KEEP_REDRIVE_MAX_NODES = 20_000
 
 
 class _Entry:
@@ -193,7 +197,8 @@ def run_case(task: Task, warm: bool = True) -> dict:
         row["assembly_time_s"] = solver.assembly_time_s
         # from a neighbour's optimum the first solve is tight: where the neighbour's optimum is
         # this case's too (e.g. a battery size whose window does not bind), eq. (25) holds after it
-        with keeping_solvers(entry.kept):
+        keep = keeping_solvers(entry.kept) if entry.grid.n_nodes <= _KEEP_REDRIVE_MAX_NODES else nullcontext()
+        with keep:
             result = solver.run(eps_mps=task.eps_mps, max_iterations=task.max_iterations,
                                 tight_start=v_start is not None)
         if result.ok:
