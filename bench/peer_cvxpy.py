@@ -101,12 +101,32 @@ class PeerProblem:
 
         member = sp.csr_matrix((np.ones(n), (grid.interval, np.arange(n))), shape=(grid.n_intervals, n))
         cons.append(member @ dt <= grid.budget_s)
-        # the battery: each stop's dwell drains P_B(aux) dwell (the battery alone at standstill)
-        drain = veh.dwell_battery_power_w * grid.dwell_s / 1e3
+        # traffic signals (docs/method.md, section 9): the bus leaves stop j at its timetable
+        # time D_j and passes signal i at D_j + the segment times before it; the plan's
+        # green window [a, b] bounds that on both sides (the earliest passing on dt)
+        route = grid.route
+        depart = np.cumsum(route.dwell_s) + np.concatenate([[0.0], np.cumsum(route.budget_s)])
+        windows = route.signal_windows_s() if route.signals is not None else np.zeros((0, 2))
+        for i in np.flatnonzero(np.isfinite(windows[:, 0])) if windows.size else []:
+            node = int(np.argmin(np.abs(grid.positions_m - route.signals.position_m[i])))
+            j = int(grid.interval[node - 1])
+            passing = depart[j] + cp.sum(dt[grid.stop_nodes[j]:node])
+            cons += [passing <= windows[i, 1], passing >= windows[i, 0]]
+        # the battery: each stop's dwell drains P_B(aux) dwell (the battery alone at standstill);
+        # at a halt at a red signal the bus stands for what its interval leaves of the budget
+        p_stand = veh.dwell_battery_power_w / 1e3
+        standing = grid.dwell_s.astype(float).copy()
+        halts = np.flatnonzero(route.signal_stop)
+        standing[halts] += grid.budget_s[halts - 1]
+        drain = p_stand * standing  # constant part; a halt's wait less the driving time before it
         drain_at = np.zeros(n)
         drain_at[grid.stop_nodes[:-1]] = drain[:-1]
+        if halts.size and p_stand:
+            rows = np.concatenate([np.full(grid.stop_nodes[k] - grid.stop_nodes[k - 1], grid.stop_nodes[k]) for k in halts])
+            cols = np.concatenate([np.arange(grid.stop_nodes[k - 1], grid.stop_nodes[k]) for k in halts])
+            drain_at = drain_at + sp.csr_matrix((np.full(rows.size, -p_stand), (rows, cols)), shape=(n, n)) @ dt
         cons += [e[1:] == e[:-1] - drain_at - cp.multiply(ds, fb)]
-        cons += [e[grid.stop_nodes[:-1]] - drain[:-1] >= veh.battery_energy_min_j / 1e3]
+        cons += [e[grid.stop_nodes[:-1]] - drain_at[grid.stop_nodes[:-1]] >= veh.battery_energy_min_j / 1e3]
         end = e[-1] - drain[-1]  # after the last dwell
         if veh.charge_sustaining:
             cons += [end == e[0]]

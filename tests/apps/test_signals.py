@@ -304,3 +304,30 @@ def test_a_battery_bus_with_auxiliaries_crawls_rather_than_waits():
     assert chosen.ok and not chosen.signal_report.signals[0]["stopped"]
     halts = [t for t in chosen.signal_report.trials if t["plan"].startswith("1:halt") and "objective" in t["outcome"]]
     assert halts and all(float(t["outcome"].split()[1]) > objective_mj(chosen) for t in halts)
+
+
+@pytest.mark.parametrize("powertrain, halt", [("series-hybrid", True), ("battery-electric", False),
+                                              ("plug-in-series", True), ("fuel-cell", False)])
+def test_same_convex_problem_as_the_cvxpy_peer_with_signals(powertrain, halt):
+    """One SCP iteration's convex problem with green windows (and a halt whose wait drains
+    the battery): the hand assembly and the independent CVXPY formulation agree."""
+    cvxpy_model = pytest.importorskip("peer_cvxpy")
+    from socp.assemble import build_scp_problem
+    from socp.core.conic import ConicSolver
+    from socp.core.reference import initial_reference
+
+    veh = socp.vehicle(powertrain=powertrain, auxiliary_power_kw=12.0)
+    if halt:  # green at 150 s: a halt at 400 m, leaving at 151 s
+        planned = _line_with_signal(150.0, 10.0, 190.0, budget=220.0).with_signal_plan(
+            SignalPlan(window=(0,), halt=(True,)))
+    else:
+        route = socp.load_route(Path(__file__).resolve().parents[2] / "examples" / "signal_line.toml")
+        planned = route.with_signal_plan(SignalPlan(window=(0, 2), halt=(False, False)))
+    grid = make_grid(planned, 10.0)
+    v_ref = initial_reference(grid, veh)
+    ours = ConicSolver(build_scp_problem(grid, veh, v_ref)).solve()
+    assert ours.solved
+    theirs, _ = cvxpy_model.solve(grid, veh, v_ref)
+    assert abs(ours.objective - theirs) / abs(theirs) < TOL["fuel_vs_cvxpy"]
+    # (the halt waits about 90 s: 12 kW of auxiliaries over it are 1 MJ, far above the
+    # tolerance, so a wait drain left out on either side would be seen)
