@@ -329,5 +329,5 @@ def test_same_convex_problem_as_the_cvxpy_peer_with_signals(powertrain, halt):
     assert ours.solved
     theirs, _ = cvxpy_model.solve(grid, veh, v_ref)
     assert abs(ours.objective - theirs) / abs(theirs) < TOL["fuel_vs_cvxpy"]
-    # (the halt waits about 90 s: 12 kW of auxiliaries over it are 1 MJ, far above the
+    # (the halt waits about 60 s: 12 kW of auxiliaries over it are 0.7 MJ, far above the
     # tolerance, so a wait drain left out on either side would be seen)
