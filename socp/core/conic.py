@@ -106,7 +106,7 @@ class ConicSolver:
         self.setup_time_s = time.perf_counter() - start  # Clarabel's set-up (ordering, symbolic factor)
         self._setup_untaken = self.setup_time_s
         self._changed = problem.update.changed_entries() if problem.update is not None else None
-        self._hold(problem)
+        self._held: dict | None = None  # the values Clarabel holds, once a replace() needs them
 
     @property
     def rows(self) -> int:
@@ -134,7 +134,9 @@ class ConicSolver:
         self._apply(self.settings)
 
     def _hold(self, problem: ConicProblem) -> None:
-        """Remember the values Clarabel now holds (``replace`` pushes only those that differ)."""
+        """Remember the values Clarabel now holds, so that the next ``replace`` pushes only
+        those that differ (kept only by solvers that are moved: a one-off solve of a large
+        grid does not pay for the copies)."""
         self._held = {"P": problem.P.data.copy(), "q": problem.q.copy(), "A": problem.A.data.copy(),
                       "b": problem.b.copy()}
 
@@ -147,7 +149,8 @@ class ConicSolver:
         values = {"P": p.P.data[q], "A": p.A.data[a], "b": p.b[b]}
         self._solver.update(P=(q, values["P"]), A=(a, values["A"]), b=(b, values["b"]))
         held = self._held
-        held["P"][q], held["A"][a], held["b"][b] = values["P"], values["A"], values["b"]
+        if held is not None:
+            held["P"][q], held["A"][a], held["b"][b] = values["P"], values["A"], values["b"]
 
     def replace(self, problem: ConicProblem, same_pattern: bool = False) -> None:
         """Move the solver to ``problem`` (same sparsity pattern, e.g. another vehicle on the
@@ -158,6 +161,10 @@ class ConicSolver:
         self.problem = problem
         self._changed = problem.update.changed_entries() if problem.update is not None else None
         held = self._held
+        if held is None:  # the first move: all of it
+            self._solver.update(P=problem.P.data, q=problem.q, A=problem.A.data, b=problem.b)
+            self._hold(problem)
+            return
         new = {"P": problem.P.data, "q": problem.q, "A": problem.A.data, "b": problem.b}
         parts = {}
         for name, values in new.items():
@@ -181,7 +188,8 @@ class ConicSolver:
             built = make_settings(**self.user_settings)
             self._fixed = {k: getattr(built, k) for k in IMMUTABLE_SETTINGS}
             self._solver = clarabel.DefaultSolver(p.P, p.q, p.A, p.b, cones(p), built)
-            self._hold(p)
+            if self._held is not None:
+                self._hold(p)
             sol = self._solver.solve()
             self._apply(current)
         wall = time.perf_counter() - start

@@ -56,6 +56,7 @@ def test_replace_pushes_what_differs_and_solves_as_a_fresh_solver(short_grid):
     problems = [build_scp_problem(short_grid, veh, v) for veh in
                 (Vehicle(), Vehicle(egu_power_max_w=150e3, battery_energy_max_j=4e6), Vehicle())]
     kept = ConicSolver(problems[0])
+    assert kept._held is None  # a solver never moved keeps no copies
     for p in problems:
         kept.replace(p)
         for name in ("P", "A"):  # what Clarabel holds is the problem's values

@@ -59,9 +59,11 @@ class _Entry:
         optimum per unit of it; a parameter never seen alone weighs as the heaviest seen
         (None: nothing seen yet, all weigh alike)."""
         seen = {k: float(np.median(m)) for k, m in self.moves.items() if m}
-        if not seen:
+        heaviest = max(seen.values(), default=0.0)
+        if not heaviest > 0:
             return None
-        return _Weights(seen, max(seen.values()))
+        # a parameter that never moved the optimum still breaks ties between equal others
+        return _Weights({k: max(w, 1e-3 * heaviest) for k, w in seen.items()}, heaviest)
 
     def observe(self, start: dict, params: dict, delta_mps: float) -> None:
         """A warm start from ``start`` moved the first SCP delta by ``delta_mps``: recorded
