@@ -331,3 +331,14 @@ def test_same_convex_problem_as_the_cvxpy_peer_with_signals(powertrain, halt):
     assert abs(ours.objective - theirs) / abs(theirs) < TOL["fuel_vs_cvxpy"]
     # (the halt waits about 60 s: 12 kW of auxiliaries over it are 0.7 MJ, far above the
     # tolerance, so a wait drain left out on either side would be seen)
+
+
+def test_sweeps_and_the_dp_check_refuse_a_route_with_signals():
+    from socp.apps.dp import solve_dp
+    from socp.apps.sweep.cases import prepare, route_spec
+
+    line = Path(__file__).resolve().parents[2] / "examples" / "signal_line.toml"
+    with pytest.raises(InputError, match=r"sweeps and sizing do not choose traffic-signal windows"):
+        prepare(route_spec(str(line)), 10.0)
+    with pytest.raises(InputError, match=r"validate-dp does not model traffic signals"):
+        solve_dp(socp.load_route(line), ds=10.0)
