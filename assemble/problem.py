@@ -36,6 +36,12 @@ class UpdateSpec:
     f_coef: np.ndarray  # 2 a2' ds (P holds 2 a2' ds vbar)
     f_pos: np.ndarray  # position in P.data
     signal: "SignalSpec | None" = None  # the earliest-passing rows of signals (kernels.signal_update)
+    # proximal term rho/2 sum w (z - z_r)^2 (zero, with its gradient, at a fixed point z = z_r):
+    # P's z diagonal (in the pattern from the start, 0 while off) and q's z entries
+    prox_pos: np.ndarray | None = None  # position in P.data of each z's diagonal entry
+    prox_col: np.ndarray | None = None  # column of each z
+    prox_weight: np.ndarray | None = None  # w: the node's distance weight over the route length
+    prox_rho: float = 0.0  # kJ per (m^2/s^2)^2; 0: off
 
     def changed_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every value a re-linearisation rewrites: (positions in A.data, rows of b,

@@ -171,7 +171,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     n_soc = (t.n_rows - n_zero - n_nonneg) // 3
 
     A, b, position = t.build()
-    q, P, f_pos, f_seg, f_coef, constant = objective(vehicle, grid, lay, drain_stop)
+    q, P, f_pos, f_seg, f_coef, constant, prox_pos = objective(vehicle, grid, lay, drain_stop)
     if elastic:  # a second of lateness costs more than any fuel or energy
         q[lay.extra_s] = 1e3 * max(vehicle.fuel_a0_w / 1e3, 1.0)
 
@@ -190,6 +190,9 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         f_seg=f_seg,
         f_coef=f_coef,
         f_pos=f_pos,
+        prox_pos=prox_pos,
+        prox_col=lay.z,
+        prox_weight=grid.node_weights_m[lay.free_nodes] / grid.length_m,
     )
     if signal_entries is not None:
         signal_entries.pos_a = position[signal_entries.pos_a]
@@ -258,26 +261,44 @@ def objective(vehicle: Vehicle, grid: Grid, lay, drain_stop_kj: np.ndarray):
     battery energy used, valued by ``battery_value`` (not charge-sustaining: E_0 - E_N +
     the last dwell's drain, whose constant part is ``constant``)."""
     q = np.zeros(lay.n)
+    fg = lay.FG if lay.FG is not None else np.zeros(0, dtype=np.int64)
+    # P: the fuel quadratic on F_G, and a zero on every z's diagonal (the proximal term's
+    # place, ``problem.UpdateSpec.prox_*``)
+    P, pos = diagonal_p(lay.n, np.concatenate([fg, lay.z]), np.zeros(fg.size + lay.z.size))
+    f_pos, prox_pos = pos[:fg.size], pos[fg.size:]
     if lay.FG is not None:
         a0, lin, quad = fuel_coefficients(vehicle, grid)
         q[lay.dt] = a0
         q[lay.FG] = lin
-        P, f_pos = diagonal_p(lay.n, lay.FG, np.zeros(grid.n_segments))
         f_seg = np.arange(grid.n_segments, dtype=np.int64)
     else:
-        P, _ = diagonal_p(lay.n, np.zeros(0, dtype=np.int64), np.zeros(0))
-        f_pos = f_seg = np.zeros(0, dtype=np.int64)
+        f_seg = np.zeros(0, dtype=np.int64)
         quad = np.zeros(0)
     w = battery_value(vehicle)
     constant = 0.0
     if w:
         q[lay.E[-1]] -= w
         constant = w * (vehicle.battery_start_j / KJ + drain_stop_kj[-1])
-    return q, P, f_pos, f_seg, quad, constant
+    return q, P, f_pos, f_seg, quad, constant, prox_pos
 
 
 def relinearise(problem: ConicProblem, v_ref: np.ndarray, use_numba: bool = True) -> None:
     """Rewrite, in place, every value of ``problem`` that depends on the reference speed."""
     v_ref = np.asarray(v_ref, dtype=float)
+    spec = problem.update
     update = kernels.update_numba if use_numba else kernels.update_numpy
-    update(problem.update, v_ref, problem.A.data, problem.b, problem.P.data)
+    update(spec, v_ref, problem.A.data, problem.b, problem.P.data)
+    if spec.prox_rho:
+        rho_w = spec.prox_rho * spec.prox_weight
+        problem.P.data[spec.prox_pos] = rho_w
+        problem.q[spec.prox_col] = -rho_w * v_ref[problem.layout.free_nodes] ** 2
+
+
+def proximal_constant_kj(problem: ConicProblem, v_ref: np.ndarray) -> float:
+    """What the proximal term leaves out of the solver's objective: rho/2 sum w z_r^2 (the
+    objective with it is the model's plus rho/2 sum w (z - z_r)^2)."""
+    spec = problem.update
+    if not spec.prox_rho:
+        return 0.0
+    z_r = np.asarray(v_ref, float)[problem.layout.free_nodes] ** 2
+    return 0.5 * spec.prox_rho * float(np.sum(spec.prox_weight * z_r**2))

@@ -62,6 +62,14 @@ class Grid:
     def length_m(self) -> float:
         return float(self.s_m[-1])
 
+    @property
+    def node_weights_m(self) -> np.ndarray:
+        """Trapezoidal distance weights of the nodes (sum = route length): eq. (25)'s."""
+        w = np.zeros(self.n_nodes)
+        w[:-1] += 0.5 * self.ds_m
+        w[1:] += 0.5 * self.ds_m
+        return w
+
     def interval_sums(self, per_segment: np.ndarray) -> np.ndarray:
         """Sum of a per-segment quantity (e.g. travel time) over each interval."""
         return np.bincount(self.interval, weights=per_segment, minlength=self.n_intervals)

@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from ..assemble import build_scp_problem, relinearise
+from ..assemble.scp_problem import proximal_constant_kj
 from ..errors import InfeasibleError, SolverError
 from ..model import Grid, Vehicle
 from ..model.physics import dwell_drain_j
@@ -40,16 +41,23 @@ DEFAULT_MAX_ITERATIONS = 20
 # iterations and the SCP settled at a fixed point 1e-4 worse: 1e-6 stays.
 LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
 LOOSE_UNTIL = 10.0
+# A flat optimum (e.g. a battery-electric bus on a downhill route, where many profiles use
+# the same energy to 1e-7) lets each convex solve land elsewhere on it, and eq. (25) is never
+# met (measured: deltas of 0.01-0.08 m/s for 30 solves, objective equal to 1e-6). After
+# STALL_ITERATIONS solves without a new smallest delta, a proximal term
+# PROX_RHO/2 sum w (z - z_r)^2 (w: eq. (25)'s weights over the route length) holds each solve
+# near its reference; it and its gradient vanish at a fixed point z = z_r, so what the loop
+# converges to is a fixed point of the paper's SCP (the same prototype converged in 10
+# solves with 0.01 and 0.1; 1.0 slowed it).
+STALL_ITERATIONS = 3
+PROX_RHO = 0.05  # kJ per (m^2/s^2)^2
 # the note of a run whose given reference made the first convex problem infeasible
 RESTART_NOTE = "the first convex problem was infeasible at the given reference; restarted from the automatic reference"
 
 
 def node_weights(grid: Grid) -> np.ndarray:
     """Trapezoidal distance weights of the nodes (sum = route length)."""
-    w = np.zeros(grid.n_nodes)
-    w[:-1] += 0.5 * grid.ds_m
-    w[1:] += 0.5 * grid.ds_m
-    return w
+    return grid.node_weights_m
 
 
 class ScpSolver:
@@ -123,7 +131,10 @@ class ScpSolver:
         solver = self._live_solver()
         self.v_ref = self._checked(v_ref)
         relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
-        solver.push()
+        if self.problem.update.prox_rho:
+            solver.replace(self.problem)  # P and q change too: the values that differ are pushed
+        else:
+            solver.push()
         return time.perf_counter() - begin
 
     def solve_convex(self):
@@ -157,6 +168,7 @@ class ScpSolver:
         notes: list[str] = []
         # loose interior-point tolerances until the SCP is close (from a nearby optimum: tight)
         final = bool(tight_start)
+        stalled, smallest = 0, np.inf  # solves since the smallest delta, and it
         solver = self._live_solver()
         solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
         for it in range(1, int(max_iterations) + 1):
@@ -176,7 +188,8 @@ class ScpSolver:
                 self._fail(sol, it, history)
             delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
             # row-set changes (screening, put-back) are counted with the solve that follows them
-            history.append(Iteration(it, delta, sol.objective / 1e3, sol.status_name, sol.ipm_iterations,
+            objective_kj = sol.objective + proximal_constant_kj(self.problem, self.v_ref)
+            history.append(Iteration(it, delta, objective_kj / 1e3, sol.status_name, sol.ipm_iterations,
                                      sol.solve_time_s, update_s + solver.take_overhead_s(),
                                      "final" if final else "loose", solver.rows))
             if progress is not None:
@@ -185,6 +198,13 @@ class ScpSolver:
             if delta <= eps_mps and final:
                 converged = True
                 break
+            stalled = stalled + 1 if delta >= smallest else 0
+            smallest = min(smallest, delta)
+            if stalled >= STALL_ITERATIONS and not self.problem.update.prox_rho:
+                self.problem.update.prox_rho = PROX_RHO
+                notes.append(f"SCP iteration {it}: {STALL_ITERATIONS} solves without a smaller delta (a flat "
+                             f"optimum); a proximal term, zero at a fixed point, holds the next solves near "
+                             f"their reference")
             # from the first solution on, a screening solver shows only the limit rows near
             # binding there (on the built-in line and the cycles tried, none far from binding
             # at the first solution bound later; one that does costs one more solve)
