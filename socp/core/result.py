@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -12,6 +13,9 @@ from ..model.units import KWH_J
 
 from .evaluate import Evaluation, evaluate_profile, figures
 from .sensitivity import sensitivities
+
+if TYPE_CHECKING:  # signals.py imports this module
+    from .signals import SignalReport
 
 
 @dataclass

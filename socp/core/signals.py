@@ -334,5 +334,5 @@ def signal_table(grid: Grid, v: np.ndarray) -> list[dict]:
     return rows
 
 
-__all__ = ["SignalReport", "choose_windows", "passing_times_s", "reachable_spans_s", "signal_table",
+__all__ = ["SignalReport", "choose_windows", "passing_times_s", "signal_table", "timed_reference",
            "solve_with_signals"]

@@ -2,8 +2,6 @@
 many profiles, so plain SCP wanders over them and eq. (25) is never met; the proximal term
 (zero at a fixed point) makes it converge, to the same energy."""
 
-import numpy as np
-
 import socp
 from socp.core.scp import ScpSolver
 from socp.model import Route, make_grid
