@@ -34,20 +34,29 @@ def battery_rows(t: Triplets, grid: Grid, lay, vehicle: Vehicle | None = None) -
     if vehicle is not None:
         row_of_seg = np.full(grid.n_segments, -1)
         row_of_seg[k] = r
-        add_wait_drain(t, grid, lay, vehicle, lambda stop: row_of_seg[grid.stop_nodes[stop]], -1.0)
+        last = grid.stop_nodes.size - 1
+        # the segment a stop's drain is on: the one leaving it (the last stop's: the cyclic
+        # closure's, the last segment)
+        seg_of = lambda stop: grid.stop_nodes[stop] if stop < last else (grid.n_segments - 1 if lay.cyclic else -1)  # noqa: E731
+        add_wait_drain(t, grid, lay, vehicle, lambda stop: row_of_seg[seg_of(stop)] if seg_of(stop) >= 0 else -1)
 
 
-def add_wait_drain(t: Triplets, grid: Grid, lay, vehicle: Vehicle, row_of_halt, sign: float) -> None:
-    """The driving-time part of a halt's wait drain, ``-P sum dt`` (kJ) over the interval
-    ending at the halt, added with ``sign`` to ``row_of_halt(stop index)`` (the constant
-    part P T is in the drains, ``physics.standing_s``)."""
+def add_wait_drain(t: Triplets, grid: Grid, lay, vehicle: Vehicle, row_of_stop) -> None:
+    """The driving-time part of the drain while the bus waits at a stop for its timetable
+    (``Route.waiting_stops``), ``-P sum dt`` (kJ) over the interval ending there, added to
+    the row ``row_of_stop(stop index)`` (none where it is -1). The constant part, P T, is in
+    the drains (``physics.standing_s``); every row it enters holds ``+drain`` on its
+    right-hand side, so the entry is ``-P`` on each dt."""
     dt = getattr(lay, "dt", None)
     power_kw = vehicle.dwell_battery_power_w / 1e3
     if dt is None or not power_kw:
         return
-    for stop in np.flatnonzero(grid.route.signal_stop):
+    for stop in grid.route.waiting_stops():
+        row = row_of_stop(int(stop))
+        if row < 0:
+            continue
         segs = np.arange(grid.stop_nodes[stop - 1], grid.stop_nodes[stop])
-        t.add(np.full(segs.size, row_of_halt(stop)), dt[segs], sign * power_kw)
+        t.add(np.full(segs.size, row), dt[segs], -power_kw)
 
 
 def add_battery_force(t: Triplets, rows: np.ndarray, seg: np.ndarray, vals, grid: Grid, lay):
@@ -106,15 +115,19 @@ def battery_window_rows(t: Triplets, vehicle: Vehicle, grid: Grid, lay, drain_at
         t.add(r, lay.E[stops[after]], -1.0)
         row_of_stop = np.full(drain.size, -1)
         row_of_stop[after] = r
-        add_wait_drain(t, grid, lay, vehicle, lambda stop: row_of_stop[stop], -1.0)
+        add_wait_drain(t, grid, lay, vehicle, lambda stop: row_of_stop[stop])
+    last_row = -1
     if lay.cyclic:
         if drain[-1] > 0:  # arrival at the last stop is E_0 + D_last
-            r = t.rows(np.array([e_max - drain[-1]]))
-            t.add(r, lay.E[:1], 1.0)
+            last_row = t.rows(np.array([e_max - drain[-1]]))
+            t.add(last_row, lay.E[:1], 1.0)
     else:
         floor = max(vehicle.battery_end_min_j, vehicle.battery_energy_min_j) / KJ
-        r = t.rows(np.array([-floor - drain[-1]]))
-        t.add(r, lay.E[-1:], -1.0)
+        last_row = t.rows(np.array([-floor - drain[-1]]))
+        t.add(last_row, lay.E[-1:], -1.0)
+    if last_row >= 0:
+        last = drain.size - 1
+        add_wait_drain(t, grid, lay, vehicle, lambda stop: last_row if stop == last else -1)
 
 
 def start_charge_row(t: Triplets, vehicle: Vehicle, lay) -> None:

@@ -259,7 +259,8 @@ def objective(vehicle: Vehicle, grid: Grid, lay, drain_stop_kj: np.ndarray):
     """The objective in kJ: fuel (a0 dt + a1 ds F_G + a2 ds vbar F_G^2, ``P`` holding the
     last term's coefficients per unit vbar: f_seg, f_coef at P.data[f_pos]) plus the
     battery energy used, valued by ``battery_value`` (not charge-sustaining: E_0 - E_N +
-    the last dwell's drain, whose constant part is ``constant``)."""
+    the drain while standing at the last stop, whose constant part is ``constant`` and, on
+    a timetable, whose driving-time part is on the last interval's dt)."""
     q = np.zeros(lay.n)
     fg = lay.FG if lay.FG is not None else np.zeros(0, dtype=np.int64)
     # P: the fuel quadratic on F_G, and a zero on every z's diagonal (the proximal term's
@@ -279,6 +280,9 @@ def objective(vehicle: Vehicle, grid: Grid, lay, drain_stop_kj: np.ndarray):
     if w:
         q[lay.E[-1]] -= w
         constant = w * (vehicle.battery_start_j / KJ + drain_stop_kj[-1])
+        last = grid.stop_nodes.size - 1
+        if last in grid.route.waiting_stops():  # the wait at the last stop: P (T - sum dt)
+            q[lay.dt[grid.stop_nodes[last - 1]:]] -= w * vehicle.dwell_battery_power_w / 1e3
     return q, P, f_pos, f_seg, quad, constant, prox_pos
 
 

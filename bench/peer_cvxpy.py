@@ -114,20 +114,24 @@ class PeerProblem:
             cons += [passing <= windows[i, 1], passing >= windows[i, 0]]
         # the battery: each stop's dwell drains P_B(aux) dwell (the battery alone at standstill);
         # at a halt at a red signal the bus stands for what its interval leaves of the budget
+        # on a timetable (a recorded trip, a route with signals) the bus also stands at each
+        # stop but the first for what the interval before leaves of its budget
         p_stand = veh.dwell_battery_power_w / 1e3
+        n_stops = grid.stop_nodes.size
+        waiting = np.arange(1, n_stops) if (route.timetable or route.signals is not None) else np.zeros(0, int)
         standing = grid.dwell_s.astype(float).copy()
-        halts = np.flatnonzero(route.signal_stop)
-        standing[halts] += grid.budget_s[halts - 1]
-        drain = p_stand * standing  # constant part; a halt's wait less the driving time before it
-        drain_at = np.zeros(n)
-        drain_at[grid.stop_nodes[:-1]] = drain[:-1]
-        if halts.size and p_stand:
-            rows = np.concatenate([np.full(grid.stop_nodes[k] - grid.stop_nodes[k - 1], grid.stop_nodes[k]) for k in halts])
-            cols = np.concatenate([np.arange(grid.stop_nodes[k - 1], grid.stop_nodes[k]) for k in halts])
-            drain_at = drain_at + sp.csr_matrix((np.full(rows.size, -p_stand), (rows, cols)), shape=(n, n)) @ dt
+        standing[waiting] += grid.budget_s[waiting - 1]
+        drain = p_stand * standing  # per stop: the constant part, less the driving time below
+        if waiting.size and p_stand:
+            rows = np.concatenate([np.full(grid.stop_nodes[k] - grid.stop_nodes[k - 1], k) for k in waiting])
+            cols = np.concatenate([np.arange(grid.stop_nodes[k - 1], grid.stop_nodes[k]) for k in waiting])
+            drain = drain + sp.csr_matrix((np.full(rows.size, -p_stand), (rows, cols)), shape=(n_stops, n)) @ dt
+        at_segment = sp.csr_matrix((np.ones(n_stops - 1), (grid.stop_nodes[:-1], np.arange(n_stops - 1))),
+                                   shape=(n, n_stops - 1))
+        drain_at = at_segment @ drain[:-1]
         cons += [e[1:] == e[:-1] - drain_at - cp.multiply(ds, fb)]
-        cons += [e[grid.stop_nodes[:-1]] - drain_at[grid.stop_nodes[:-1]] >= veh.battery_energy_min_j / 1e3]
-        end = e[-1] - drain[-1]  # after the last dwell
+        cons += [e[grid.stop_nodes[:-1]] - drain[:-1] >= veh.battery_energy_min_j / 1e3]
+        end = e[-1] - drain[-1]  # after standing at the last stop
         if veh.charge_sustaining:
             cons += [end == e[0]]
         else:

@@ -608,7 +608,7 @@ def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = N
     route = Route(
         stop_positions_m=target, budget_s=budget, dwell_s=dwell,
         speed_limit_positions_m=np.arange(n_bins) * opts.envelope_m, speed_limit_mps=vmax,
-        grade_positions_m=grade_pos, grade_percent=grade, signals=signals,
+        grade_positions_m=grade_pos, grade_percent=grade, signals=signals, timetable=True,
         name=name or "+".join(c.name for c in cycles), source="cycle",
     )
     return CycleRoute(route=route, reference_s_m=s_fine, reference_v_mps=reference, run_stops=run_stops, cycles=list(cycles))

@@ -135,15 +135,16 @@ def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
 
 
 def standing_s(grid: Grid, dt: np.ndarray | None) -> np.ndarray:
-    """How long the bus stands at each stop: its dwell, and at a halt at a red signal
-    (model/route.py) the wait for green, the time the interval before it leaves unused of
-    its budget (segment times ``dt``; ``dt=None``: the whole budget, the constant part of
-    the assembled rows, which take the driving time off on the dt columns)."""
+    """How long the bus stands at each stop: its dwell, and where it keeps a timetable
+    (``Route.waiting_stops``: a recorded trip's, or a route with signals, whose halts at red
+    wait for green so) the time the interval before leaves unused of its budget (segment
+    times ``dt``; ``dt=None``: the whole budget, the constant part of the assembled rows,
+    which take the driving time off on the dt columns)."""
     out = grid.dwell_s.astype(float).copy()
-    halts = np.flatnonzero(grid.route.signal_stop)
-    if halts.size:
-        used = 0.0 if dt is None else grid.interval_sums(dt)[halts - 1]
-        out[halts] += np.maximum(grid.budget_s[halts - 1] - used, 0.0) if dt is not None else grid.budget_s[halts - 1]
+    waits = grid.route.waiting_stops()
+    if waits.size:
+        budget = grid.budget_s[waits - 1]
+        out[waits] += budget if dt is None else np.maximum(budget - grid.interval_sums(dt)[waits - 1], 0.0)
     return out
 
 

@@ -75,6 +75,9 @@ class Route:
     # ``signal_stop``, whose budgets split at the green start it leaves at
     signal_plan: "SignalPlan | None" = None
     signal_stop: np.ndarray | None = None
+    # the bus keeps a timetable (a recorded trip's, or a route with signals): time an interval
+    # leaves unused of its budget is spent standing at the stop it ends at, auxiliaries on
+    timetable: bool = False
     name: str = "route"
     source: str = field(default="", compare=False)
 
@@ -164,6 +167,16 @@ class Route:
                 if at.size and not flag[at[0]]:
                     raise InputError(f"{sig.source}: {sig.rows[i]}: the signal at {p:g} m stands at a stop of {w}; "
                                      f"a bus leaving a stop passes no signal there (move it or leave it out)")
+
+    @property
+    def keeps_timetable(self) -> bool:
+        """Whether the bus keeps its timetable (see ``timetable``; always with signals)."""
+        return bool(self.timetable or self.signals is not None)
+
+    def waiting_stops(self) -> np.ndarray:
+        """Stops at which the bus stands for the time the interval before leaves unused:
+        every stop but the first on a timetable, none otherwise."""
+        return np.arange(1, self.stop_positions_m.size) if self.keeps_timetable else np.zeros(0, dtype=np.int64)
 
     def timetable_departures_s(self) -> np.ndarray:
         """When the bus leaves each stop on its timetable: the budgets and dwells before

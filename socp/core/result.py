@@ -116,11 +116,11 @@ class Result:
         return self.optimum.v_mps
 
     def arrival_times_s(self) -> np.ndarray:
-        """Time at each node (arrival; dwell at a stop is added after it). On a route with
-        traffic signals the bus keeps its timetable (their timings are on its clock): time
-        an interval leaves unused is spent standing at the stop it ends at."""
+        """Time at each node (arrival; dwell at a stop is added after it). Where the bus
+        keeps its timetable (a recorded trip's, or a route with signals, whose timings are
+        on its clock), time an interval leaves unused is spent standing at the stop it ends at."""
         g, v = self.grid, self.optimum.v_mps
-        return node_times_s(g, v, schedule_dwell_s(g, v) if g.route.signals is not None else None)
+        return node_times_s(g, v, schedule_dwell_s(g, v) if g.route.keeps_timetable else None)
 
     def summary(self, reference: bool = True, sensitivities: bool | None = None) -> dict:
         """Figures, times, history and verification; ``reference=False`` leaves out the

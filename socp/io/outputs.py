@@ -112,9 +112,9 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
     path = out_dir / "profile.csv"
     write_text(path, csv_text(result.profile_table()))
     written.append(path)
-    # with signals the bus keeps its timetable (their timings are on its clock)
+    # on a timetable (with signals: their timings are on its clock) the bus keeps it
     t, v = cycle if cycle is not None else time_cycle(result.grid, result.speed_mps,
-                                                     keep_schedule=result.grid.route.signals is not None)
+                                                     keep_schedule=result.grid.route.keeps_timetable)
     cols = cycle_columns(result, t, v)
     path = out_dir / "cycle.csv"
     write_text(path, csv_text(cols, fmt="{:.4f}").replace(".0000,", ","))

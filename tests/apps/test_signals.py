@@ -287,7 +287,10 @@ def test_the_wait_at_a_halt_drains_the_battery_with_the_auxiliary_load():
     assert row["stopped"] and row["wait_s"] > 30
     s = res.summary(reference=False)
     assert objective_mj(res) == pytest.approx(s["fuel_mj"], rel=1e-5)
-    assert s["auxiliary_energy_kwh"] == pytest.approx(10.0 * (s["driving_time_s"] + row["wait_s"]) / 3600, rel=1e-9)
+    # on its timetable the bus stands at the halt and, for what is left, at the last stop:
+    # the auxiliaries run for the whole 220 s
+    assert s["total_time_s"] == pytest.approx(220.0, rel=1e-9)
+    assert s["auxiliary_energy_kwh"] == pytest.approx(10.0 * 220.0 / 3600, rel=1e-9)
     # the same halt without auxiliaries: the wait's drain is what the fuel pays for
     quiet = socp.solve(route, socp.Vehicle(), ds=10.0)
     assert quiet.signal_report.signals[0]["stopped"]

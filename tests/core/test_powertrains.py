@@ -129,3 +129,27 @@ def test_a_larger_start_charge_does_not_change_the_energy_used(start, more):
     """Losses do not depend on the state of charge in this model, so where the floor does
     not bind the optimum uses the same energy from any start charge."""
     assert rel(_bev_used(start_kwh=start + more), _bev_used(start_kwh=start)) < SCP_ENERGY_RTOL
+
+
+@pytest.mark.parametrize("powertrain", ["battery-electric", "fuel-cell", "plug-in-series", "series-hybrid"])
+def test_on_a_timetable_the_waits_drain_the_battery_as_the_cvxpy_peer_counts_them(powertrain):
+    """A recorded cycle's route keeps its timetable: the bus stands at each stop (the last
+    one too) for what the interval before leaves of its budget, auxiliaries on. One convex
+    problem of the hand assembly and of the CVXPY peer agree with it, and the filtered
+    cycle's auxiliary energy is the load over its whole duration."""
+    from socp.model import cycles_to_route
+
+    veh = socp.vehicle(powertrain=powertrain, auxiliary_power_kw=12.0)
+    cr = cycles_to_route([resolve_cycle("manhattan")])
+    assert cr.route.keeps_timetable
+    grid = make_grid(cr.route, 10.0)
+    v_ref = cr.reference_on(grid)
+    ours = ConicSolver(build_scp_problem(grid, veh, v_ref)).solve()
+    assert ours.solved
+    theirs, _ = cvxpy_model.solve(grid, veh, v_ref)
+    assert rel(ours.objective, theirs) < TOL["fuel_vs_cvxpy"]
+    fr = filter_cycles([resolve_cycle("manhattan")], veh)
+    assert fr.result.ok and fr.filtered_report.followable
+    s = fr.summary()
+    assert s["auxiliary_energy_kwh"] == pytest.approx(12.0 * s["total_time_s"] / 3600, rel=1e-9)
+    assert s["total_time_s"] == pytest.approx(sum(grid.budget_s) + sum(grid.dwell_s), rel=1e-9)
