@@ -242,8 +242,7 @@ def signal_rows(t: Triplets, grid: Grid, lay) -> SignalSpec | None:
     pair_row = np.concatenate([np.full(n[i] - first_seg[i], q) for q, i in enumerate(early)])
     pair_seg = np.concatenate([np.arange(first_seg[i], n[i]) for i in early])
     nodes = np.concatenate([np.arange(first_seg[i] + 1, n[i] + 1) for i in early])  # every z of the span is free
-    node_row = np.concatenate([np.full(n[i] - first_seg[i], q) for q, i in enumerate(early)])
-    ids = t.add(r + node_row, lay.z_of_node[nodes], 0.0)
+    ids = t.add(r + pair_row, lay.z_of_node[nodes], 0.0)  # one end node per pair: the same rows
     # entry of the start node of a pair = the previous pair's end entry (none at the stop)
     end_entry = np.arange(nodes.size)
     start_entry = np.where(pair_seg == first_seg[early][pair_row], -1, end_entry - 1)

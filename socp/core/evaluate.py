@@ -52,13 +52,14 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
     dt = segment_times_s(grid, v)
     t_int = grid.interval_sums(dt)
     driving = float(dt.sum())
+    standing = float(standing_s(grid, dt).sum())
     dist = grid.length_m
     f_t = traction_force_n(vehicle, grid, v * v)
     drag = drag_coefficient_n_per_m2s2(vehicle) * 0.5 * (v[:-1] ** 2 + v[1:] ** 2)
     out = {
         "distance_m": dist,
         "driving_time_s": driving,
-        "total_time_s": driving + float(standing_s(grid, dt).sum()),
+        "total_time_s": driving + standing,
         "interval_times_s": t_int.tolist(),
         "drag_energy_kwh": float(np.sum(drag * grid.ds_m)) / KWH_J,
         "max_speed_kmh": float(v.max()) * 3.6,
@@ -74,7 +75,7 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
         out.update(
             braking_energy_kwh=float(np.sum((ev.f_m_n - f_t) * grid.ds_m)) / KWH_J,
             regenerated_energy_kwh=float(np.sum(regen * grid.ds_m)) / KWH_J,
-            auxiliary_energy_kwh=vehicle.auxiliary_power_w * (driving + float(standing_s(grid, dt).sum())) / KWH_J,
+            auxiliary_energy_kwh=vehicle.auxiliary_power_w * (driving + standing) / KWH_J,
             battery_energy_start_kwh=float(ev.battery_j[0]) / KWH_J,
             battery_energy_used_kwh=used_j / KWH_J,
             energy_kwh_per_km=(ver.fuel_j + used_j) / KWH_J / (dist / 1e3),

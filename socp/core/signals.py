@@ -69,17 +69,22 @@ def objective_mj(result: Result) -> float:
     return float(result.history[-1].objective_mj)
 
 
+def _timetable(grid: Grid, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Arrival at every node on the timetable, and how long the bus stands there."""
+    stop_dwell = schedule_dwell_s(grid, v)
+    standing = np.zeros(grid.n_nodes)
+    standing[grid.stop_nodes] = stop_dwell
+    return node_times_s(grid, v, stop_dwell), standing
+
+
 def passing_times_s(grid: Grid, v: np.ndarray, positions_m: np.ndarray | None = None) -> np.ndarray:
     """When the bus passes each signal of the grid's route on its timetable (a halted
     signal: when it leaves), or each of ``positions_m`` (interpolated between nodes)."""
-    stop_dwell = schedule_dwell_s(grid, v)
-    t = node_times_s(grid, v, stop_dwell)
+    t, standing = _timetable(grid, v)
     if positions_m is not None:
         return np.interp(positions_m, grid.positions_m, t)
-    dwell = np.zeros(grid.n_nodes)
-    dwell[grid.stop_nodes] = stop_dwell
     n = grid.signal_nodes
-    return t[n] + dwell[n]
+    return t[n] + standing[n]
 
 
 def _fastest_times(route: Route, vehicle: Vehicle, ds: float):
@@ -212,23 +217,20 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
     def attempt(candidate: SignalPlan, start: Result, aim_s: np.ndarray, why: str) -> Result | None:
         if hasattr(progress, "say"):
             progress.say(f"signals, trial {len(trials) + 1}: {why}")
-        try:
-            planned = base.with_signal_plan(candidate)
-            result = solve(planned, timed_reference(make_grid(planned, ds), start, aim_s))
-        except (SocpError, InputError) as exc:  # InputError: a halt left with no time before or after it
-            trials.append({"plan": candidate.describe(sig), "why": why, "outcome": f"infeasible: {exc}"[:300]})
-            return None
-        if not result.ok and _only_signals_failed(result):
+        for tangent in (False, True):
+            try:
+                planned = base.with_signal_plan(candidate)
+                result = solve(planned, timed_reference(make_grid(planned, ds), start, aim_s))
+            except (SocpError, InputError) as exc:  # InputError: a halt left with no time before or after it
+                trials.append({"plan": candidate.describe(sig), "why": why + (" (tangent rows)" if tangent else ""),
+                               "outcome": f"infeasible: {exc}"[:300]})
+                return None
+            if tangent or result.ok or not _only_signals_failed(result):
+                break
             # the time cone was slack where the bus must wait for green: the earliest-passing
             # rows again, with tangents, from where this solve ended
             candidate = dataclasses.replace(candidate, tangent=tuple(not h for h in candidate.halt))
-            planned = base.with_signal_plan(candidate)
-            try:
-                result = solve(planned, timed_reference(make_grid(planned, ds), result, aim_s))
-            except (SocpError, InputError) as exc:
-                trials.append({"plan": candidate.describe(sig), "why": why + " (tangent rows)",
-                               "outcome": f"infeasible: {exc}"[:300]})
-                return None
+            start = result
         ok = result.ok
         trials.append({"plan": candidate.describe(sig), "why": why,
                        "outcome": f"objective {objective_mj(result):.6f} MJ" if ok else f"not kept: {result.status}"})
@@ -248,16 +250,17 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
             raise ScheduleError(f"the signals' nearest reachable green windows ({plan.describe(sig)}) cannot all be "
                                 f"met ({first_outcome}), nor with any one signal's window or halt changed", [])
     improved = True
+    passing = passing_times_s(best.grid, best.speed_mps)
     while improved and len(trials) < MAX_TRIALS:
         improved = False
         for i in range(sig.n):
-            passing = passing_times_s(best.grid, best.speed_mps)
             for candidate, why in _neighbours(sig, plan, i, passing[i]):
                 if len(trials) >= MAX_TRIALS:
                     break
                 result = attempt(candidate, best, _aim_for(sig, passing, candidate, i), why)
                 if result is not None and objective_mj(result) < objective_mj(best) - 1e-9 * abs(objective_mj(best)):
                     best, plan, improved = result, candidate, True
+                    passing = passing_times_s(best.grid, best.speed_mps)
                     break
     from .evaluate import figures
 
@@ -316,10 +319,8 @@ def signal_table(grid: Grid, v: np.ndarray) -> list[dict]:
     there, whether it stopped and for how long, and how far outside green it is (0)."""
     route = grid.route
     sig, plan = route.signals, route.signal_plan
-    t = passing_times_s(grid, v)
-    stop_dwell = schedule_dwell_s(grid, v)
-    wait = np.zeros(grid.n_nodes)
-    wait[grid.stop_nodes] = stop_dwell
+    arrival, wait = _timetable(grid, v)
+    t = arrival[grid.signal_nodes] + wait[grid.signal_nodes]  # passing_times_s
     rows = []
     for i in range(sig.n):
         n = plan.window[i] if plan is not None else sig.window_at(i, t[i])

@@ -75,11 +75,12 @@ def _mark_signals(ax, result: Result) -> None:
         return
     rows = result.signal_report.signals if result.signal_report is not None else []
     halted = {r["signal"] for r in rows if r["stopped"]}
+    labelled = set()
     for i in range(sig.n):
-        stop = (i + 1) in halted
-        ax.axvline(sig.position_m[i] / 1e3, color="tab:red" if stop else "tab:green", lw=0.9, ls="--", alpha=0.8,
-                   label=("signal (halted at red)" if stop else "signal (passed on green)")
-                   if i == min((j for j in range(sig.n) if ((j + 1) in halted) == stop), default=i) else None)
+        label = "signal (halted at red)" if (i + 1) in halted else "signal (passed on green)"
+        ax.axvline(sig.position_m[i] / 1e3, color="tab:red" if (i + 1) in halted else "tab:green", lw=0.9, ls="--",
+                   alpha=0.8, label=None if label in labelled else label)  # each kind once in the legend
+        labelled.add(label)
 
 
 def plot_filter(fr, path: Path) -> None:
