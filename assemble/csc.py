@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from ..model.errors import InternalError
+
 
 class Triplets:
     """Accumulates ``(row, col, value)`` blocks and the right-hand side ``b`` row by row."""
@@ -62,7 +64,7 @@ def csc_from_triplets(rows, cols, vals, shape) -> tuple[sp.csc_matrix, np.ndarra
         dup = (np.diff(r) == 0) & (np.diff(c) == 0)
         if dup.any():
             i = np.flatnonzero(dup)[0]
-            raise RuntimeError(f"duplicate matrix entry at ({r[i]}, {c[i]})")
+            raise InternalError(f"duplicate matrix entry at ({r[i]}, {c[i]})")
     indptr = np.searchsorted(c, np.arange(shape[1] + 1)).astype(np.int64)
     A = sp.csc_matrix((vals[order], r.astype(np.int64), indptr), shape=shape)
     position = np.empty(order.size, dtype=np.int64)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Vehicle
+from ..model.errors import InternalError, PatternError
 from ..model.units import KJ
 
 # half the battery window spans this many units in the scaled window rows
@@ -77,7 +78,7 @@ def offset_battery_energy(problem, vehicle: Vehicle) -> None:
     if spec is not None:  # a row whose right-hand side is re-linearised must see E as a difference
         updated = [spec.t_pos_b] + ([spec.signal.row] if spec.signal is not None else [])
         if np.intersect1d(constant_rows, np.concatenate(updated)).size:
-            raise AssertionError("a re-linearised row has constant coefficients on the battery energy")
+            raise InternalError("a re-linearised row has constant coefficients on the battery energy")
     e_ref = reference_energy_kj(vehicle)
     problem.b[constant_rows] -= e_ref * rowsum[constant_rows]
     problem.constant_kj += e_ref * float(problem.q[lay.E].sum())
@@ -92,7 +93,7 @@ def offset_battery_energy(problem, vehicle: Vehicle) -> None:
         if spec is not None:
             changed = spec.changed_entries()[0]
             if entries[changed].any():
-                raise AssertionError("a re-linearised entry lies in a battery window row")
+                raise InternalError("a re-linearised entry lies in a battery window row")
         A.data[entries] *= scale
         problem.b[window] *= scale
     lay.e_offset_kj, lay.window_rows, lay.window_scale = e_ref, window, scale
@@ -107,6 +108,6 @@ def move_point(x: np.ndarray, z: np.ndarray, source, target) -> tuple[np.ndarray
     x[a.E] += a.e_offset_kj - b.e_offset_kj
     z = np.array(z, dtype=float)
     if not np.array_equal(a.window_rows, b.window_rows):
-        raise ValueError("the two problems' battery window rows differ")
+        raise PatternError("the two problems' battery window rows differ")
     z[a.window_rows] *= a.window_scale / b.window_scale
     return x, z

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.units import KJ, KN
+from ..model.errors import InputError
 
 
 @dataclass(eq=False)
@@ -85,7 +86,7 @@ class _PowerSplitColumns:
         """Battery energy on arrival at every node (N + 1 values) of a layout that is not
         cyclic (start charge given)."""
         if self.cyclic:
-            raise ValueError("a cyclic layout holds no arrival value at the last node")
+            raise InputError("a cyclic layout holds no arrival value at the last node")
         return (x[self.E] + self.e_offset_kj) * KJ
 
     def block(self, name: str) -> slice:
@@ -194,7 +195,7 @@ class ScpLayout(_PowerSplitColumns):
         f_m, f_g, f_b = (np.asarray(f, dtype=float) / KN for f in forces_n)
         for f in (f_m, f_g, f_b):
             if f.shape != (n_seg,):
-                raise ValueError(f"a segment force must have one value per segment ({n_seg}), got shape {f.shape}")
+                raise InputError(f"a segment force must have one value per segment ({n_seg}), got shape {f.shape}")
         x[self.z] = np.asarray(v_mps, dtype=float)[self.free_nodes] ** 2
         x[self.FM] = f_m
         if self.FG is not None:

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from ..model.errors import InputError
+
 
 V_FLOOR_MPS = 1.0  # reference speeds are floored here before a tangent is taken
 
@@ -117,7 +119,7 @@ def row_subset(problem: ConicProblem, keep: np.ndarray) -> tuple[ConicProblem, n
     keep = np.asarray(keep, dtype=bool)
     nz, nn = problem.n_zero, problem.n_nonneg
     if keep.shape != (problem.m,) or not (keep[:nz].all() and keep[nz + nn:].all()):
-        raise ValueError("row_subset keeps every zero-cone and second-order-cone row")
+        raise InputError("row_subset keeps every zero-cone and second-order-cone row")
     A = problem.A
     new_row = np.cumsum(keep) - 1
     entries = keep[A.indices]

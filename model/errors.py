@@ -1,8 +1,25 @@
-"""The one exception bad input raises, at the edge, before any solve."""
+"""The root of the package's errors and the one bad input raises, at the edge, before any
+solve. They live in the lowest layer so that every layer can raise them; ``socp.errors``
+gathers them with the solve-level ones."""
 
 
-class InputError(ValueError):
-    """Bad route, vehicle or cycle data. The message names the field, row or file."""
+class SocpError(Exception):
+    """Root of every error the package raises on purpose."""
+
+
+class InputError(SocpError, ValueError):
+    """Bad route, vehicle or cycle data, or a bad argument. The message names the field, row
+    or file. A ``ValueError`` too, so an ``except ValueError`` written before it keeps working."""
+
+
+class PatternError(SocpError, ValueError):
+    """A solver or point cannot be moved in place to a problem of another sparsity pattern
+    (or other column units, other battery window rows): build a new one. Not an
+    :class:`InputError`: callers that reuse solvers catch it to assemble afresh."""
+
+
+class InternalError(SocpError, AssertionError):
+    """A broken invariant of the package's own assembly: a bug, never the input's fault."""
 
 
 class FieldError(InputError):

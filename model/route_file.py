@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from .errors import InputError
 from .route import Route
 from .units import KMH
 
@@ -43,7 +44,7 @@ def route_toml(route: Route, header=(), stop_names=None, stop_comments=None) -> 
     ``stop_names`` as its ``name`` and ``stop_comments`` as a comment above it. Raises
     ValueError for what the file cannot hold (signals, a signal plan, a timetable)."""
     if route.signals is not None or route.signal_plan is not None or route.timetable:
-        raise ValueError("route_toml writes routes without signals or a kept timetable")
+        raise InputError("route_toml writes routes without signals or a kept timetable")
     lines = [_comment(h) for h in header]
     lines.append(f"name = {_string(route.name)}")
     n = route.stop_positions_m.size

@@ -29,6 +29,7 @@ _EXPORTS = {  # name -> module that defines it
     "Signals": ".model", "read_signals": ".model",
     "DEFAULT_DS_M": ".core.api", "solve": ".core.api",
     "InfeasibleError": ".errors", "ScheduleError": ".errors", "SocpError": ".errors", "SolverError": ".errors",
+    "PatternError": ".errors", "ReleasedError": ".errors", "InternalError": ".errors",
     "Evaluation": ".core.evaluate", "evaluate_profile": ".core.evaluate",
     "Result": ".core.result", "time_cycle": ".core.result",
     "ScpSolver": ".core.scp",

@@ -1,10 +1,9 @@
-"""One exception root for everything the package raises on purpose."""
+"""One exception root for everything the package raises on purpose: :class:`SocpError`.
 
-from .model.errors import InputError
+The root and the errors of the lower layers are defined in ``model/errors.py`` (every layer
+may raise them); the solve-level ones here."""
 
-
-class SocpError(Exception):
-    """Root of the package's own errors (besides :class:`InputError` for bad data)."""
+from .model.errors import InputError, InternalError, PatternError, SocpError
 
 
 class InfeasibleError(SocpError):
@@ -21,6 +20,10 @@ class ScheduleError(InfeasibleError):
         self.intervals = intervals
 
 
+class ReleasedError(SocpError, RuntimeError):
+    """A solver used after ``release()`` freed it: build a new one."""
+
+
 class SolverError(SocpError):
     """Clarabel did not solve a problem; ``status`` carries its status string."""
 
@@ -29,4 +32,5 @@ class SolverError(SocpError):
         self.status = status
 
 
-__all__ = ["InfeasibleError", "InputError", "ScheduleError", "SocpError", "SolverError"]
+__all__ = ["InfeasibleError", "InputError", "InternalError", "PatternError", "ReleasedError", "ScheduleError",
+           "SocpError", "SolverError"]

@@ -127,7 +127,7 @@ class Registry(Generic[Part]):
     def register(self, powertrain: Powertrain, part: Part) -> Part:
         """Register ``part`` for ``powertrain`` (replacing an earlier one); returns it."""
         if not isinstance(powertrain, Powertrain) or not powertrain.name:
-            raise TypeError(f"{self.where}.register: the first argument must be a named Powertrain, got {powertrain!r}")
+            raise InputError(f"{self.where}.register: the first argument must be a named Powertrain, got {powertrain!r}")
         self._parts[powertrain.name] = part
         return part
 

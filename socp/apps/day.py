@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import InfeasibleError, ScheduleError, SocpError
+from ..errors import InfeasibleError, InputError, ScheduleError, SocpError
 from ..model import Vehicle, make_grid
 from ..model.day import Day, JoinedDay
 from ..model.stops import stop_events
@@ -194,6 +194,8 @@ def trip_reference(day: Day, joined: JoinedDay, vehicle: Vehicle, ds: float, eps
             continue
         try:
             alone = solve(trip.route, vehicle, ds, eps_mps=eps_mps, max_iterations=max_iterations)
+        except InputError:  # bad data is the caller's, not a trip that cannot be driven
+            raise
         except SocpError as exc:
             return None, first_time, total, [f"trip {i + 1} ('{trip.label}') alone could not be solved ({exc}); the "
                                               f"day starts from the automatic reference"]
@@ -268,14 +270,14 @@ def solve_day(day: Day, vehicle: Vehicle | None = None, ds: float | None = None,
         try:
             alone = solve(trip.route, vehicle, ds, eps_mps=eps_mps, max_iterations=max_iterations)
             out.one_trip_time_s = alone.solve_time_s
+        except InputError:
+            raise
         except SocpError as exc:
             out.notes.append(f"the first trip alone could not be solved for comparison: {exc}")
     return out
 
 
 def _min_charger(day: Day, vehicle: Vehicle, ds: float, notes: list, kwargs) -> DayResult:
-    from ..model import InputError
-
     if not day.charger_count():
         raise InputError(f"day '{day.name}': --min-charger: the day has no charger (give charger_kw > 0 at a layover "
                          f"or at a stop of a route)")
@@ -295,6 +297,8 @@ def _min_charger(day: Day, vehicle: Vehicle, ds: float, notes: list, kwargs) -> 
             raise InfeasibleError(f"{exc}; no charger power carries it: the battery's charging limit, window or "
                                   f"the charging times decide") from None
         raise
+    except InputError:
+        raise
     except SocpError as exc:
         notes.append(f"the smallest charger's convex solve failed ({exc})")
     if power is None:
@@ -311,6 +315,8 @@ def _bisection(day: Day, vehicle: Vehicle, ds: float, notes: list, kwargs, begin
         joined = day.joined(charger_w=p_w)
         try:
             result = _solve_joined(day, joined, vehicle, ds, **kwargs)
+        except InputError:
+            raise
         except SocpError:
             return None
         return (joined, result) if result.ok else None

@@ -356,7 +356,7 @@ def speed_levels(grid: Grid, n_speed: int) -> tuple[np.ndarray, np.ndarray]:
     when positive) so that driving exactly at a limit is representable. Stops: 0 only.
     """
     if int(n_speed) < 3:
-        raise ValueError(f"n_speed must be >= 3, got {n_speed!r}")
+        raise InputError(f"n_speed must be >= 3, got {n_speed!r}")
     base = np.linspace(0.0, float(np.max(grid.v_max_mps)), int(n_speed))
     per_node = []
     for k in range(grid.n_nodes):
@@ -417,12 +417,12 @@ class _Dp:
         else:
             n_battery = int(n_battery)
             if n_battery < 3:
-                raise ValueError(f"n_battery must be >= 3, got {n_battery!r}")
+                raise InputError(f"n_battery must be >= 3, got {n_battery!r}")
             if n_battery % 2 == 0:
-                raise ValueError(f"n_battery must be odd (Delta = 0 must be a grid point), got {n_battery}")
+                raise InputError(f"n_battery must be odd (Delta = 0 must be a grid point), got {n_battery}")
             self.ne = n_battery
             if battery_range_j is not None and not 0 < battery_range_j <= width:
-                raise ValueError(f"battery range must be in (0, {width:g}] J (the window width), got {battery_range_j!r}")
+                raise InputError(f"battery range must be in (0, {width:g}] J (the window width), got {battery_range_j!r}")
             if vehicle.charge_sustaining:
                 # symmetric about the start, which is free: half the window by default (every
                 # profile is window-feasible), no more than the battery can move

@@ -31,14 +31,14 @@ def _parser() -> argparse.ArgumentParser:
 
 def _run(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)  # --help, --version and argument errors end here, at once
-    from ..errors import InputError, SocpError  # imports the model (numpy): only for a command that runs
+    from ..errors import SocpError  # imports the model (numpy): only for a command that runs
 
     args.argv = sys.argv[1:] if argv is None else list(argv)  # recorded in what the command writes
     try:
         code = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not as a traceback at interpreter exit
         return code
-    except (InputError, SocpError) as exc:
+    except SocpError as exc:  # InputError included
         print(f"socp: error: {exc}", file=sys.stderr)
         return 1
     except BrokenPipeError:

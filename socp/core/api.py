@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import SocpError
+from ..errors import InputError, SocpError
 from ..model import Route, Vehicle, make_grid
 from .continuation import coarse_start, wants_continuation
 from .reference import initial_reference
@@ -66,6 +66,8 @@ def _solve_route(route: Route, vehicle: Vehicle, ds: float, *, v_ref, eps_mps, m
         return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress)
     try:
         start = coarse_start(route, vehicle, grid, eps_mps, max_iterations, clarabel_settings, progress)
+    except InputError:
+        raise
     except SocpError as exc:
         # a coarse grid can be infeasible where the fine one is not (a short interval on
         # too few nodes): solve the requested grid directly

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Grid, Vehicle
+from ..model import InputError
 from ..model.units import KWH_J
 from . import powertrains
 
@@ -59,7 +60,7 @@ class ChargersExact(powertrains.Source):
     def checks(self, c, f_g, own) -> None:
         g = np.asarray(own["charger_grid_energy_j"], float)
         if g.size != self.stops.size:
-            raise ValueError(f"{g.size} charger energies for {self.stops.size} chargers")
+            raise InputError(f"{g.size} charger energies for {self.stops.size} chargers")
         veh = c.vehicle
         where = c.grid.positions_m[c.grid.stop_nodes[self.stops]]
         limit = self.powers_w(own) * self.charging_s

@@ -15,6 +15,7 @@ import clarabel
 import numpy as np
 
 from ..assemble import ConicProblem
+from ..errors import InputError, PatternError
 
 
 # Settings that keep in-place data updates possible (presolve would drop rows).
@@ -48,7 +49,7 @@ def make_settings(**overrides) -> clarabel.DefaultSettings:
     settings = clarabel.DefaultSettings()
     for key, value in {**BASE_SETTINGS, **overrides}.items():
         if not hasattr(settings, key):
-            raise ValueError(f"unknown Clarabel setting '{key}'")
+            raise InputError(f"unknown Clarabel setting '{key}'")
         setattr(settings, key, value)
     return settings
 
@@ -207,12 +208,12 @@ class ConicSolver:
         same grid) in place: the values of ``P, q, A, b`` that differ from those Clarabel
         holds are pushed. ``same_pattern``: the caller has checked the pattern."""
         if not (same_pattern or same_structure(problem, self.problem)):
-            raise ValueError("the new problem's sparsity pattern differs; build a new solver")
+            raise PatternError("the new problem's sparsity pattern differs; build a new solver")
         self.problem = problem
         self._changed = problem.update.changed_entries() if problem.update is not None else None
         held = self._held
         if (self._scaled.d is None) != (column_scale(problem) is None):
-            raise ValueError("the new problem's column units differ (chargers); build a new solver")
+            raise PatternError("the new problem's column units differ (chargers); build a new solver")
         self._scaled = _Scaled(problem)
         new = self._scaled.data(problem)
         if held is None:  # the first move: all of it
@@ -286,7 +287,7 @@ def solve_once(problem: ConicProblem, **settings) -> ConicSolution:
     if solver is not None:
         try:
             solver.replace(problem)
-        except ValueError:  # another pattern of the same size: a new solver
+        except PatternError:  # another pattern of the same size: a new solver
             solver = None
     if solver is None:
         solver = ConicSolver(problem, **settings)

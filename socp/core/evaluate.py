@@ -18,7 +18,7 @@ from ..model.physics import drag_coefficient_n_per_m2s2, em_node_forces_n, segme
 from ..model.stops import stop_events
 from ..model.units import KWH_J
 
-from ..errors import SolverError
+from ..errors import InputError, SolverError
 from . import stops
 from .conic import solve_once
 from .verify import REL_TOL, Verification, verify
@@ -171,7 +171,7 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
     start = time.perf_counter()
     v = np.asarray(v_mps, dtype=float).copy()
     if v.shape != (grid.n_nodes,):
-        raise ValueError(f"speed profile must have one value per node ({grid.n_nodes}), got shape {v.shape}")
+        raise InputError(f"speed profile must have one value per node ({grid.n_nodes}), got shape {v.shape}")
     problem = build_fixed_speed_problem(grid, vehicle, v)
     lay = problem.layout
     reason = _local_reason(grid, vehicle, v, problem)

@@ -18,7 +18,7 @@ import numpy as np
 
 from ..assemble import build_scp_problem, relinearise
 from ..assemble.scp_problem import proximal_constant_kj
-from ..errors import InfeasibleError, SolverError
+from ..errors import InfeasibleError, InputError, ReleasedError, SolverError
 from ..model import Grid, Vehicle
 from ..model.units import KWH_J
 from .acceleration import ReferenceAccelerator
@@ -103,15 +103,15 @@ class ScpSolver:
     def _checked(self, v_ref) -> np.ndarray:
         v = np.asarray(v_ref, dtype=float)
         if v.shape != (self.grid.n_nodes,):
-            raise ValueError(f"reference speed must have one value per node ({self.grid.n_nodes}), got shape {v.shape}")
+            raise InputError(f"reference speed must have one value per node ({self.grid.n_nodes}), got shape {v.shape}")
         if not np.all(np.isfinite(v)) or np.any(v < 0):
-            raise ValueError("reference speed must be finite and >= 0 at every node")
+            raise InputError("reference speed must be finite and >= 0 at every node")
         return v
 
     def set_vehicle(self, vehicle: Vehicle, v_ref: np.ndarray | None = None) -> float:
         """Another vehicle on the same grid (sizing loops): values are re-assembled and
         pushed into the existing Clarabel solver in place; its structure (and the screened
-        row set) is reused. Returns the time taken. Raises ValueError if the pattern would
+        row set) is reused. Returns the time taken. Raises PatternError if the pattern would
         change (e.g. the deceleration limit switched between finite and none)."""
         begin = time.perf_counter()
         solver = self._live_solver()
@@ -160,9 +160,9 @@ class ScpSolver:
         ``accelerate``: safeguarded Anderson acceleration of the reference where the plain
         iteration contracts slowly (``acceleration.py``; the fixed point is the same)."""
         if not eps_mps > 0:
-            raise ValueError(f"eps must be > 0 m/s, got {eps_mps!r}")
+            raise InputError(f"eps must be > 0 m/s, got {eps_mps!r}")
         if int(max_iterations) < 1:
-            raise ValueError(f"max_iterations must be >= 1, got {max_iterations!r}")
+            raise InputError(f"max_iterations must be >= 1, got {max_iterations!r}")
         begin = time.perf_counter()
         history: list[Iteration] = []
         converged = False
@@ -281,7 +281,7 @@ class ScpSolver:
 
     def _live_solver(self) -> ConicSolver | ScreenedSolver:
         if self.solver is None:
-            raise RuntimeError("this ScpSolver was released (run(release=True)); build a new one")
+            raise ReleasedError("this ScpSolver was released (run(release=True)); build a new one")
         return self.solver
 
     def _lacking_time(self) -> str:

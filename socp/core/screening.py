@@ -22,6 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..assemble import ConicProblem, row_subset
+from ..errors import InputError, PatternError
 from .conic import ConicSolution, ConicSolver, same_structure
 
 # keep a limit row whose slack is below this fraction of max(|b|, 1) (units of the row)
@@ -55,7 +56,7 @@ class ScreenedSolver:
 
     def __init__(self, problem: ConicProblem, guess: np.ndarray | None = None, **settings):
         if problem.screenable is None:
-            raise ValueError("this problem marks no rows that may be screened")
+            raise InputError("this problem marks no rows that may be screened")
         self.problem = problem
         self.keep: np.ndarray | None = None  # None: every row
         self.reduced = problem
@@ -106,9 +107,9 @@ class ScreenedSolver:
         """Another full problem with the same pattern (another vehicle): the same rows kept
         (left-out rows that bind for it are put back by the next solve's check). The
         reduced problem keeps its pattern and takes the new values by the gather; raises
-        ValueError if the full pattern differs."""
+        PatternError if the full pattern differs."""
         if not same_structure(problem, self.problem):
-            raise ValueError("the new problem's sparsity pattern differs; build a new solver")
+            raise PatternError("the new problem's sparsity pattern differs; build a new solver")
         before = self.problem.update
         self.problem = problem
         if self.keep is None:

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model import Grid, Vehicle
+from ..model import InputError
 from . import stops
 from ..model.physics import (
     drag_coefficient_n_per_m2s2, mean_road_force_n, road_force_at_n, segment_times_s,
@@ -111,7 +112,7 @@ def signal_passing_s(route, positions_m: np.ndarray, s_node: np.ndarray, dt: np.
     stops = route.stop_positions_m
     node = np.searchsorted(s_node, positions_m - 1e-9)
     if np.any(np.abs(s_node[np.minimum(node, s_node.size - 1)] - positions_m) > 1e-6):
-        raise ValueError("every signal must be a node of the grid")
+        raise InputError("every signal must be a node of the grid")
     at_stop = np.isclose(stops[:, None], positions_m[None, :], rtol=0, atol=1e-6)
     j = np.searchsorted(stops, positions_m - 1e-9, side="right") - 1
     first = np.searchsorted(s_node, stops[j] - 1e-9)

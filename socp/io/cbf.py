@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
+from ..model import InputError
 from .atomic import write_text
 
 CBF_VERSION = 3
@@ -70,12 +71,12 @@ def _p_factor(P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     r, c, v = P.row[keep], P.col[keep], P.data[keep]
     if np.all(r == c):
         if np.any(v < 0):
-            raise ValueError("P has a negative diagonal entry: the quadratic objective is not convex")
+            raise InputError("P has a negative diagonal entry: the quadratic objective is not convex")
         order = np.argsort(c)
         return np.arange(c.size), c[order], np.sqrt(v[order])
     cols = np.unique(np.concatenate([r, c]))
     if cols.size > MAX_DENSE_P:
-        raise ValueError(f"a non-diagonal P on {cols.size} columns: more than {MAX_DENSE_P} to factor densely")
+        raise InputError(f"a non-diagonal P on {cols.size} columns: more than {MAX_DENSE_P} to factor densely")
     where = {int(j): k for k, j in enumerate(cols)}
     dense = np.zeros((cols.size, cols.size))
     for i, j, x in zip(r, c, v):
@@ -83,7 +84,7 @@ def _p_factor(P: sp.spmatrix) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     dense = np.triu(dense) + np.triu(dense, 1).T if np.allclose(np.tril(dense, -1), 0) else 0.5 * (dense + dense.T)
     w, V = np.linalg.eigh(dense)
     if w.min() < -1e-9 * max(1.0, w.max()):
-        raise ValueError("P is not positive semidefinite: the quadratic objective is not convex")
+        raise InputError("P is not positive semidefinite: the quadratic objective is not convex")
     R = np.sqrt(np.clip(w, 0, None))[:, None] * V.T
     R = R[w > 1e-15 * max(1.0, w.max())]
     rr, cc = np.nonzero(R)
@@ -100,7 +101,7 @@ def from_clarabel(P: sp.spmatrix, q: np.ndarray, A: sp.spmatrix, b: np.ndarray, 
     q, b = np.asarray(q, float), np.asarray(b, float)
     socs = [3] * soc_dims if isinstance(soc_dims, int) else list(soc_dims)
     if n_zero + n_nonneg + sum(socs) != m or q.shape != (n,) or b.shape != (m,):
-        raise ValueError(f"cones of {n_zero + n_nonneg + sum(socs)} rows, q of {q.size} and b of {b.size} "
+        raise InputError(f"cones of {n_zero + n_nonneg + sum(socs)} rows, q of {q.size} and b of {b.size} "
                          f"do not fit A of shape {A.shape}")
     cones = [(kind, k) for kind, k in (("L=", n_zero), ("L+", n_nonneg)) if k] + [("Q", k) for k in socs]
     rr, rc, rv = _p_factor(P)
@@ -187,7 +188,7 @@ def read_cbf(path: str | Path) -> CbfProblem:
         key = take()[0]
         if key == "VER":
             if int(take()[0]) > 3:
-                raise ValueError(f"{path}: CBF version above 3")
+                raise InputError(f"{path}: CBF version above 3")
         elif key == "OBJSENSE":
             sense = take()[0]
         elif key == "VAR":
@@ -195,7 +196,7 @@ def read_cbf(path: str | Path) -> CbfProblem:
             for _ in range(k):
                 kind, dim = take()
                 if kind != "F":
-                    raise ValueError(f"{path}: variable cone {kind} (only free variables are read)")
+                    raise InputError(f"{path}: variable cone {kind} (only free variables are read)")
         elif key == "CON":
             m, k = map(int, take())
             cones = [(kind, int(dim)) for kind, dim in (take() for _ in range(k))]
@@ -212,7 +213,7 @@ def read_cbf(path: str | Path) -> CbfProblem:
             arr = np.array(rows, dtype=float).reshape(-1, 3)
             a_ijv = (arr[:, 0].astype(int), arr[:, 1].astype(int), arr[:, 2])
         else:
-            raise ValueError(f"{path}: CBF keyword {key} is not read here")
+            raise InputError(f"{path}: CBF keyword {key} is not read here")
     A = sp.csc_matrix((a_ijv[2], (a_ijv[0], a_ijv[1])), shape=(m, n))
     c = np.zeros(n) if c is None else c
     b = np.zeros(m) if b is None else b
@@ -225,11 +226,11 @@ def read_cbf(path: str | Path) -> CbfProblem:
             flip[start:start + dim] = -1.0
             kind = "L+"
         if kind not in ("L=", "L+", "Q", "QR"):
-            raise ValueError(f"{path}: constraint cone {kind} is not read here")
+            raise InputError(f"{path}: constraint cone {kind} is not read here")
         out.append((kind, dim))
         start += dim
     if start != m:
-        raise ValueError(f"{path}: the cones hold {start} rows, CON says {m}")
+        raise InputError(f"{path}: the cones hold {start} rows, CON says {m}")
     A = sp.diags(flip) @ A
     return CbfProblem(c=c, c0=c0, A=sp.csc_matrix(A), b=flip * b, cones=out)
 

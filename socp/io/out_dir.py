@@ -65,7 +65,7 @@ def check_out_dir(path: str | Path, writes: str = "run") -> Path:
     Leaves nothing behind (a missing folder is created and removed again to try it)."""
     table = families()
     if writes not in table:
-        raise ValueError(f"writes must be one of {', '.join(table)}, got {writes!r}")
+        raise InputError(f"writes must be one of {', '.join(table)}, got {writes!r}")
     path = Path(path)
     where = f"output folder '{path}'"
     if path.exists():

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..core.chargers import charging_table
 from ..core.result import Result, time_cycle
+from ..model import InputError
 from .atomic import write_text
 from .fastsim import FASTSIM2_FILE, FASTSIM_FILE, fastsim2_cycle_csv, fastsim_cycle_csv
 from .plots import plot_filter, plot_result, plot_signals
@@ -72,7 +73,7 @@ def cycle_columns(result: Result, t: np.ndarray, v: np.ndarray) -> dict[str, np.
 def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed: list | None,
            cycle_format: str = "socp") -> list[Path]:
     if cycle_format not in CYCLE_FORMATS:
-        raise ValueError(f"cycle format must be one of {', '.join(CYCLE_FORMATS)}, got {cycle_format!r}")
+        raise InputError(f"cycle format must be one of {', '.join(CYCLE_FORMATS)}, got {cycle_format!r}")
     signals = result.signal_report
     charging = charging_table(result.grid, result.vehicle, result.optimum)  # None without a charger
     writes = ("profile.csv", "cycle.csv", "summary.json", *figures) + (

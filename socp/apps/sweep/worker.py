@@ -29,7 +29,7 @@ from ...model import InputError, Vehicle
 from ...core.conic import keeping_solvers
 from ...core.result import Result
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
-from ...errors import InfeasibleError, SolverError
+from ...errors import InfeasibleError, PatternError, SolverError
 from .cases import RESULT_COLUMNS, RouteSpec, Task, case_vehicle, prepare
 
 WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
@@ -148,9 +148,7 @@ def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | 
         try:
             entry.solver.set_vehicle(vehicle, v_ref=v_ref)
             return entry.solver, True
-        except InputError:
-            raise
-        except ValueError:  # the sparsity pattern changed: assemble afresh
+        except PatternError:  # the sparsity pattern changed: assemble afresh
             entry.solver = None
     solver = ScpSolver(entry.grid, vehicle, v_ref=v_ref)
     if reuse:
