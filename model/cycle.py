@@ -571,7 +571,7 @@ def cycles_to_route(cycles: list[Cycle], stop_positions_m: np.ndarray | None = N
         for c, n in zip(cycles, counts):
             if n != counts[0]:
                 raise InputError(f"run '{c.name}' has {n} stops, run '{cycles[0].name}' has {counts[0]}; "
-                                 "give the stop positions (--stops) to align them")
+                                 "give the stop positions to align them", option="stop_positions_m")
         target = np.mean([rs.position_m for rs in run_stops], axis=0)
 
     aligned = [_aligned_distance(c, rs, target) for c, rs in zip(cycles, run_stops)]

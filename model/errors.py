@@ -4,7 +4,13 @@ gathers them with the solve-level ones."""
 
 
 class SocpError(Exception):
-    """Root of every error the package raises on purpose."""
+    """Root of every error the package raises on purpose. ``option``: the Python parameter
+    that gets past it (e.g. ``"stop_positions_m"``); a lower layer names no command-line
+    flag, the command line adds the flag that sets it (``socp/cli/messages.py``)."""
+
+    def __init__(self, *args, option: str | None = None):
+        super().__init__(*args)
+        self.option = option
 
 
 class InputError(SocpError, ValueError):

@@ -65,7 +65,7 @@ def trip_route(path, trip_id: str, dwell_s: float = DEFAULT_DWELL_S,
                       arrive_by_s=sched.arrive_by_s, speed_limit_positions_m=[0.0],
                       speed_limit_mps=[speed_limit_kmh * KMH], name=f"GTFS {name}", source=where)
     except InputError as exc:
-        raise InputError(f"{exc} (a smaller --dwell-s leaves more time to drive)") from None
+        raise InputError(f"{exc} (a smaller dwell_s leaves more time to drive)", option="dwell_s") from None
     notes = [f"From GTFS: trip {trip_id} of {trip.feed}" + (f" ({trip.agency})" if trip.agency else ""),
              f"{trip.route_name}" + (f", headsign '{trip.headsign}'" if trip.headsign else "")
              + f", leaving {clock(sched.departure_s)}: time 0 of arrive_by_s"]

@@ -13,13 +13,26 @@ import importlib
 import pkgutil
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Generic, Iterable, Mapping, TypeVar
+from typing import Generic, Iterable, Mapping, Protocol, TypeVar
 
 from ..errors import FieldError, InputError
 from ..units import KJ, KWH_J
 
-if TYPE_CHECKING:
-    from ..vehicle import Vehicle
+
+class VehicleFields(Protocol):
+    """What a powertrain reads of a vehicle (model/vehicle.py's ``Vehicle``), besides the
+    fields it names by string: a protocol, because the vehicle imports this module."""
+
+    powertrain: str
+    egu_power_max_w: float
+    battery_energy_min_j: float
+    battery_energy_max_j: float
+
+    @property
+    def battery_start_j(self) -> float: ...
+
+    @property
+    def battery_end_min_j(self) -> float: ...
 
 # The vehicle fields of a generator (diesel engine-generator unit or fuel-cell system).
 GENERATOR_FIELDS = ("egu_power_max_w", "fuel_a0_w", "fuel_a1", "fuel_a2_per_w")
@@ -35,7 +48,7 @@ class Fuel:
     unit: str  # "l", "kg"
     heating_value_field: str  # the vehicle field holding its lower heating value, J per unit
 
-    def amount(self, vehicle: "Vehicle", energy_j: float) -> float:
+    def amount(self, vehicle: VehicleFields, energy_j: float) -> float:
         """The amount (in ``unit``) that holds ``energy_j`` of fuel energy."""
         return energy_j / getattr(vehicle, self.heating_value_field)
 
@@ -73,12 +86,12 @@ class Powertrain:
         """Vehicle fields that must be > 0 on this powertrain (besides the shared ones)."""
         return ("egu_power_max_w", "fuel_a1") if self.has_generator else ()
 
-    def supply_max_w(self, vehicle: "Vehicle") -> float:
+    def supply_max_w(self, vehicle: VehicleFields) -> float:
         """Largest electric power the sources other than the battery give (the generator's
         limit; 0 without one)."""
         return vehicle.egu_power_max_w
 
-    def check(self, vehicle: "Vehicle") -> None:
+    def check(self, vehicle: VehicleFields) -> None:
         """Raise ``InputError`` (a ``FieldError`` naming the field) where the vehicle's
         values do not fit this powertrain."""
         if not self.has_generator:
@@ -103,12 +116,12 @@ class Powertrain:
                 raise InputError(f"vehicle: {name} {value / KWH_J:g} kWh is outside the battery window "
                                  f"{lo / KWH_J:g}-{hi / KWH_J:g} kWh")
 
-    def battery_value(self, vehicle: "Vehicle") -> float:
+    def battery_value(self, vehicle: VehicleFields) -> float:
         """What a kJ of battery energy used is worth in the objective's kJ: nothing where
         the end charge equals the start, else the battery energy itself."""
         return 0.0 if self.charge_sustaining else 1.0
 
-    def objective_unit(self, vehicle: "Vehicle") -> tuple[str, float]:
+    def objective_unit(self, vehicle: VehicleFields) -> tuple[str, float]:
         """The headline unit of the objective and its size in the objective's kJ: fuel
         energy in MJ with a generator, battery energy in kWh without."""
         return ("MJ", 1e3) if self.has_generator else ("kWh", KWH_J / KJ)

@@ -279,10 +279,11 @@ def solve_day(day: Day, vehicle: Vehicle | None = None, ds: float | None = None,
 
 def _min_charger(day: Day, vehicle: Vehicle, ds: float, notes: list, kwargs) -> DayResult:
     if not day.charger_count():
-        raise InputError(f"day '{day.name}': --min-charger: the day has no charger (give charger_kw > 0 at a layover "
-                         f"or at a stop of a route)")
+        raise InputError(f"day '{day.name}': the smallest charger: the day has no charger (give charger_kw > 0 at a "
+                         f"layover or at a stop of a route)", option="min_charger")
     if not vehicle.kind.grid_charged:
-        raise InputError(f"day '{day.name}': --min-charger: a {vehicle.powertrain} bus takes no grid energy")
+        raise InputError(f"day '{day.name}': the smallest charger: a {vehicle.powertrain} bus takes no grid energy",
+                         option="min_charger")
     begin = time.perf_counter()
     common = day.joined(common=True)
     power = None
@@ -330,7 +331,8 @@ def _bisection(day: Day, vehicle: Vehicle, ds: float, notes: list, kwargs, begin
         best = feasible(hi)
         solves += 1
     if best is None:
-        raise InfeasibleError(f"day '{day.name}': --min-charger: no day verified up to {hi / 1e3:.0f} kW at every charger")
+        raise InfeasibleError(f"day '{day.name}': the smallest charger: no day verified up to {hi / 1e3:.0f} kW at every "
+                              f"charger", option="min_charger")
     lo = 0.0
     while hi - lo > BISECTION_TOLERANCE * hi:
         mid = 0.5 * (lo + hi)

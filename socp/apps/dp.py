@@ -260,7 +260,7 @@ def _stage(vehicle: Vehicle):
     stage = powertrains.of(vehicle).dp_stage
     if stage is None:
         modelled = ", ".join(p.powertrain.name for p in powertrains.APPS.parts() if p.dp_stage is not None)
-        raise InputError(f"validate-dp models the powertrains with a DP stage ({modelled}); got powertrain "
+        raise InputError(f"the DP check models the powertrains with a DP stage ({modelled}); got powertrain "
                          f"{vehicle.powertrain!r}")
     return stage
 
@@ -400,7 +400,7 @@ class _Dp:
         speed_only, self.states_note = self.stage.speed_only(vehicle, self.reach)
         if battery_state is not None:
             if not battery_state and not speed_only:
-                raise InputError(f"validate-dp: this bus needs the battery state: {self.states_note}")
+                raise InputError(f"the DP check: this bus needs the battery state: {self.states_note}")
             if battery_state and speed_only:
                 self.states_note = "speed and battery energy (asked for; " + self.states_note + ")"
             speed_only = not battery_state
@@ -442,7 +442,7 @@ class _Dp:
                 up = self.reach.up_j if battery_range_j is None else float(battery_range_j)
                 low, high = -min(down, room_down), min(up, room_up)
                 if high - low <= 0:
-                    raise InputError("validate-dp: the battery cannot move from its start charge "
+                    raise InputError("the DP check: the battery cannot move from its start charge "
                                      f"({vehicle.battery_start_j / KWH_J:g} kWh in its window)")
                 nb = int(round((n_battery - 1) * (-low) / (high - low)))
                 nb = min(max(nb, 1 if low < 0 else 0), n_battery - 1 - (1 if high > 0 else 0))
@@ -724,14 +724,14 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     vehicle = vehicle or Vehicle()
     grid = route_or_grid if isinstance(route_or_grid, Grid) else make_grid(route_or_grid, ds)
     if grid.route.signals is not None:
-        raise InputError(f"route '{grid.route.name}': validate-dp does not model traffic signals (its DP is in "
+        raise InputError(f"route '{grid.route.name}': the DP check does not model traffic signals (its DP is in "
                          f"distance and speed only); leave out the [[signals]] tables")
     if grid.route.keeps_timetable:
-        raise InputError(f"route '{grid.route.name}': validate-dp does not model a timetable's waits (what the "
+        raise InputError(f"route '{grid.route.name}': the DP check does not model a timetable's waits (what the "
                          "auxiliary load drains while the bus waits depends on its driving time); use a route that "
                          "keeps no timetable")
     if getattr(grid.route, "arrive_by_s", None) is not None and np.any(np.isfinite(grid.route.arrive_by_s)):
-        raise InputError(f"route '{grid.route.name}': validate-dp does not model arrive-by times (a time bound over "
+        raise InputError(f"route '{grid.route.name}': the DP check does not model arrive-by times (a time bound over "
                          "several intervals; its multipliers price each interval's own budget); give each interval "
                          "a budget of its own (max_time_s) instead")
     _stage(vehicle)  # the powertrains with a DP stage

@@ -39,7 +39,9 @@ def _run(argv: list[str] | None) -> int:
         sys.stdout.flush()  # a closed pipe shows here, not as a traceback at interpreter exit
         return code
     except SocpError as exc:  # InputError included
-        print(f"socp: error: {exc}", file=sys.stderr)
+        from .messages import name_flag
+
+        print(f"socp: error: {name_flag(exc)}", file=sys.stderr)
         return 1
     except BrokenPipeError:
         raise  # main's: the reader is gone, not an error of ours

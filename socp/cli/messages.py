@@ -1,5 +1,6 @@
-"""What an infeasibility message adds at the command line: the option that gets past it,
-and whether the grid rather than the vehicle may be the cause."""
+"""What a message of the package adds at the command line: the flag that sets the
+parameter an error names (the lower layers name no flag), the option that gets past an
+infeasibility, and whether the grid rather than the vehicle may be the cause."""
 
 from __future__ import annotations
 
@@ -11,6 +12,16 @@ import numpy as np
 # speed limits are the lowest over each segment and an interval's accelerations are coarse.
 COARSE_DS_M = 20.0
 FEW_SEGMENTS = 5
+# the Python parameter an error's ``option`` names -> the flag that sets it
+FLAGS = {"stop_positions_m": "--stops", "dwell_s": "--dwell-s", "min_charger": "--min-charger"}
+
+
+def name_flag(exc):
+    """``exc`` (a SocpError) with the flag of its ``option`` added to its message, in place."""
+    flag = FLAGS.get(getattr(exc, "option", None))
+    if flag and flag not in str(exc):
+        exc.args = (f"{exc} ({flag})",)
+    return exc
 
 
 def _grid_hint(exc, ds: float, route) -> str | None:
@@ -41,4 +52,4 @@ def add_hints(exc, ds: float, route=None, stretch: bool = False):
     return exc
 
 
-__all__ = ["COARSE_DS_M", "FEW_SEGMENTS", "add_hints"]
+__all__ = ["COARSE_DS_M", "FEW_SEGMENTS", "FLAGS", "add_hints", "name_flag"]

@@ -81,8 +81,10 @@ def _stops():
 
 
 def test_runs_with_different_standstills_need_stop_positions():
-    with pytest.raises(InputError, match=r"run 'run\d' has \d+ stops, run 'run0' has \d+; give the stop positions"):
+    with pytest.raises(InputError, match=r"run 'run\d' has \d+ stops, run 'run0' has \d+; give the stop positions") as caught:
         cycles_to_route(_runs())
+    # the model names the parameter, never a flag: the command line adds --stops (cli/messages.py)
+    assert caught.value.option == "stop_positions_m" and "--" not in str(caught.value)
 
 
 def test_several_runs_make_one_route():

@@ -343,5 +343,5 @@ def test_sweeps_and_the_dp_check_refuse_a_route_with_signals():
     line = Path(__file__).resolve().parents[2] / "examples" / "signal_line.toml"
     with pytest.raises(InputError, match=r"sweeps and sizing do not choose traffic-signal windows"):
         prepare(route_spec(str(line)), 10.0)
-    with pytest.raises(InputError, match=r"validate-dp does not model traffic signals"):
+    with pytest.raises(InputError, match=r"the DP check does not model traffic signals"):
         solve_dp(socp.load_route(line), ds=10.0)

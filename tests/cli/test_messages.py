@@ -38,3 +38,19 @@ def test_cycles_and_filter_count_stops_alike(tmp_path):
     stops = len(json.loads((tmp_path / "o" / "summary.json").read_text())["stop_arrival_times_s"])
     assert int(row[3]) == stops == 30
     assert f"Stops: {stops};" in r.stdout
+
+
+
+def test_the_command_line_names_the_flag_of_a_parameter(tmp_path):
+    # two runs of one line (1110 m, 1120 m), the second with a standstill half-way: the model
+    # asks for the stop positions by parameter, the command line names --stops
+    ramp = [3.6 * i for i in range(11)]
+    leg = lambda cruise: ramp + [36.0] * cruise + ramp[::-1]  # noqa: E731
+    runs = {"one.csv": [0.0] * 5 + leg(100) + [0.0] * 5,
+            "two.csv": [0.0] * 5 + leg(45) + [0.0] * 20 + leg(45) + [0.0] * 5}
+    for name, speeds in runs.items():
+        (tmp_path / name).write_text("time_s,speed_kmh\n" + "".join(f"{t},{v!r}\n" for t, v in enumerate(speeds)))
+    r = socp("filter", *runs, "--out", "o", cwd=tmp_path)
+    assert r.returncode == 1 and len(r.stderr.splitlines()) == 1
+    assert r.stderr.rstrip().endswith("run 'two' has 3 stops, run 'one' has 2; give the stop positions to align "
+                                      "them (--stops)")

@@ -2,7 +2,7 @@
 case finishes, so a restart skips finished cases), ``sweep.json`` (the settings the folder
 holds results of, and what produced them: versions, command line, route files with their
 SHA-256, the base vehicle in file units, one record per invocation), ``results.parquet``,
-and the returned table.
+and the returned table (its helpers, in :mod:`socp.io.tables`, are re-exported here).
 
 Files are written through :mod:`socp.io.atomic`, imported where they are written so that
 the application layer does not load the files-and-figures one at import time.
@@ -17,6 +17,7 @@ import math
 import os
 from pathlib import Path
 
+from ...io.tables import as_records, as_table  # re-exported: the sweep's table helpers live in io
 from ...model import InputError
 
 from .cases import RESULT_COLUMNS
@@ -189,35 +190,6 @@ def write_parquet(rows: list[dict], columns: list[str], path: Path) -> bool:
     with open_atomic(path, "wb") as f:
         pq.write_table(table, f)
     return True
-
-
-def as_table(rows: list[dict], columns: list[str], frame: bool | None = None):
-    """A pandas DataFrame when pandas is installed (or ``frame=True``), else the list of dicts."""
-    if frame is False:
-        return rows
-    try:
-        import pandas as pd
-    except ImportError:
-        if frame:
-            raise
-        return rows
-    df = pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
-    dtypes = {"iterations": "Int64", "reused": "boolean", "converged": "boolean", "verified": "boolean"}
-    return df.astype({c: t for c, t in dtypes.items() if c in df.columns})
-
-
-def as_records(table) -> list[dict]:
-    """The inverse of :func:`as_table`: a list of dicts, missing values as None."""
-    if hasattr(table, "to_dict"):
-        return [{k: (None if _isnan(v) else v) for k, v in r.items()} for r in table.to_dict("records")]
-    return list(table)
-
-
-def _isnan(v) -> bool:
-    try:
-        return v is None or v != v
-    except Exception:  # noqa: BLE001 - e.g. pandas.NA
-        return True
 
 
 __all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "as_records", "as_table", "write_parquet"]

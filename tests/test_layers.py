@@ -1,0 +1,187 @@
+"""Layers that hold: model < assemble < core < io < apps < cli. A module imports only its own
+layer and those below it, and no modules import each other round a cycle. Every import is
+read from the source (AST): module-level, inside functions and under ``TYPE_CHECKING``."""
+
+import ast
+import re
+from pathlib import Path
+
+import socp
+
+LAYERS = ("model", "assemble", "core", "io", "apps", "cli")
+# The package's top-level modules: errors and the version belong with the model (every layer
+# may use them); ``python -m socp`` is the command line.
+TOP_LEVEL = {"socp.errors": "model", "socp._version": "model", "socp.__main__": "cli"}
+
+# Edges that stand until the signals branch (issue 26) moves the traffic-signal window
+# search into apps and unties result <-> signals; that branch empties this list.
+KNOWN_EDGES = {
+    ("socp.core.api", "socp.core.signals"),  # solve() dispatches to the window search, still in core
+    ("socp.core.result", "socp.core.signals"),  # type-only, the other half of the knot below
+    ("socp.core.signals", "socp.core.result"),
+}
+
+
+def _sources() -> dict[str, Path]:
+    """Module name -> file, for the installed package (model/ and assemble/ install as
+    socp.model and socp.assemble, so their files are found through the installed modules)."""
+    roots = {"socp": Path(socp.__file__).parent, "socp.model": Path(socp.model.__file__).parent,
+             "socp.assemble": Path(socp.assemble.__file__).parent}
+    out = {}
+    for prefix, root in roots.items():
+        for path in root.rglob("*.py"):
+            parts = list(path.relative_to(root).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts.pop()
+            name = ".".join([prefix, *parts])
+            if name.startswith(("socp.model", "socp.assemble")) and prefix == "socp":
+                continue  # not there in an installed tree; a stray copy would not be imported
+            out[name] = path
+    return out
+
+
+SOURCES = _sources()
+
+
+def _is_package(name: str) -> bool:
+    return SOURCES[name].name == "__init__.py"
+
+
+def _resolve(module: str, node: ast.ImportFrom) -> str:
+    if not node.level:
+        return node.module or ""
+    base = module.split(".") if _is_package(module) else module.split(".")[:-1]
+    base = base[: len(base) - (node.level - 1)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _root_export(name: str) -> str | None:
+    """The module that defines a name of ``socp``'s lazy API (``from socp import solve``)."""
+    target = socp._EXPORTS.get(name)
+    return None if target is None else "socp" + target
+
+
+def imports_of(module: str) -> set[str]:
+    """The package's modules that ``module`` imports anywhere in its source."""
+    tree = ast.parse(SOURCES[module].read_text(encoding="utf-8"))
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            target = _resolve(module, node)
+            for alias in node.names:
+                sub = f"{target}.{alias.name}"
+                if sub in SOURCES:
+                    found.add(sub)  # a sub-module: the edge is to it
+                elif target == "socp" and _root_export(alias.name):
+                    found.add(_root_export(alias.name))  # the facade: the module behind the name
+                else:
+                    found.add(target)
+    return {name for name in found if name in SOURCES and name != module}
+
+
+def layer_of(module: str) -> int | None:
+    """The layer's index, None for the package's facade (``socp/__init__.py``)."""
+    if module == "socp":
+        return None
+    if module in TOP_LEVEL:
+        return LAYERS.index(TOP_LEVEL[module])
+    return LAYERS.index(module.split(".")[1])
+
+
+GRAPH = {module: imports_of(module) for module in SOURCES}
+
+
+def test_every_module_has_a_layer():
+    assert len(SOURCES) > 100 and "socp.model.vehicle" in SOURCES and "socp.assemble.csc" in SOURCES
+    for module in SOURCES:
+        assert module == "socp" or module in TOP_LEVEL or module.split(".")[1] in LAYERS, module
+
+
+def test_the_walk_sees_function_level_and_type_checking_imports():
+    # socp/cli/__init__.py imports the errors inside a function; core/result.py imports
+    # core/signals.py under TYPE_CHECKING only
+    assert "socp.errors" in GRAPH["socp.cli"]
+    assert "socp.core.signals" in GRAPH["socp.core.result"]
+
+
+def test_no_upward_import():
+    upward = sorted((a, b) for a, targets in GRAPH.items() for b in targets
+                    if a != "socp" and layer_of(b) is not None and layer_of(b) > layer_of(a)
+                    and (a, b) not in KNOWN_EDGES)
+    assert not upward, "imports of a higher layer (model < assemble < core < io < apps < cli):\n" + "\n".join(
+        f"{a} -> {b}" for a, b in upward)
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on_stack, out = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                out.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_no_import_cycle():
+    graph = {a: {b for b in targets if (a, b) not in KNOWN_EDGES} for a, targets in GRAPH.items()}
+    assert not _cycles(graph), f"modules that import each other round a cycle: {_cycles(graph)}"
+
+
+def test_the_cycle_finder_finds_one():
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert _cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_known_edges_are_still_there():
+    gone = sorted(edge for edge in KNOWN_EDGES if edge[1] not in GRAPH[edge[0]])
+    assert not gone, f"drop from KNOWN_EDGES, they no longer stand: {gone}"
+
+
+# Messages below the command line that still name a flag, until their branches land: the
+# signals helper (issue 26) and the sizing one (issue 27) each empty their line.
+KNOWN_FLAGS = {
+    ("socp.core.signals", "--stretch"),
+    ("socp.apps.sizing_routes", "--workers"),
+}
+FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]*|\bvalidate-dp\b")
+
+
+def _raised_texts(module: str) -> list[str]:
+    """The string pieces of every ``raise`` in ``module``'s source."""
+    tree = ast.parse(SOURCES[module].read_text(encoding="utf-8"))
+    return [node.value for r in ast.walk(tree) if isinstance(r, ast.Raise) and r.exc is not None
+            for node in ast.walk(r.exc) if isinstance(node, ast.Constant) and isinstance(node.value, str)]
+
+
+def test_lower_layers_name_no_command_line_flag():
+    named = {(module, flag) for module in SOURCES if layer_of(module) is not None and layer_of(module) < LAYERS.index("cli")
+             for text in _raised_texts(module) for flag in FLAG.findall(text)}
+    assert ("socp.cli.dp", "--n-speed") in {(m, f) for m in SOURCES if m.startswith("socp.cli")
+                                           for t in _raised_texts(m) for f in FLAG.findall(t)}  # the walk reads them
+    stray = sorted(named - KNOWN_FLAGS)
+    assert not stray, f"name the parameter (SocpError(..., option=...)); the CLI adds its flag: {stray}"
+    gone = sorted(KNOWN_FLAGS - named)
+    assert not gone, f"drop from KNOWN_FLAGS, they no longer stand: {gone}"
