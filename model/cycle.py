@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._toml import did_you_mean
+from .toml_keys import did_you_mean
 from .errors import InputError
 from .resources import bundled_cycles
 from .route import Route, interval_name

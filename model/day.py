@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._toml import check_keys, read_toml, unknown_key_error
+from .toml_keys import check_keys, read_toml, unknown_key_error
 from .chargers import Chargers
 from .cycle import CycleOptions, cycles_to_route, read_stops, resolve_cycle
 from .errors import InputError

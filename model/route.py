@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._toml import check_keys, read_toml
+from .toml_keys import check_keys, read_toml
 from .errors import InputError
 from .units import KMH
 from .resources import line_path

@@ -112,7 +112,7 @@ class Signals:
 def signals_from_tables(tables, where: str) -> Signals:
     """``[[signals]]`` tables of a route file: ``position_m`` (or ``signal_position_m``),
     ``t_first_green_s``, ``green_s``, ``red_s``."""
-    from ._toml import check_keys
+    from .toml_keys import check_keys
 
     if not isinstance(tables, list) or not tables:
         raise InputError(f"{where}: signals must be [[signals]] tables")

@@ -18,7 +18,7 @@ from dataclasses import dataclass, fields
 from pathlib import Path
 
 from . import powertrains
-from ._toml import read_toml, unknown_key_error
+from .toml_keys import read_toml, unknown_key_error
 from .errors import FieldError, InputError
 from .units import KWH_J
 
@@ -313,7 +313,7 @@ def vehicle(**file_keys) -> Vehicle:
 
 def load_vehicle(path: str | Path) -> Vehicle:
     """Read a TOML vehicle file: any subset of the keys of ``VEHICLE_FILE_KEYS``."""
-    from ._toml import vehicle_keys
+    from .toml_keys import vehicle_keys
 
     data = vehicle_keys(read_toml(path, "vehicle"), VEHICLE_FILE_KEYS, str(path))
     return vehicle_from_mapping(data, where=str(path))

@@ -185,3 +185,31 @@ def test_lower_layers_name_no_command_line_flag():
     assert not stray, f"name the parameter (SocpError(..., option=...)); the CLI adds its flag: {stray}"
     gone = sorted(KNOWN_FLAGS - named)
     assert not gone, f"drop from KNOWN_FLAGS, they no longer stand: {gone}"
+
+
+# Private names imported from another package, until the sizing branch (issue 27) gives the
+# process pool one public home.
+KNOWN_PRIVATE = {("socp.apps.sizing_routes", "socp.apps.sweep.backends", name)
+                 for name in ("_mp_context", "_stop", "_worker_init")}
+
+
+def _package_of(module: str) -> str:
+    return module if _is_package(module) else module.rsplit(".", 1)[0]
+
+
+def test_no_private_name_of_another_package():
+    private = set()
+    for module in SOURCES:
+        for node in ast.walk(ast.parse(SOURCES[module].read_text(encoding="utf-8"))):
+            if not isinstance(node, ast.ImportFrom) or node.module == "__future__":
+                continue
+            target = _resolve(module, node)
+            if target not in SOURCES or _package_of(target) == _package_of(module):
+                continue  # outside the package, or a module of its own package
+            hidden = [part for part in target.split(".") if part.startswith("_") and not part.startswith("__")]
+            names = [a.name for a in node.names if a.name.startswith("_") and not a.name.startswith("__")]
+            private.update((module, target, name) for name in hidden + names)
+    stray = sorted(private - KNOWN_PRIVATE)
+    assert not stray, f"import only what another package makes public: {stray}"
+    gone = sorted(KNOWN_PRIVATE - private)
+    assert not gone, f"drop from KNOWN_PRIVATE, they no longer stand: {gone}"

@@ -14,7 +14,7 @@ from ..model import (
     Cycle, CycleOptions, CycleRoute, InputError, Vehicle, cycle_from_arrays, cycles_to_route, load_vehicle, make_grid,
     Signals, read_signals, read_stops, resolve_cycle, vehicle_from_mapping,
 )
-from ..model._toml import unknown_key_error
+from ..model.toml_keys import unknown_key_error
 
 from .backward import BackwardReport, backward_simulate
 from ..errors import ScheduleError

@@ -38,7 +38,7 @@ class Prices:
 
     @classmethod
     def from_mapping(cls, data: dict, where: str = "cost") -> "Prices":
-        from ..model._toml import unknown_key_error
+        from ..model.toml_keys import unknown_key_error
 
         known = [f.name for f in fields(cls)]
         values = {}

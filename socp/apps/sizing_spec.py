@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..model import InputError, Route, Vehicle, vehicle_from_mapping
-from ..model._toml import check_keys, read_toml, unknown_key_error
+from ..model.toml_keys import check_keys, read_toml, unknown_key_error
 
 from ..core.api import DEFAULT_DS_M
 from .sizing_costs import COMPONENTS, Prices, check_prices, priced_vehicle

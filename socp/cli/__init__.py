@@ -13,7 +13,7 @@ import argparse
 import os
 import sys
 
-from .._version import __version__
+from .. import __version__
 from . import cycles, day, dp, export, filter as filter_cmd, gtfs, run, size, sweep
 
 _COMMANDS = (run, filter_cmd, day, cycles, sweep, size, dp, export, gtfs)  # in the order ``socp --help`` lists them

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..model import InputError, Vehicle, vehicle_from_mapping
 
-from .._version import __version__
+from .. import __version__
 
 
 def file_sha256(path: str | Path) -> str:

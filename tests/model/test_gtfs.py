@@ -184,8 +184,9 @@ def test_zip_folder_bom_and_errors(tmp_path):
            ("D", "08:03:00", "08:03:00"), ("E", "08:04:00", "08:04:00")]
     with pytest.raises(InputError, match=r"stop_times.txt line 4: the time 08:01:00 is before 08:02:00"):
         trip_route(write_feed(tmp_path / "g", L_STOPS, bad, shape=L_SHAPE), "T1")
-    with pytest.raises(InputError, match="a smaller --dwell-s"):
+    with pytest.raises(InputError, match=r"\(a smaller dwell_s leaves more time to drive\)$") as caught:
         trip_route(folder, "T1", dwell_s=200.0)
+    assert caught.value.option == "dwell_s"  # the command line names its flag, --dwell-s
 
 
 def test_without_a_shape_straight_lines(tmp_path):

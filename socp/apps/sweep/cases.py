@@ -16,7 +16,7 @@ from ...model import (
     VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, bundled_lines, cycles_to_route, load_route, load_vehicle,
     make_grid, resolve_cycle, vehicle_from_mapping,
 )
-from ...model._toml import check_keys, did_you_mean, read_toml, unknown_key_error
+from ...model.toml_keys import check_keys, did_you_mean, read_toml, unknown_key_error
 
 # The columns of a case's row after case_id, route and its parameters.
 RESULT_COLUMNS = [
