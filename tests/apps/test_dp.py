@@ -23,8 +23,8 @@ import socp
 from socp.model import Vehicle, load_route, make_grid
 from socp.model.physics import distance_mean_speed, em_force_bounds_n, segment_times_s, traction_force_n
 from socp.cli import dp as cli_dp
-from socp.apps import dp_kernels as K
-from socp.apps.dp import _params, charge_penalty, segment_columns, solve_dp, stretch_to_budgets
+from socp.apps.dp import kernels as K
+from socp.apps.dp.solve import _params, charge_penalty, segment_columns, solve_dp, stretch_to_budgets
 from socp.core.verify import verify
 
 DS = 20.0
@@ -104,7 +104,7 @@ def test_refined_dp_grid_moves_toward_scp(scp_fuel, dp_fine, dp_coarse):
 
 
 def test_segment_kernel_matches_the_exact_model(dp_route):
-    """dp_kernels.segment against model.physics and the fixed-speed problem's EM bounds."""
+    """kernels.segment against model.physics and the fixed-speed problem's EM bounds."""
     veh = Vehicle()
     grid = make_grid(dp_route, DS)
     p = _params(veh)

@@ -21,8 +21,8 @@ import pytest
 from conftest import DATA
 
 import socp
-from socp.apps import dp_kernels as K
-from socp.apps.dp import _params, battery_reach, needs_battery_state, segment_columns, solve_dp, stop_drains_j
+from socp.apps.dp import kernels as K
+from socp.apps.dp.solve import _params, battery_reach, needs_battery_state, segment_columns, solve_dp, stop_drains_j
 from socp.cli import dp as cli_dp
 from socp.cli.options import load_vehicle_option
 from socp.core.verify import verify
@@ -155,7 +155,7 @@ def test_plug_in_end_value_is_its_grid_price_in_fuel(route, solved):
 
 @pytest.mark.parametrize("name", ["fuel_cell_bus", "plug_in_bus"])
 def test_segment_kernel_with_auxiliary_load_and_payload(route, name):
-    """dp_kernels.segment against model.physics and the verification's demand: the payload's
+    """kernels.segment against model.physics and the verification's demand: the payload's
     mass in the inertia and road force, ``P_aux dt / ds`` in the electric demand."""
     bus = _bus(name)
     grid = make_grid(route, DS)

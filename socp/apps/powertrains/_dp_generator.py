@@ -1,4 +1,4 @@
-"""The DP stage of a generator powertrain (``socp/apps/dp.py``): the series hybrid, the
+"""The DP stage of a generator powertrain (``socp/apps/dp/``): the series hybrid, the
 fuel-cell bus and the plug-in hybrid. The segment cost is the generator's fuel (diesel, or
 the fuel-cell system's hydrogen: the same exact curve on the generator keys)
 ``a0 dt + a1 F_G ds + a2 F_G^2 ds vbar`` with ``F_G = max(0, y + R vf F_B^2 / V^2 - F_B)``
@@ -17,7 +17,7 @@ from ...model.physics import distance_mean_speed, segment_times_s
 class GeneratorStage:
     def params(self, vehicle, p: np.ndarray) -> None:
         """Fill the kernels' generator entries of the parameter vector ``p``."""
-        from .. import dp_kernels as K  # numba: imported by the DP only
+        from ..dp import kernels as K  # numba: imported by the DP only
 
         p[K.PG_MAX] = vehicle.egu_power_max_w
         p[K.A0] = vehicle.fuel_a0_w

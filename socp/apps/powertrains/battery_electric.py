@@ -23,7 +23,7 @@ class BatteryStage:
 
     def params(self, vehicle, p: np.ndarray) -> None:
         """No generator: its limit and fuel curve are nought in the kernels."""
-        from .. import dp_kernels as K  # numba: imported by the DP only
+        from ..dp import kernels as K  # numba: imported by the DP only
 
         p[K.PG_MAX] = p[K.A0] = p[K.A1] = p[K.A2] = 0.0
 

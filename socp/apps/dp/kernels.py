@@ -1,4 +1,4 @@
-"""Numba kernels of the dynamic-programming reference (``socp.dp``).
+"""Numba kernels of the dynamic-programming reference (``socp.apps.dp``).
 
 The DP solves the *original* discrete problem of docs/method.md (section 4) without convexification:
 stage = node; state = (kinetic energy z = v^2, battery energy relative to the start
@@ -23,8 +23,8 @@ the window must hold after it (``DRAIN``).
 
 A battery-electric bus whose window cannot bind needs no battery state: the battery covers
 the whole demand, ``F_B`` is the smallest feasible one (``lo_fb`` of ``segment``), and the
-cost of a move is its battery energy (``backward_speed``, ``forward_speed``: value rows of
-length 1).
+cost of a move is its battery energy (``backward_speed``, and ``forward`` with ``speed_only``:
+value rows of length 1).
 
 SI units throughout (N, m, m/s, J, s). Vehicle and cost parameters travel in one float64
 array ``p`` indexed by the constants below.
@@ -454,10 +454,13 @@ def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0,
 
 
 @_jit
-def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targets, v, f_m, f_b, f_g, delta):
+def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targets, speed_only, v, f_m, f_b, f_g,
+            delta):
     """Follow the optimal policy from rest with Delta = 0, both states continuous: every step
     re-optimises the next speed (grid levels and exact targets, value interpolated in z) and
-    F_B (value interpolated in Delta) from the exact current state.
+    F_B (value interpolated in Delta) from the exact current state. ``speed_only``: the
+    policy of ``backward_speed`` (value rows of length 1, ``ne = 1``): F_B is the smallest
+    feasible battery force, ``f_g`` is 0, and the window is not checked (it cannot bind).
 
     Writes node speeds ``v`` (N+1,), forces ``f_m, f_b, f_g`` (N,) and the relative battery
     energy ``delta`` (N+1,, on arrival: a stop's drain is taken as the bus leaves it, the
@@ -475,7 +478,7 @@ def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targe
         drain = froad[k, DRAIN]
         if drain > 0.0:  # a stop's dwell drains the battery before the segment; the window holds after it
             da = da - drain
-            if da < d0 - 1e-9 * dd:
+            if not speed_only and da < d0 - 1e-9 * dd:
                 return k
         n1 = nlev[k + 1]
         lev1 = levels[k + 1]
@@ -492,19 +495,23 @@ def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targe
         best_g = 0.0
         for j in range(n1 + n_targets):
             usable, v1, vrow = _candidate(j, n1, lev1, value[k + 1], tz, mixed)
-            if not usable:
+            if not usable or (speed_only and not vrow[0] < INF):
                 continue
             ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(v0, v1, ds, froad[k], p)
             if not ok:
                 continue
-            cst, f = inner(da, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, p[A1], p[A2])
-            tot = (p[A0] + mu_seg[k]) * dt + cst
+            if speed_only:
+                f = lo
+                tot = (p[A0] + mu_seg[k]) * dt + ds * lo + vrow[0]
+            else:
+                cst, f = inner(da, vrow, ne, d0, dd, ds, y, c, vbar, lo, hi, r1, p[A1], p[A2])
+                tot = (p[A0] + mu_seg[k]) * dt + cst
             if tot < best:
                 best = tot
                 best_v = v1
                 best_f = f
                 best_fm = fm
-                best_g = egu_force(f, y, c)
+                best_g = 0.0 if speed_only else egu_force(f, y, c)
         if best_v < 0.0:
             return k
         v0 = best_v
@@ -556,56 +563,3 @@ def backward_speed(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, value, 
                 best = cost
         value[k, i, 0] = best
     return n_ok
-
-
-@_jit
-def forward_speed(levels, nlev, ds_arr, froad, mu_seg, p, value, use_targets, v, f_m, f_b, f_g, delta):
-    """The speed-only policy from rest (``backward_speed``), the speed continuous as in
-    ``forward``; ``f_g`` is 0, ``f_b`` the smallest feasible battery force, ``delta`` the
-    battery energy on arrival relative to the start. Returns the first segment with no
-    feasible move, or -1."""
-    n = ds_arr.size
-    mixed = np.empty(1)
-    tz = np.empty(N_TARGETS)
-    v0 = 0.0
-    da = 0.0
-    v[0] = 0.0
-    delta[0] = 0.0
-    for k in range(n):
-        ds = ds_arr[k]
-        da = da - froad[k, DRAIN]
-        n1 = nlev[k + 1]
-        lev1 = levels[k + 1]
-        zmin = lev1[0] * lev1[0]
-        zmax = lev1[n1 - 1] * lev1[n1 - 1]
-        n_targets = 0
-        if use_targets and n1 > 1:
-            targets(v0 * v0, ds, froad[k], p, zmin, zmax, True, tz)
-            n_targets = N_TARGETS
-        best = INF
-        best_v = -1.0
-        best_f = 0.0
-        best_fm = 0.0
-        for j in range(n1 + n_targets):
-            usable, v1, vrow = _candidate(j, n1, lev1, value[k + 1], tz, mixed)
-            if not usable or not vrow[0] < INF:
-                continue
-            ok, fm, y, c, vbar, dt, lo, hi, r1 = segment(v0, v1, ds, froad[k], p)
-            if not ok:
-                continue
-            tot = (p[A0] + mu_seg[k]) * dt + ds * lo + vrow[0]
-            if tot < best:
-                best = tot
-                best_v = v1
-                best_f = lo
-                best_fm = fm
-        if best_v < 0.0:
-            return k
-        v0 = best_v
-        v[k + 1] = best_v
-        f_m[k] = best_fm
-        f_b[k] = best_f
-        f_g[k] = 0.0
-        da = da - ds * best_f
-        delta[k + 1] = da
-    return -1

@@ -12,7 +12,7 @@ speed, so the two optima can be compared. Nothing is convexified or linearised:
   0 at stops) times a uniform grid of ``n_battery`` points over
   ``[-battery_range, +battery_range]``, and interpolated linearly in z and in Delta.
 * For a pair of node speeds (v_k, v_k+1) everything but the battery force follows exactly
-  (``dp_kernels.segment``): ``F_t`` (Euler step, drag at the segment mean of v^2, as
+  (``kernels.segment``): ``F_t`` (Euler step, drag at the segment mean of v^2, as
   ``model.physics``); the mean EM force ``F_M = max(F_t, EM lower bound)`` (the brakes take
   the rest; a larger F_M never helps since the power balance is an inequality) and its
   feasibility ``F_t <= EM upper bound``, the bounds being the torque and P/omega limits at
@@ -78,11 +78,11 @@ Delta = 0 on it: the window itself where the reach does not stop short of it. Th
 auxiliary load is drawn while driving (``P_aux dt / ds`` in the demand) and at every stop's
 dwell, by the battery alone (taken from Delta as the bus leaves the stop, the last stop's in
 the end value; the window holds after it); the payload of each interval is in the mass of
-its segments (``dp_kernels``). A battery-electric bus whose window cannot bind
+its segments (``kernels.py``). A battery-electric bus whose window cannot bind
 (:func:`battery_reach`: an a-priori bound on how far the battery can rise above its start,
 from the route's road work, and fall, from the discharge limit and the budgets) needs only
 the speed state: the battery covers the demand with the smallest feasible force, and a
-move's cost is its battery energy (``dp_kernels.backward_speed``); where it might bind, the
+move's cost is its battery energy (``kernels.backward_speed``); where it might bind, the
 battery state is kept (the generator's kernels with no generator). The gap of
 ``compare`` is on each powertrain's own objective, its headline figure
 (``socp/io/powertrains``: fuel MJ, hydrogen kg, battery energy kWh, energy cost EUR).
@@ -99,143 +99,26 @@ from __future__ import annotations
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import Grid, Route, Vehicle, make_grid
-from ..model.physics import drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n, segment_times_s
-from ..model.units import KWH_J
+from ...model import Grid, Route, Vehicle, make_grid
+from ...model.physics import drag_coefficient_n_per_m2s2, road_deviation_n, road_force_n, segment_times_s
+from ...model.units import KWH_J
 
-from . import dp_kernels as K
-from .dp_grid import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
-from . import powertrains
-from ..core.api import solve
-from ..errors import InfeasibleError, InputError
-from ..core.evaluate import Evaluation, evaluate_profile, figures
-from ..core.reference import check_schedule
-from ..core.verify import Verification, verify
-from ..io import powertrains as words
+from ...core.evaluate import Evaluation, evaluate_profile, figures
+from ...core.reference import check_schedule
+from ...core.verify import verify
+from ...errors import InfeasibleError, InputError
+from ...io import powertrains as words
+from .. import powertrains
+from . import kernels as K
+from .grid import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
+from .result import DPResult
 
 DEFAULT_MU_RTOL = 1e-3
 DEFAULT_TIME_TOL_S = 0.01
-
-
-@dataclass
-class DPResult:
-    """The DP optimum on the node grid (SI arrays) and its figures.
-
-    ``objective*`` are the powertrain's own objective (its headline figure, ``objective_key``
-    of ``Result.summary``, in ``objective_unit``) of the same three drives as ``fuel*``: the
-    exact split of the DP profile, the DP's own split, the stretched profile."""
-
-    fuel_mj: float  # exact optimal power split for the DP speed profile (evaluate_profile); 0 without generator
-    fuel_own_split_mj: float  # the DP's own power split, exactly recomputed by verify
-    value_mj: float  # the DP's backward value at the start, less sum mu_j t_j (interpolated estimate), MJ of objective
-    fuel_stretched_mj: float  # DP profile slowed uniformly per interval to use each budget exactly (exact split)
-    objective: float  # the powertrain's objective of the exact split (e.g. hydrogen kg, battery energy kWh)
-    objective_own_split: float
-    objective_stretched: float
-    objective_key: str  # its key in the figures (Result.summary)
-    objective_label: str  # "fuel", "hydrogen", "battery energy", "energy cost"
-    objective_unit: str
-    v_mps: np.ndarray = field(repr=False)  # (N+1,) node speeds
-    f_m_n: np.ndarray = field(repr=False)  # (N,) DP's own split
-    f_g_n: np.ndarray = field(repr=False)
-    f_b_n: np.ndarray = field(repr=False)
-    battery_j: np.ndarray = field(repr=False)  # (N+1,) battery energy of the own split, on arrival at each node
-    interval_times_s: np.ndarray = field(repr=False)
-    budget_s: np.ndarray = field(repr=False)
-    mu_w: np.ndarray = field(repr=False)  # time multiplier per interval (J of objective per s)
-    n_speed: int  # uniform speed levels 0..top speed limit (nodes add their own limits)
-    n_battery: int  # relative battery-energy grid points over [battery_low_j, battery_high_j] (0: speed only)
-    battery_step_j: float
-    battery_range_j: float  # half-width of the battery grid (charge-sustaining), or its larger side
-    battery_low_j: float  # the battery grid's ends, relative to the start (0, 0 for speed only)
-    battery_high_j: float
-    battery_state: bool  # False: the speed-only DP (a battery-electric bus whose window cannot bind)
-    states_note: str  # why the DP has the states it has
-    range_touched: bool  # the own split's Delta reaches a bound of the grid that is not the window's
-    max_levels: int  # largest number of speed levels at one node
-    n_nodes: int
-    ds_m: float  # mean segment length
-    battery_swing_j: float  # max - min battery energy of the own split (after the dwells' drains too)
-    end_gap_j: float  # Delta_N of the forward pass less its end target (a deficit only, where the start is given)
-    n_dp_solves: int  # DP passes (backward + forward) used by the multiplier search
-    run_time_s: float  # wall time of solve_dp, exact evaluation included, numba compilation not
-    compile_time_s: float  # numba compilation (or loading it from the cache) before the run
-    has_generator: bool
-    objective_per_j: float  # the objective's unit per J of the DP's objective (mu, slack cost)
-    own_verification: Verification = field(repr=False)
-    evaluation: Evaluation = field(repr=False)
-    stretched: Evaluation = field(repr=False)  # the stretched profile, driven exactly
-    grid: Grid = field(repr=False)
-
-    @property
-    def verified(self) -> bool:
-        """Both the own split and the re-solved split pass the exact verification."""
-        return bool(self.own_verification.ok and self.evaluation.verified)
-
-    @property
-    def stretched_verified(self) -> bool:
-        return self.stretched.verified
-
-    @property
-    def slack_s(self) -> np.ndarray:
-        return self.budget_s - self.interval_times_s
-
-    @property
-    def slack_fuel_mj(self) -> float:
-        """First-order cost of the unused time, sum_j mu_j slack_j (MJ of the DP's objective:
-        fuel, fuel-equivalent or battery energy)."""
-        return float(np.sum(self.mu_w * self.slack_s)) / 1e6
-
-    @property
-    def slack_objective(self) -> float:
-        """The same in the objective's unit."""
-        return float(np.sum(self.mu_w * self.slack_s)) * self.objective_per_j
-
-    def summary(self) -> dict:
-        fuel = (lambda x: x) if self.has_generator else (lambda x: None)  # noqa: E731 - a battery bus burns none
-        return {
-            "objective": self.objective,
-            "objective_own_split": self.objective_own_split,
-            "objective_stretched": self.objective_stretched,
-            "objective_key": self.objective_key,
-            "objective_label": self.objective_label,
-            "objective_unit": self.objective_unit,
-            "fuel_mj": fuel(self.fuel_mj),
-            "fuel_own_split_mj": fuel(self.fuel_own_split_mj),
-            "value_mj": self.value_mj,
-            "fuel_stretched_mj": fuel(self.fuel_stretched_mj),
-            "verified": self.verified,
-            "stretched_verified": self.stretched_verified,
-            "own_split_verified": bool(self.own_verification.ok),
-            "own_split_check": self.own_verification.describe(),
-            "interval_times_s": self.interval_times_s.tolist(),
-            "budget_s": self.budget_s.tolist(),
-            "slack_s": self.slack_s.tolist(),
-            "mu_kw": (self.mu_w / 1e3).tolist(),
-            "slack_fuel_mj": self.slack_fuel_mj,
-            "slack_objective": self.slack_objective,
-            "n_speed": self.n_speed,
-            "battery_state": self.battery_state,
-            "states": self.states_note,
-            "n_battery": self.n_battery,
-            "battery_step_kj": self.battery_step_j / 1e3,
-            "battery_range_kwh": self.battery_range_j / KWH_J,
-            "battery_grid_kwh": [self.battery_low_j / KWH_J, self.battery_high_j / KWH_J],
-            "range_touched": self.range_touched,
-            "max_levels_per_node": self.max_levels,
-            "nodes": self.n_nodes,
-            "ds_m": self.ds_m,
-            "battery_swing_kwh": self.battery_swing_j / KWH_J,
-            "end_gap_kj": self.end_gap_j / 1e3,
-            "max_speed_kmh": float(np.max(self.v_mps)) * 3.6,
-            "n_dp_solves": self.n_dp_solves,
-            "run_time_s": self.run_time_s,
-            "compile_time_s": self.compile_time_s,
-        }
 
 
 def stretch_to_budgets(grid: Grid, v: np.ndarray) -> np.ndarray:
@@ -291,7 +174,7 @@ def stop_drains_j(grid: Grid, vehicle: Vehicle) -> np.ndarray:
 
 
 def segment_columns(grid: Grid, vehicle: Vehicle) -> np.ndarray:
-    """The kernels' per-segment array (``dp_kernels.ROAD_MEAN`` ... ``DRAIN``): the road
+    """The kernels' per-segment array (``kernels.ROAD_MEAN`` ... ``DRAIN``): the road
     force's mean and its deviations at the nodes (payload included), the payload, and the
     drain of the stop each segment leaves (the last stop's is the end value's)."""
     drain = np.zeros(grid.n_segments)
@@ -455,7 +338,7 @@ class _Dp:
                 self.artificial = (down < room_down, up < room_up)
         self.penalty = self.stage.charge_penalty(vehicle)
         self.ds = np.ascontiguousarray(grid.ds_m, dtype=float)
-        # per segment: the road force (mean, deviations at the nodes), payload, a stop's drain (dp_kernels)
+        # per segment: the road force (mean, deviations at the nodes), payload, a stop's drain (kernels.py)
         self.froad = segment_columns(grid, vehicle)
         self.value = np.empty((grid.n_nodes, self.levels.shape[1], self.ne))
         self.n_threads = max(1, int(n_threads))
@@ -494,7 +377,7 @@ class _Dp:
         if self.speed_only:
             value[-1, 0, 0] = 0.0  # the battery energy is counted on the way; the drains are constants
             args = (self.levels, self.nlev, self.ds, self.froad, mu_seg, self.p, value, self.targets)
-            kernel, forward = K.backward_speed, K.forward_speed
+            kernel = K.backward_speed
         else:
             deltas = self.dd * (np.arange(self.ne) - self.b0)  # the grid's points (d0 = -b0 dd)
             # the end: the battery energy used as the objective values it; a deficit at the end
@@ -503,7 +386,7 @@ class _Dp:
             value[-1, 0] = self.end_value(deltas)
             args = (self.levels, self.nlev, self.ds, self.froad, mu_seg, self.p, self.ne, self.d0, self.dd, value,
                     self.targets)
-            kernel, forward = K.backward_stage, K.forward
+            kernel = K.backward_stage
         for k in range(n - 1, -1, -1):
             if self._pool is None:
                 kernel(k, 0, 1, *args)
@@ -511,7 +394,8 @@ class _Dp:
                 jobs = [self._pool.submit(kernel, k, t, self.n_threads, *args) for t in range(self.n_threads)]
                 for job in jobs:
                     job.result()
-        bad = forward(*args, v, f_m, f_b, f_g, delta)
+        bad = K.forward(self.levels, self.nlev, self.ds, self.froad, mu_seg, self.p, self.ne, self.d0, self.dd, value,
+                        self.targets, self.speed_only, v, f_m, f_b, f_g, delta)
         self.n_solves += 1
         if bad >= 0:
             s = g.s_m[bad] + g.route.stop_positions_m[0]
@@ -664,7 +548,7 @@ def warm_up() -> float:
     if _WARM:
         return 0.0
     start = time.perf_counter()
-    from ..model import route_from_mapping
+    from ...model import route_from_mapping
 
     tiny = route_from_mapping({"stops": [{"position_m": 0.0}, {"position_m": 60.0, "max_time_s": 30.0}],
                                "speed_limit": {"position_m": [0.0], "kmh": [30.0]}})
@@ -786,41 +670,5 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
     )
 
 
-def compare(route: Route, vehicle: Vehicle, ds: float, n_speed: int = DEFAULT_N_SPEED,
-            n_battery: int = DEFAULT_N_BATTERY, battery_range_j: float | None = None) -> dict:
-    """``route`` solved by SCP on the convexified problem and by DP on the original one, and
-    the two compared on the powertrain's own objective (its headline figure: fuel MJ,
-    hydrogen kg, battery energy kWh, energy cost EUR; gaps in % of the SCP's), with run
-    times: a JSON-ready dict, as ``socp validate-dp --json`` prints it."""
-    # both solvers are timed warm: numba compilation (or its cache load) is not run time
-    warm_up()
-    solve(route, vehicle, ds=ds)
-    scp = solve(route, vehicle, ds=ds)
-    scp_summary = scp.summary()
-    dp = solve_dp(route, vehicle, ds, n_speed=n_speed, n_battery=n_battery, battery_range_j=battery_range_j)
-    dps = dp.summary()
-    key = dp.objective_key
-    scp_objective = float(scp_summary.get(key, float("nan")))
-    gap = lambda x: 100.0 * (x - scp_objective) / scp_objective  # noqa: E731
-    return {
-        "route": route.name,
-        "distance_m": route.length_m,
-        "intervals": int(route.n_intervals),
-        "ds_m": dp.ds_m,
-        "nodes": dp.n_nodes,
-        "powertrain": vehicle.powertrain,
-        "objective": {"label": dp.objective_label, "key": key, "unit": dp.objective_unit},
-        "scp": {"objective": scp_objective, "fuel_mj": scp_summary.get("fuel_mj"), "status": scp.status,
-                "verified": scp.verified, "iterations": scp.iterations,
-                "interval_times_s": scp_summary["interval_times_s"], "run_time_s": scp.solve_time_s},
-        "dp": dps,
-        "gap_percent": gap(dp.objective),
-        "gap_own_split_percent": gap(dp.objective_own_split),
-        "gap_stretched_percent": gap(dp.objective_stretched),
-        "run_time_ratio_dp_over_scp": dp.run_time_s / scp.solve_time_s,
-        "ok": bool(scp.ok and dp.verified and dp.stretched_verified),
-    }
-
-
-__all__ = ["DEFAULT_N_BATTERY", "DEFAULT_N_SPEED", "DPResult", "Reach", "battery_reach", "charge_penalty", "compare",
-           "needs_battery_state", "segment_columns", "solve_dp", "speed_levels", "stop_drains_j", "stretch_to_budgets", "warm_up"]
+__all__ = ["DEFAULT_MU_RTOL", "DEFAULT_TIME_TOL_S", "Reach", "battery_reach", "charge_penalty", "needs_battery_state",
+           "segment_columns", "solve_dp", "speed_levels", "stop_drains_j", "stretch_to_budgets", "warm_up"]
