@@ -19,7 +19,7 @@ from .options import load_vehicle_option, quiet_option, vehicle_option
 
 
 def add_parser(subparsers):
-    from ..apps.dp_grid import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
+    from ..apps.dp.grid import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
 
     p = subparsers.add_parser(
         "validate-dp", help="compare the SCP optimum with a dynamic-programming solution of the original problem",
