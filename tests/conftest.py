@@ -17,7 +17,8 @@ sys.path.insert(0, str(_CHECKOUT / "bench"))  # the CVXPY peer lives in bench/
 sys.path.insert(0, str(Path(__file__).parent))  # golden.py, for tests in sub-folders
 SHARED_CYCLES = Path(__file__).resolve().parents[2] / "shared" / "cycles"
 
-# One table of tolerances for the tests (relative unless the name says otherwise).
+# One table of tolerances for the tests (relative unless the name says otherwise): an
+# assertion whose figure means one of these uses it, never a literal of its own.
 TOL = {
     "fuel_vs_cvxpy": 1e-4,
     "update_vs_fresh": 1e-6,
@@ -33,6 +34,12 @@ TOL = {
     "fastsim_distance_m": 1e-3,
     # a CBF file read back and re-solved against the objective in its index.json
     "cbf_objective": 1e-6,
+    # one figure computed twice by other arithmetic (a closed form against a loop, sums in
+    # another order): round-off only
+    "round_off": 1e-12,
+    # one optimum reached by the SCP from another start (a warm start, continuation, a
+    # tight start, another process's): both stop at eps (1e-3 m/s), a fraction of it in fuel
+    "scp_from_another_start": 1e-4,
 }
 
 

@@ -9,9 +9,9 @@ from pathlib import Path
 import socp
 
 LAYERS = ("model", "assemble", "core", "io", "apps", "cli")
-# The package's top-level modules: errors and the version belong with the model (every layer
-# may use them); ``python -m socp`` is the command line.
-TOP_LEVEL = {"socp.errors": "model", "socp._version": "model", "socp.__main__": "cli"}
+# The package's top-level modules: errors, defaults and the version belong with the model
+# (every layer may use them); ``python -m socp`` is the command line.
+TOP_LEVEL = {"socp.errors": "model", "socp.defaults": "model", "socp._version": "model", "socp.__main__": "cli"}
 
 # Edges that stand until the signals branch (issue 26) moves the traffic-signal window
 # search into apps and unties result <-> signals; that branch empties this list.

@@ -26,6 +26,7 @@ from ..core.conic import ConicSolver
 from ..core.continuation import coarse_start, wants_continuation
 from ..core.reference import initial_reference
 from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ..defaults import DEFAULT_DS_M
 from ..io.atomic import write_text
 from ..io.cbf import CbfProblem, from_clarabel, write_cbf
 from ..model import InputError, Route, Vehicle, make_grid
@@ -117,7 +118,7 @@ def _format(path: Path):
     return data.get("format") if isinstance(data, dict) else None
 
 
-def export_problems(route: Route, vehicle: Vehicle | None = None, ds: float = 10.0, out_dir: str | Path = "socp-export",
+def export_problems(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, out_dir: str | Path = "socp-export",
                     *, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
                     progress=None, produced_by: dict | None = None) -> Export:
     """Run the SCP on ``route`` as ``socp run`` does (a fine grid from a coarser grid's

@@ -21,6 +21,7 @@ from ..errors import ScheduleError
 from ..core.reference import check_schedule
 from ..core.result import Result, node_times_s, schedule_dwell_s, time_cycle
 from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ..defaults import DEFAULT_DS_M
 from ..core.signals import solve_with_signals
 
 # --stretch relaxes an infeasible budget to the minimum achievable time plus this share,
@@ -87,7 +88,7 @@ def _stretch(route, ds: float, vehicle):
         return route.with_budgets(budget), relaxed
 
 
-def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float = 10.0, *,
+def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
                   stop_positions_m=None, stop_dwell_s=None, options: CycleOptions | None = None,
                   signals: Signals | None = None, stretch: bool = False, eps_mps: float = DEFAULT_EPS_MPS,
                   max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None) -> FilterResult:
@@ -149,7 +150,7 @@ def _as_vehicle(vehicle) -> Vehicle:
                      f"got {vehicle!r}")
 
 
-def filter_cycle(cycle, vehicle=None, ds: float = 10.0, *, stops=None, signals=None, stretch: bool = False,
+def filter_cycle(cycle, vehicle=None, ds: float = DEFAULT_DS_M, *, stops=None, signals=None, stretch: bool = False,
                  eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None,
                  **options) -> FilterResult:
     """One call, as ``socp filter`` does it: ``socp.filter_cycle("braunschweig")``.

@@ -7,19 +7,18 @@ import math
 import sys
 from pathlib import Path
 
-from .options import load_vehicle_option, provenance, quiet_option, vehicle_option
+from .options import eps_option, load_vehicle_option, provenance, quiet_option, vehicle_option
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("day", help="a day of trips (a block, with layovers and chargers) as one optimisation",
-                              parents=[vehicle_option(), quiet_option()])
+                              parents=[eps_option(), vehicle_option(), quiet_option()])
     p.add_argument("day", metavar="DAY.toml", help="day file: trips (route files, bundled lines or cycles), repeat, "
                                                    "layovers, chargers")
     p.add_argument("--ds", type=float, help="node spacing in metres (default: the day file's ds, else 10)")
     p.add_argument("--out", default="socp-out",
                    help="output folder (default ./socp-out); socp's files of an earlier run or day there are replaced")
     p.add_argument("--max-iter", type=int, default=20, help="maximum SCP iterations (default 20)")
-    p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, eq. (25), m/s (default 1e-3)")
     p.add_argument("--min-charger", action="store_true",
                    help="the smallest power every charger of the day can have in common for the day to be feasible "
                         "(one more variable of the convex problem); the day is driven at it")

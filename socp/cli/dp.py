@@ -15,6 +15,7 @@ import json
 import math
 import sys
 
+from ..defaults import DEFAULT_DS_M
 from .options import load_vehicle_option, quiet_option, vehicle_option
 
 
@@ -28,7 +29,8 @@ def add_parser(subparsers):
                     "battery energy or energy cost), the gap, grid sizes and run times.",
         parents=[vehicle_option(), quiet_option()])
     p.add_argument("route", nargs="?", help="route TOML file (default: the built-in 2-interval dp_line, 1.2 km)")
-    p.add_argument("--ds", type=float, default=10.0, help="node spacing in metres, for both solvers (default 10)")
+    p.add_argument("--ds", type=float, default=DEFAULT_DS_M,
+                   help=f"node spacing in metres, for both solvers (default {DEFAULT_DS_M:g})")
     p.add_argument("--json", action="store_true", help="print the comparison as JSON")
     p.add_argument("--n-speed", type=int, default=DEFAULT_N_SPEED,
                    help=f"DP speed levels from 0 to the top speed limit (default {DEFAULT_N_SPEED})")

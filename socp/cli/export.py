@@ -10,7 +10,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .options import load_vehicle_option, provenance, quiet_option, vehicle_option
+from ..defaults import DEFAULT_DS_M
+from .options import eps_option, load_vehicle_option, provenance, quiet_option, vehicle_option
 
 
 def add_parser(subparsers):
@@ -19,12 +20,11 @@ def add_parser(subparsers):
         description="Solve a route as socp run does and write each SCP iteration's convex problem, and the exact "
                     "re-drive's, as a CBF file (Conic Benchmark Format: cones F, L=, L+, Q, QR), with index.json "
                     "(file, iteration, objective Clarabel reached, n, m, nnz).",
-        parents=[vehicle_option(), quiet_option()])
+        parents=[eps_option(), vehicle_option(), quiet_option()])
     p.add_argument("route", nargs="?",
                    help="route TOML file or bundled line (example_line, dp_line; default: the built-in example line)")
-    p.add_argument("--ds", type=float, default=10.0, help="node spacing in metres (default 10)")
+    p.add_argument("--ds", type=float, default=DEFAULT_DS_M, help=f"node spacing in metres (default {DEFAULT_DS_M:g})")
     p.add_argument("--out", required=True, help="output folder for the CBF files and index.json")
-    p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, eq. (25), m/s (default 1e-3)")
     p.add_argument("--max-iter", type=int, default=20, help="maximum SCP iterations (default 20)")
     p.set_defaults(func=run)
     return p

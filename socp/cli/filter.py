@@ -5,12 +5,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .options import check_solve_numbers, load_vehicle_option, provenance, quiet_option, solve_options, vehicle_option
+from .options import (
+    check_solve_numbers, eps_option, load_vehicle_option, provenance, quiet_option, solve_options, vehicle_option,
+)
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("filter", help="filter recorded cycle(s): a drivable cycle out, proven by backward simulation",
-                              parents=[solve_options(), vehicle_option(), quiet_option()])
+                              parents=[solve_options(), eps_option(), vehicle_option(), quiet_option()])
     p.add_argument("cycles", nargs="+", metavar="CYCLE", help="cycle CSV (time_s,speed_kmh) or bundled cycle name; several = runs of one line")
     p.add_argument("--stops", help="CSV stop_position_m,dwell_s: only these are stops")
     p.add_argument("--signals", help="CSV signal_position_m,t_first_green_s,green_s,red_s: pass each on green "
@@ -29,7 +31,6 @@ def add_parser(subparsers):
     p.add_argument("--min-standstill-s", type=float, default=2.0, help="shortest standstill that is a stop (default 2 s)")
     p.add_argument("--stretch", action="store_true",
                    help="relax budgets the vehicle cannot meet to its minimum time (+1 %%) instead of failing")
-    p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, m/s (default 1e-3)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figures")
     p.set_defaults(func=run)
     return p

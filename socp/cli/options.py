@@ -9,17 +9,27 @@ import argparse
 import math
 from pathlib import Path
 
+from ..defaults import DEFAULT_DS_M, DEFAULT_EPS_MPS
+
 
 def solve_options() -> argparse.ArgumentParser:
     """``--ds``, ``--out``, ``--max-iter``, ``--cycle-format`` of ``socp run`` and ``socp filter``."""
     p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("--ds", type=float, default=10.0, help="node spacing in metres (default 10)")
+    p.add_argument("--ds", type=float, default=DEFAULT_DS_M, help=f"node spacing in metres (default {DEFAULT_DS_M:g})")
     p.add_argument("--out", default="socp-out",
                    help="output folder (default ./socp-out); socp's files of an earlier run there are replaced or removed")
     p.add_argument("--max-iter", type=int, default=20, help="maximum SCP iterations (default 20)")
     p.add_argument("--cycle-format", choices=("socp", "fastsim"), default="socp",
                    help="fastsim: also write the 1 Hz cycle as cycle_fastsim.csv (FASTSim 3: "
                         "time_seconds,speed_meters_per_second,grade) and cycle_fastsim2.csv (FASTSim 2's columns)")
+    return p
+
+
+def eps_option() -> argparse.ArgumentParser:
+    """``--eps`` of every command that runs the SCP (``run``, ``filter``, ``day``, ``export``)."""
+    p = argparse.ArgumentParser(add_help=False)
+    p.add_argument("--eps", type=float, default=DEFAULT_EPS_MPS,
+                   help=f"SCP stopping tolerance, eq. (25), m/s (default {DEFAULT_EPS_MPS:g})")
     return p
 
 
@@ -83,5 +93,5 @@ def provenance(args, vehicle, **inputs) -> dict:
             "produced_by": produced_by(args.argv, vehicle_file=vehicle_file, **inputs)}
 
 
-__all__ = ["check_solve_numbers", "check_workers", "load_vehicle_option", "provenance", "quiet_option", "solve_options",
-           "vehicle_option"]
+__all__ = ["check_solve_numbers", "check_workers", "eps_option", "load_vehicle_option", "provenance", "quiet_option",
+           "solve_options", "vehicle_option"]

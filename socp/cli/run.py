@@ -5,15 +5,16 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .options import check_solve_numbers, load_vehicle_option, provenance, quiet_option, solve_options, vehicle_option
+from .options import (
+    check_solve_numbers, eps_option, load_vehicle_option, provenance, quiet_option, solve_options, vehicle_option,
+)
 
 
 def add_parser(subparsers):
     p = subparsers.add_parser("run", help="solve a route (default: the built-in 28-stop bus line)",
-                              parents=[solve_options(), vehicle_option(), quiet_option()])
+                              parents=[solve_options(), eps_option(), vehicle_option(), quiet_option()])
     p.add_argument("route", nargs="?", help="route TOML file (default: built-in example line)")
     p.add_argument("--json", action="store_true", help="print the summary JSON to stdout instead of the table")
-    p.add_argument("--eps", type=float, default=1e-3, help="SCP stopping tolerance, eq. (25), m/s (default 1e-3)")
     p.add_argument("--no-plot", action="store_true", help="do not write the figure")
     p.set_defaults(func=run)
     return p

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..defaults import DEFAULT_DS_M
 from ..errors import InputError, SocpError
 from ..model import Route, Vehicle, make_grid
 from .continuation import coarse_start, wants_continuation
@@ -11,8 +12,6 @@ from .reference import initial_reference
 from .result import Result
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 from .signals import solve_with_signals
-
-DEFAULT_DS_M = 10.0
 
 
 def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,

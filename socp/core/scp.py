@@ -18,6 +18,7 @@ import numpy as np
 
 from ..assemble import build_scp_problem, relinearise
 from ..assemble.scp_problem import proximal_constant_kj
+from ..defaults import DEFAULT_EPS_MPS
 from ..errors import InfeasibleError, InputError, ReleasedError, SolverError
 from ..model import Grid, Vehicle
 from ..model.units import KWH_J
@@ -30,7 +31,6 @@ from .screening import ScreenedSolver
 from .start import Start
 from .verify import verify
 
-DEFAULT_EPS_MPS = 1e-3
 DEFAULT_MAX_ITERATIONS = 20
 # Interior-point settings: early SCP iterations only steer the reference, so they stop at
 # 1e-6; once eq. (25) is within LOOSE_UNTIL * eps, the remaining solves use Clarabel's

@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import SHARED_CYCLES, rel
+from conftest import SHARED_CYCLES, TOL, rel
 
 from socp.model import CycleOptions, InputError, cycle_from_arrays, cycles_to_route, read_cycle, read_stops, resolve_cycle
 from socp.apps.backward import backward_simulate
@@ -235,7 +235,7 @@ def test_filter_cycle_in_one_call():
     fr = socp.filter_cycle("manhattan", {"egu_power_max_kw": 150}, speed_margin_kmh=4)
     ref = filter_cycles([resolve_cycle("manhattan")], socp.vehicle(egu_power_max_kw=150),
                         options=CycleOptions(speed_margin_kmh=4))
-    assert fr.result.ok and rel(fr.result.summary()["fuel_mj"], ref.result.summary()["fuel_mj"]) < 1e-12
+    assert fr.result.ok and rel(fr.result.summary()["fuel_mj"], ref.result.summary()["fuel_mj"]) < TOL["round_off"]
     assert fr.cycle_route.route.name == "manhattan"
     with pytest.raises(InputError, match="filter_cycle: unknown key 'speed_margin'; did you mean 'speed_margin_kmh'"):
         socp.filter_cycle("manhattan", speed_margin=4)

@@ -15,7 +15,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import DATA
+from conftest import DATA, TOL
 
 import golden
 
@@ -61,7 +61,7 @@ def test_dp_solution_passes_exact_verification(dp_route, dp_fine):
     # re-check the DP's own split independently of the result object
     check = verify(grid, Vehicle(), res.v_mps, res.f_m_n, res.f_g_n, res.f_b_n, float(res.battery_j[0]))
     assert check.ok, check.describe()
-    assert check.fuel_j / 1e6 == pytest.approx(res.fuel_own_split_mj, rel=1e-12)
+    assert check.fuel_j / 1e6 == pytest.approx(res.fuel_own_split_mj, rel=TOL["round_off"])
     assert np.all(res.interval_times_s <= grid.budget_s)
     assert np.all(res.slack_s < 1.0)  # the multipliers were found: budgets nearly used
     assert np.all(res.v_mps <= grid.v_max_mps + 1e-12) and np.all(res.v_mps[grid.is_stop] == 0)
@@ -75,7 +75,7 @@ def test_stretched_profile_uses_the_budgets_exactly(dp_route, dp_fine):
     grid = make_grid(dp_route, DS)
     v = stretch_to_budgets(grid, dp_fine.v_mps)
     times = grid.interval_sums(segment_times_s(grid, v))
-    assert times == pytest.approx(grid.budget_s, rel=1e-12)
+    assert times == pytest.approx(grid.budget_s, rel=TOL["round_off"])
     assert np.all(v <= dp_fine.v_mps) and np.all(v[~grid.is_stop] > 0)
     assert dp_fine.stretched_verified, dp_fine.stretched.verification.describe()
     assert dp_fine.fuel_stretched_mj == pytest.approx(dp_fine.stretched.verification.fuel_j / 1e6)
@@ -125,11 +125,11 @@ def test_segment_kernel_matches_the_exact_model(dp_route):
         if not ok:
             continue  # EGU + battery cannot supply it: checked below on the accepted ones
         n_ok += 1
-        assert fm == pytest.approx(max(f_t[k], lo[k]), rel=1e-12, abs=1e-9)
-        assert y == pytest.approx(max(veh.em_efficiency * fm, fm / veh.em_efficiency), rel=1e-12)
-        assert t == pytest.approx(dt[k], rel=1e-12) and vb == pytest.approx(vbar[k], rel=1e-12)
+        assert fm == pytest.approx(max(f_t[k], lo[k]), rel=TOL["round_off"], abs=1e-9)
+        assert y == pytest.approx(max(veh.em_efficiency * fm, fm / veh.em_efficiency), rel=TOL["round_off"])
+        assert t == pytest.approx(dt[k], rel=TOL["round_off"]) and vb == pytest.approx(vbar[k], rel=TOL["round_off"])
         vf = max(v[k], v[k + 1])
-        assert c == pytest.approx(veh.battery_resistance_ohm * vf / veh.battery_voltage_v**2, rel=1e-12)
+        assert c == pytest.approx(veh.battery_resistance_ohm * vf / veh.battery_voltage_v**2, rel=TOL["round_off"])
         # every F_B in the range is feasible at the true speed, both ends inclusive
         for fb in (fb_lo, fb_hi):
             fg = K.egu_force(fb, y, c)

@@ -18,7 +18,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import DATA
+from conftest import DATA, TOL
 
 import socp
 from socp.apps.dp import kernels as K
@@ -149,7 +149,7 @@ def test_plug_in_end_value_is_its_grid_price_in_fuel(route, solved):
     litres = fig.verification.fuel_j / bus.fuel_heating_value_j_per_l
     grid_kwh = (fig.battery_j[0] - fig.verification.battery_end_j) / KWH_J / bus.charger_efficiency
     assert dp.objective == pytest.approx(litres * bus.fuel_price_eur_per_l + grid_kwh * bus.electricity_price_eur_per_kwh,
-                                         rel=1e-12)
+                                         rel=TOL["round_off"])
     assert dp.fuel_mj > 0 and scp["fuel_mj"] > 0
 
 
@@ -174,9 +174,10 @@ def test_segment_kernel_with_auxiliary_load_and_payload(route, name):
         if not ok:
             continue
         n_ok += 1
-        assert fm == pytest.approx(max(f_t[k], lo[k]), rel=1e-12, abs=1e-9) and f_t[k] <= hi[k] + 1e-9
+        assert fm == pytest.approx(max(f_t[k], lo[k]), rel=TOL["round_off"], abs=1e-9) and f_t[k] <= hi[k] + 1e-9
         eta = bus.em_efficiency
-        assert y == pytest.approx(max(eta * fm, fm / eta) + bus.auxiliary_power_w * dt[k] / grid.ds_m[k], rel=1e-12)
+        assert y == pytest.approx(max(eta * fm, fm / eta) + bus.auxiliary_power_w * dt[k] / grid.ds_m[k],
+                                  rel=TOL["round_off"])
     assert n_ok > grid.n_segments // 3
 
 

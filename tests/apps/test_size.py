@@ -5,7 +5,7 @@ import json
 
 import numpy as np
 import pytest
-from conftest import DATA, rel
+from conftest import DATA, TOL, rel
 
 import socp
 from socp.apps.sizing import _Evaluations, size
@@ -60,10 +60,11 @@ def test_cost_breakdown_is_the_formula(sized):
     d = sized.to_dict()
     x, y = d["sizes"]["battery_scale"], d["sizes"]["generator_scale"]
     route = d["routes"][0]
-    assert rel(d["cost"]["total_cost_eur_per_100km"], _by_hand([route["fuel_mj"]], [route["distance_m"]], x, y)) < 1e-12
+    by_hand = _by_hand([route["fuel_mj"]], [route["distance_m"]], x, y)
+    assert rel(d["cost"]["total_cost_eur_per_100km"], by_hand) < TOL["round_off"]
     assert d["cost"]["total_cost_eur_per_100km"] == pytest.approx(
         d["cost"]["energy_cost_eur_per_100km"] + d["cost"]["battery_cost_eur_per_100km"]
-        + d["cost"]["generator_cost_eur_per_100km"], rel=1e-12)
+        + d["cost"]["generator_cost_eur_per_100km"], rel=TOL["round_off"])
     assert d["components"]["battery"]["size_kwh"] == pytest.approx(1.2 * x)
     assert d["components"]["generator"]["size_kw"] == pytest.approx(180 * y)
     assert route["verified"] and route["weight"] == 1.0
@@ -176,8 +177,8 @@ def test_cli_error_is_one_line(tmp_path, capsys):
 def test_process_workers_and_dask_match_inline(tmp_path):
     inline = size([SHORT, "dp_line"], BOUNDS, COST, ds=DS, workers=0)
     pooled = size([SHORT, "dp_line"], BOUNDS, COST, ds=DS, workers=2)
-    assert pooled.ok and pooled.best.total == pytest.approx(inline.best.total, rel=1e-4)
+    assert pooled.ok and pooled.best.total == pytest.approx(inline.best.total, rel=TOL["scp_from_another_start"])
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
         on_dask = size([SHORT, "dp_line"], BOUNDS, COST, ds=DS, scheduler=c.scheduler_address)
-    assert on_dask.ok and on_dask.best.total == pytest.approx(inline.best.total, rel=1e-4)
+    assert on_dask.ok and on_dask.best.total == pytest.approx(inline.best.total, rel=TOL["scp_from_another_start"])

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DATA, rel
+from conftest import DATA, TOL, rel
 
 from socp.model import InputError, cycle_from_arrays, load_route, vehicle_from_mapping
 from socp.core.api import solve
@@ -68,9 +68,9 @@ def test_api_grid_rows_and_infeasible_case(short_sweep):
         # an independent solve of the same vehicle gives the same figures
         veh = vehicle_from_mapping({"egu_power_max_kw": key[0], "battery_power_max_kw": key[1]})
         s = solve(load_route(SHORT), veh, ds=20.0).summary()
-        assert rel(r["fuel_mj"], s["fuel_mj"]) < 1e-6
-        assert rel(r["fuel_l_per_100km"], s["fuel_l_per_100km"]) < 1e-6
-        assert r["driving_time_s"] == pytest.approx(s["driving_time_s"], rel=1e-6)
+        assert rel(r["fuel_mj"], s["fuel_mj"]) < TOL["update_vs_fresh"]
+        assert rel(r["fuel_l_per_100km"], s["fuel_l_per_100km"]) < TOL["update_vs_fresh"]
+        assert r["driving_time_s"] == pytest.approx(s["driving_time_s"], rel=TOL["update_vs_fresh"])
         assert r["iterations"] >= 2 and r["solve_time_s"] > 0
     # a weaker vehicle burns more fuel on the same line
     assert rows[(60.0, 79.2)]["fuel_mj"] > rows[(180.0, 79.2)]["fuel_mj"]
@@ -83,10 +83,12 @@ def test_structure_reuse_matches_fresh_assembly(short_sweep):
     fresh = sweep(GRID, [str(SHORT)], ds=20.0, workers=0, reuse=False)
     reused = short_sweep
     ok = reused["status"] == "optimal"
+    # every case solves but the one that cannot meet its budget, so the figures below compare three
+    assert list(zip(reused["egu_power_max_kw"][~ok], reused["battery_power_max_kw"][~ok])) == [(60.0, 5.0)]
     # in one process the first case assembles, the next ones move the solver to their vehicle
     assert reused["reused"].tolist()[:3] == [False, True, True]
     assert not fresh["reused"][ok].any()
-    assert np.allclose(reused["fuel_mj"][ok], fresh["fuel_mj"][ok], rtol=1e-6, atol=0)
+    assert np.allclose(reused["fuel_mj"][ok], fresh["fuel_mj"][ok], rtol=TOL["update_vs_fresh"], atol=0)
     assert fresh["status"].tolist() == reused["status"].tolist()
 
 
@@ -112,7 +114,7 @@ def test_cycle_route_uses_cycle_mean_speed_like_filter_cycles(tmp_path):
     fr = filter_cycles([cycle_from_arrays(np.arange(v.size), np.round(v, 4), name="two_hills")],
                        vehicle_from_mapping(veh), ds=10.0)
     assert row["status"] == "optimal"
-    assert rel(row["fuel_mj"], fr.result.summary()["fuel_mj"]) < 1e-6
+    assert rel(row["fuel_mj"], fr.result.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
     assert row["iterations"] == fr.result.iterations
 
 
@@ -259,7 +261,7 @@ def test_dask_local_cluster_matches_local_run(short_sweep, tmp_path):
     assert table["status"].tolist() == short_sweep["status"].tolist()
     ok = table["status"] == "optimal"
     assert ok.sum() == 3
-    assert np.allclose(table["fuel_mj"][ok], short_sweep["fuel_mj"][ok], rtol=1e-6)
+    assert np.allclose(table["fuel_mj"][ok], short_sweep["fuel_mj"][ok], rtol=TOL["update_vs_fresh"])
     _check_retried(retried, 3)
 
 

@@ -5,7 +5,7 @@ import functools
 
 import numpy as np
 import pytest
-from conftest import DATA, rel
+from conftest import DATA, TOL, rel
 
 from socp.model import Vehicle
 from socp.apps.sweep import route_spec, run_case, sweep
@@ -29,7 +29,7 @@ def test_same_optimum_as_cold_in_fewer_iterations(warm_and_cold):
     warm, cold, seen = warm_and_cold
     assert [r["status"] for r in warm] == [r["status"] for r in cold] == ["optimal"] * len(warm)
     for w, c in zip(warm, cold):
-        assert rel(w["fuel_mj"], c["fuel_mj"]) < 1e-4
+        assert rel(w["fuel_mj"], c["fuel_mj"]) < TOL["scp_from_another_start"]
     assert sum(r["iterations"] for r in warm) < sum(r["iterations"] for r in cold)
     # the first case of each route has nothing to start from; every later one does
     flags = {route: [r["warm_start"] for r in seen if r["route"] == route] for route in (SHORT, "dp_line")}
@@ -52,7 +52,8 @@ def test_a_start_the_vehicle_cannot_follow_falls_back_to_the_automatic_reference
     cold = solve_on_route(spec, 10.0, Vehicle())
     crawl = np.full(cold.speed_mps.size, 0.2)  # tangent power limits there cut off any useful speed
     warm = solve_on_route(spec, 10.0, Vehicle(), crawl)
-    assert warm.ok and rel(warm.summary(reference=False)["fuel_mj"], cold.summary(reference=False)["fuel_mj"]) < 1e-4
+    assert warm.ok and rel(warm.summary(reference=False)["fuel_mj"],
+                           cold.summary(reference=False)["fuel_mj"]) < TOL["scp_from_another_start"]
     assert any("restarted from the automatic reference" in note for note in warm.notes)
 
 
@@ -92,4 +93,4 @@ def test_pool_workers_walk_their_own_lanes_warm(warm_and_cold):
     assert 1 <= sum(not r["warm_start"] for r in seen) <= 2  # one cold start per worker at most
     inline = {r["case_id"]: r["fuel_mj"] for r in warm}
     for r in rows:
-        assert rel(r["fuel_mj"], inline[r["case_id"]]) < 1e-4
+        assert rel(r["fuel_mj"], inline[r["case_id"]]) < TOL["scp_from_another_start"]

@@ -43,7 +43,7 @@ def test_a_big_pack_converges_like_a_small_one(by_size):
 
 def test_the_solution_reads_absolute_energies(by_size):
     res = by_size[3000.0]
-    assert res.optimum.battery_j[0] == pytest.approx(3000.0 * KWH_J, rel=1e-12)
+    assert res.optimum.battery_j[0] == pytest.approx(3000.0 * KWH_J, rel=TOL["round_off"])
 
 
 def _absolute(monkeypatch, build):
@@ -72,9 +72,9 @@ def test_the_offset_problem_is_the_same_problem(monkeypatch, line20, vehicle):
         scale = np.ones(off.m)
         scale[lay.window_rows] = lay.window_scale
         slack_ab, slack_off = ab.b - ab.A @ x, off.b - off.A @ x_off
-        assert np.allclose(slack_off, scale * slack_ab, rtol=1e-12, atol=1e-9 * np.abs(ab.b).max())
+        assert np.allclose(slack_off, scale * slack_ab, rtol=TOL["round_off"], atol=1e-9 * np.abs(ab.b).max())
         obj = lambda p, y: 0.5 * y @ (p.P @ y) + p.q @ y + p.constant_kj  # noqa: E731
-        assert obj(off, x_off) == pytest.approx(obj(ab, x), rel=1e-12)
+        assert obj(off, x_off) == pytest.approx(obj(ab, x), rel=TOL["round_off"])
         assert lay.battery_start_j(x_off) == pytest.approx(ab.layout.battery_start_j(x), rel=1e-14)
         if off.update is not None:  # the window rows are exactly the battery window block
             assert np.array_equal(lay.window_rows, np.arange(off.m)[lay.block("battery_window")])

@@ -93,17 +93,38 @@ def _property(examples):
                     max_examples=examples, database=None)
 
 
-@_property(int(os.environ.get("SOCP_PROPERTY_EXAMPLES", "6")))
-@given(routes(), vehicles())
-def test_random_routes_and_vehicles(route, vehicle):
-    event(_check_case(route, vehicle))
+def _random_cases(examples: int) -> list[str]:
+    """The outcome of each of ``examples`` random routes and vehicles (derandomized: the
+    same examples every run)."""
+    outcomes = []
+
+    @_property(examples)
+    @given(routes(), vehicles())
+    def run(route, vehicle):
+        outcomes.append(_check_case(route, vehicle))
+        event(outcomes[-1])
+
+    run()
+    return outcomes
+
+
+# Half the routes carry one budget below its interval's minimum time (a ScheduleError by
+# design), and random vehicles may lack the power or battery for the rest. Measured
+# 2026-12-18 (derandomized: the same examples every run): 6 examples, 3 optimal (3
+# ScheduleError). A regression that loses one optimum of the six fails.
+MIN_OPTIMAL_SHARE = 0.5
+MANY_MIN_OPTIMAL_SHARE = 0.5
+
+
+def test_random_routes_and_vehicles():
+    outcomes = _random_cases(int(os.environ.get("SOCP_PROPERTY_EXAMPLES", "6")))
+    assert outcomes.count("optimal") / len(outcomes) >= MIN_OPTIMAL_SHARE, outcomes
 
 
 @pytest.mark.slow
-@_property(300)
-@given(routes(), vehicles())
-def test_random_routes_and_vehicles_many(route, vehicle):
-    event(_check_case(route, vehicle))
+def test_random_routes_and_vehicles_many():
+    outcomes = _random_cases(300)
+    assert outcomes.count("optimal") / len(outcomes) >= MANY_MIN_OPTIMAL_SHARE, outcomes
 
 
 # -- edge cases -------------------------------------------------------------------------

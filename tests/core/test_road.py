@@ -110,31 +110,62 @@ def graded_routes(draw):
         draw(st.sampled_from([5.0, 10.0, 20.0, 40.0]))
 
 
-@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(graded_routes())
-def test_random_grades_node_forces_within_limits(case):
+def _grade_case(case) -> str:
+    """One random graded route: its outcome; a verified optimum's node forces are within the
+    limits, re-checked from the route."""
     from socp.core.reference import minimum_time_profile
     from socp.model import make_grid
 
     route, factor, ds = case
     _, t_min = minimum_time_profile(make_grid(route, ds), socp.Vehicle())
     if not np.all(np.isfinite(t_min)):
-        return  # too steep to climb: a ScheduleError, covered elsewhere
+        return "too steep"  # a ScheduleError, covered elsewhere
     route = route.with_budgets(factor * t_min)
     try:
         result = socp.solve(route, ds=ds)
-    except (ScheduleError, InfeasibleError):
-        return
-    if result.ok:
-        worst = independent_excess(result)
-        assert worst["torque"] <= FORCE_RTOL and worst["power"] <= FORCE_RTOL, worst
+    except (ScheduleError, InfeasibleError) as exc:
+        return type(exc).__name__
+    if not result.ok:
+        return result.status
+    worst = independent_excess(result)
+    assert worst["torque"] <= FORCE_RTOL and worst["power"] <= FORCE_RTOL, worst
+    return "optimal"
+
+
+def _random_grades(examples: int) -> list[str]:
+    outcomes = []
+
+    @settings(max_examples=examples, deadline=None, suppress_health_check=[HealthCheck.too_slow],
+              derandomize=True, database=None)
+    @given(graded_routes())
+    def run(case):
+        outcomes.append(_grade_case(case))
+
+    run()
+    return outcomes
+
+
+# The share of the climbable routes (budgets 1.05-1.6 x the minimum time) that end verified
+# optimal, measured 2026-12-18 (derandomized: the same examples every run): 8 of 8, 40 of
+# 40, 149 of 150 (one InfeasibleError); none too steep. A regression that loses one fails.
+MANY_MIN_SHARE = 149 / 150
+
+
+def _optimal_share(outcomes: list[str]) -> float:
+    climbable = [o for o in outcomes if o != "too steep"]
+    assert climbable, outcomes
+    return climbable.count("optimal") / len(climbable)
+
+
+def test_random_grades_node_forces_within_limits():
+    outcomes = _random_grades(8)
+    assert _optimal_share(outcomes) == 1.0, outcomes
 
 
 @pytest.mark.slow
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(graded_routes())
-def test_random_grades_node_forces_within_limits_many(case):
-    test_random_grades_node_forces_within_limits.hypothesis.inner_test(case)
+def test_random_grades_node_forces_within_limits_many():
+    outcomes = _random_grades(150)
+    assert _optimal_share(outcomes) >= MANY_MIN_SHARE, outcomes
 
 
 @pytest.mark.parametrize("ds", [4.0, 5.0, 6.0])

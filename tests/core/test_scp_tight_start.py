@@ -26,7 +26,8 @@ def test_tight_start_far_from_the_optimum_steers_loosely_again(short_grid):
     assert far.ok and far.history[0].tolerance == "final" and far.history[0].delta_mps > 10 * far.eps_mps
     assert far.history[1].tolerance == "loose"  # back to steering until close
     assert far.history[-1].tolerance == "final" and far.history[-1].delta_mps <= far.eps_mps
-    assert rel(far.summary(reference=False)["fuel_mj"], cold.summary(reference=False)["fuel_mj"]) < 1e-4
+    assert rel(far.summary(reference=False)["fuel_mj"],
+               cold.summary(reference=False)["fuel_mj"]) < TOL["scp_from_another_start"]
 
 
 def test_kept_solver_gives_the_fresh_answer(short_grid):

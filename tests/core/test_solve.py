@@ -143,7 +143,7 @@ def test_set_vehicle_reuses_solver_and_equals_fresh_solve(short_route, short_gri
     assert solver.solver._inner._solver is inner  # the same Clarabel object, updated in place
     fresh = socp.solve(short_route, small, ds=10.0)
     assert reused.ok and fresh.ok
-    assert rel(reused.summary()["fuel_mj"], fresh.summary()["fuel_mj"]) < 1e-6
+    assert rel(reused.summary()["fuel_mj"], fresh.summary()["fuel_mj"]) < TOL["update_vs_fresh"]
     assert rel(reused.summary()["fuel_mj"], first.summary()["fuel_mj"]) > 1e-3  # it did change
 
 
@@ -162,7 +162,7 @@ def test_continuation_same_optimum_and_falls_back(short_route, monkeypatch):
         cont = socp.solve(short_route, ds=fine)
         assert cont.coarse is not None and cont.summary()["continuation"]
         assert cont.ok and direct.ok
-        assert rel(cont.summary()["fuel_mj"], direct.summary()["fuel_mj"]) < 1e-4
+        assert rel(cont.summary()["fuel_mj"], direct.summary()["fuel_mj"]) < TOL["scp_from_another_start"]
         # a budget the 8 m grid cannot meet but the 2 m grid can
         g2 = make_grid(short_route, fine)
         _, t2 = minimum_time_profile(g2, Vehicle())
@@ -173,7 +173,7 @@ def test_continuation_same_optimum_and_falls_back(short_route, monkeypatch):
         tight_direct = socp.solve(tight, ds=fine, continuation=False)
         assert res.ok and res.coarse is not None and not res.notes
         assert res.coarse.grid.budget_s[0] > tight.budget_s[0]  # relaxed on the coarse level only
-        assert rel(res.summary()["fuel_mj"], tight_direct.summary()["fuel_mj"]) < 1e-4
+        assert rel(res.summary()["fuel_mj"], tight_direct.summary()["fuel_mj"]) < TOL["scp_from_another_start"]
         assert res.summary()["interval_times_s"][0] <= tight.budget_s[0] * (1 + 1e-6)
 
         def failing(*args):

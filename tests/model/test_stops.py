@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from conftest import DATA
+from conftest import DATA, TOL
 
 import socp
 from socp.core.verify import standing_drain_j
@@ -36,8 +36,10 @@ def test_standing_is_the_dwell_and_on_a_timetable_the_unused_budget(timetable_gr
     for stop in events.waiting:
         segs = events.wait_segments(stop)
         assert np.all(g.interval[segs] == stop - 1)
-        assert events.standing_s()[stop] - dt[segs].sum() == pytest.approx(events.standing_s(dt)[stop], rel=1e-12)
-    np.testing.assert_allclose(events.battery_j(dt), veh.dwell_battery_power_w * events.standing_s(dt), rtol=1e-12)
+        assert events.standing_s()[stop] - dt[segs].sum() == pytest.approx(events.standing_s(dt)[stop],
+                                                                            rel=TOL["round_off"])
+    np.testing.assert_allclose(events.battery_j(dt), veh.dwell_battery_power_w * events.standing_s(dt),
+                               rtol=TOL["round_off"])
 
 
 def test_without_a_timetable_the_bus_stands_for_its_dwell_only(timetable_grid):

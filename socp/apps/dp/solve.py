@@ -110,6 +110,7 @@ from ...model.units import KWH_J
 from ...core.evaluate import Evaluation, evaluate_profile, figures
 from ...core.reference import check_schedule
 from ...core.verify import verify
+from ...defaults import DEFAULT_DS_M
 from ...errors import InfeasibleError, InputError
 from ...io import powertrains as words
 from .. import powertrains
@@ -224,7 +225,7 @@ def battery_reach(grid: Grid, vehicle: Vehicle) -> Reach:
     return Reach(up_j=up, down_j=down, sustained_j=sustained)
 
 
-def needs_battery_state(route_or_grid: Route | Grid, vehicle: Vehicle, ds: float = 10.0) -> bool:
+def needs_battery_state(route_or_grid: Route | Grid, vehicle: Vehicle, ds: float = DEFAULT_DS_M) -> bool:
     """Whether the DP of this bus on this route keeps the battery state (its DP stage decides,
     from :func:`battery_reach`)."""
     grid = route_or_grid if isinstance(route_or_grid, Grid) else make_grid(route_or_grid, ds)
@@ -569,7 +570,7 @@ def warm_up() -> float:
     return time.perf_counter() - start
 
 
-def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: float = 10.0, *,
+def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
              n_speed: int = DEFAULT_N_SPEED, n_battery: int = DEFAULT_N_BATTERY, battery_range_j: float | None = None,
              mu_rtol: float = DEFAULT_MU_RTOL, time_tol_s: float = DEFAULT_TIME_TOL_S,
              max_solves: int = 60, n_threads: int | None = None, targets: bool = True,

@@ -1,0 +1,7 @@
+"""Defaults that the solver and the command line share: one place for each, importing
+nothing, so that the parsers name them without loading the solver (``socp --help``)."""
+
+DEFAULT_DS_M = 10.0  # node spacing of the distance grid
+DEFAULT_EPS_MPS = 1e-3  # the SCP's stopping tolerance, eq. (25): mean |v_ref - v*| over the route
+
+__all__ = ["DEFAULT_DS_M", "DEFAULT_EPS_MPS"]
