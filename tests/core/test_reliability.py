@@ -111,9 +111,10 @@ def _random_cases(examples: int) -> list[str]:
 # Half the routes carry one budget below its interval's minimum time (a ScheduleError by
 # design), and random vehicles may lack the power or battery for the rest. Measured
 # 2026-12-18 (derandomized: the same examples every run): 6 examples, 3 optimal (3
-# ScheduleError). A regression that loses one optimum of the six fails.
-MIN_OPTIMAL_SHARE = 0.5
-MANY_MIN_OPTIMAL_SHARE = 0.5
+# ScheduleError); 300, 167 optimal (81 ScheduleError, 51 InfeasibleError, 1 not verified).
+# A regression that loses one optimum fails.
+MIN_OPTIMAL_SHARE = 3 / 6
+MANY_MIN_OPTIMAL_SHARE = 167 / 300
 
 
 def test_random_routes_and_vehicles():
