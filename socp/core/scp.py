@@ -51,6 +51,8 @@ LOOSE_UNTIL = 10.0
 # solves with 0.01 and 0.1; 1.0 slowed it).
 STALL_ITERATIONS = 3
 PROX_RHO = 0.05  # kJ per (m^2/s^2)^2
+# set_vehicle's default: start the next run from the last verified optimum
+LAST_OPTIMUM = "last optimum"
 # the note of a run whose given reference made the first convex problem infeasible
 RESTART_NOTE = "the first convex problem was infeasible at the given reference; restarted from the automatic reference"
 
@@ -94,6 +96,8 @@ class ScpSolver:
             self.solver = ConicSolver(self.problem, **clarabel_settings)
         self.assembly_time_s = time.perf_counter() - begin
         self._weights = node_weights(grid)
+        self.last_optimum_mps: np.ndarray | None = None  # of the last run that verified
+        self.warm = False  # the reference is the last optimum (set_vehicle): run() starts tight
 
     @property
     def stage(self) -> str:
@@ -108,20 +112,30 @@ class ScpSolver:
             raise ValueError("reference speed must be finite and >= 0 at every node")
         return v
 
-    def set_vehicle(self, vehicle: Vehicle, v_ref: np.ndarray | None = None) -> float:
+    def set_vehicle(self, vehicle: Vehicle, v_ref: np.ndarray | None | str = LAST_OPTIMUM) -> float:
         """Another vehicle on the same grid (sizing loops): values are re-assembled and
         pushed into the existing Clarabel solver in place; its structure (and the screened
-        row set) is reused. Returns the time taken. Raises ValueError if the pattern would
-        change (e.g. the deceleration limit switched between finite and none)."""
+        row set) is reused. The next ``run()`` starts from the last verified optimum of this
+        solver (``v_ref`` left out; its first solve then already tight, as a sweep's warm
+        start: a neighbouring size needs one or two solves), from ``v_ref`` (m/s per node)
+        if given, or from the automatic reference with ``v_ref=None`` (also when there is no
+        optimum yet); the table's reference column is the automatic one. Returns the time
+        taken. Raises ValueError if the pattern would change (e.g. the deceleration limit
+        switched between finite and none)."""
         begin = time.perf_counter()
         solver = self._live_solver()
         t_min = check_schedule(self.grid, vehicle)
+        warm = isinstance(v_ref, str) and v_ref == LAST_OPTIMUM
+        if warm:
+            v_ref = self.last_optimum_mps
         self.user_reference = v_ref is not None
-        v0 = initial_reference(self.grid, vehicle, t_min) if v_ref is None else self._checked(v_ref)
+        auto = initial_reference(self.grid, vehicle, t_min) if v_ref is None or warm else None
+        v0 = auto if v_ref is None else self._checked(v_ref)
         problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
         solver.replace(problem)
         self.problem, self.layout, self.vehicle, self.v_initial, self.v_ref = problem, problem.layout, vehicle, v0, v0.copy()
-        self.v_table = v0
+        self.v_table = v0 if auto is None else auto
+        self.warm = warm and v_ref is not None  # run() then starts tight
         self.assembly_time_s = time.perf_counter() - begin
         return self.assembly_time_s
 
@@ -144,7 +158,7 @@ class ScpSolver:
         return sol, (self.layout.speeds_mps(sol.x) if sol.solved else None)
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
-            evaluate: bool = True, release: bool = False, progress=None, tight_start: bool = False,
+            evaluate: bool = True, release: bool = False, progress=None, tight_start: bool | None = None,
             accelerate: bool = True) -> Result:
         """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
         when ``result.reference`` is first read). ``evaluate=False`` (a continuation level,
@@ -156,7 +170,8 @@ class ScpSolver:
         ``tight_start=True`` (the reference is a nearby case's optimum, e.g. a sweep's warm
         start): the first solve already uses the final tolerances, so eq. (25) can be met by
         it; if its delta is above ``LOOSE_UNTIL * eps`` (or the reference is replaced by the
-        automatic one) the loop steers with the loose tolerances as usual.
+        automatic one) the loop steers with the loose tolerances as usual. Left out: True
+        when ``set_vehicle`` started this run from the last optimum.
         ``accelerate``: safeguarded Anderson acceleration of the reference where the plain
         iteration contracts slowly (``acceleration.py``; the fixed point is the same)."""
         if not eps_mps > 0:
@@ -170,7 +185,12 @@ class ScpSolver:
         sol = v = None
         notes: list[str] = []
         # loose interior-point tolerances until the SCP is close (from a nearby optimum: tight)
-        final = bool(tight_start)
+        # a start from set_vehicle's last optimum stays tight even when its first delta is
+        # above LOOSE_UNTIL * eps (measured, 12 battery scales 0.6-5 on a 12-interval line at
+        # 10 m: 31 solves and 772 interior-point iterations against 38 and 910 when loosened:
+        # a tight solve costs there about what a loose one does, and a loose one costs a
+        # third solve)
+        final = bool(self.warm if tight_start is None else tight_start)
         stalled, smallest = 0, np.inf  # solves since the smallest delta, and it
         solver = self._live_solver()
         solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
@@ -267,6 +287,8 @@ class ScpSolver:
         dual_point = (sol.x, sol.z, self.v_ref.copy(), self.use_numba) if converged else None
         status = "optimal" if converged and optimum.verified else (
             "not converged" if not converged else "not verified")
+        if status == "optimal":
+            self.last_optimum_mps = v.copy()
         return Result(
             grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference_v_mps=self.v_table, converged=converged,
             history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,

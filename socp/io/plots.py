@@ -12,11 +12,11 @@ import numpy as np
 
 from ..model.units import KWH_J
 
-from ..apps.sweep.store import as_records
 from ..core.chargers import charging_table
 from ..core.result import Result
 from . import powertrains
 from .atomic import save_figure
+from .records import as_records
 from .report import headline_figure
 
 PLOT_METRIC = ("fuel_l_per_100km", "fuel (l/100 km)")

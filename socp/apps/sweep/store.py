@@ -17,6 +17,7 @@ import math
 import os
 from pathlib import Path
 
+from ...io.records import as_records  # re-exported: the sweep's table as records
 from ...model import InputError
 
 from .cases import RESULT_COLUMNS
@@ -204,20 +205,6 @@ def as_table(rows: list[dict], columns: list[str], frame: bool | None = None):
     df = pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
     dtypes = {"iterations": "Int64", "reused": "boolean", "converged": "boolean", "verified": "boolean"}
     return df.astype({c: t for c, t in dtypes.items() if c in df.columns})
-
-
-def as_records(table) -> list[dict]:
-    """The inverse of :func:`as_table`: a list of dicts, missing values as None."""
-    if hasattr(table, "to_dict"):
-        return [{k: (None if _isnan(v) else v) for k, v in r.items()} for r in table.to_dict("records")]
-    return list(table)
-
-
-def _isnan(v) -> bool:
-    try:
-        return v is None or v != v
-    except Exception:  # noqa: BLE001 - e.g. pandas.NA
-        return True
 
 
 __all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "as_records", "as_table", "write_parquet"]
