@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import threading
 import time
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 
 import clarabel
@@ -269,6 +269,20 @@ def keeping_solvers(store: dict):
         yield store
     finally:
         _kept.store = before
+
+
+# A re-drive's Clarabel solver is worth keeping for the next run up to this many nodes (its
+# set-up is about a quarter of a re-drive; above, the memory of a second KKT system counts more)
+KEEP_MAX_NODES = 20_000
+
+
+def keeping(store: dict, n_nodes: int):
+    """:func:`keeping_solvers` into ``store`` for a grid of ``n_nodes`` up to
+    ``KEEP_MAX_NODES``, unless the caller already keeps them (a sweep's worker keeps one
+    store per route grid): then its store serves."""
+    if n_nodes > KEEP_MAX_NODES or getattr(_kept, "store", None) is not None:
+        return nullcontext()
+    return keeping_solvers(store)
 
 
 def solve_once(problem: ConicProblem, **settings) -> ConicSolution:

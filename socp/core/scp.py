@@ -13,6 +13,7 @@ solver object and asks the problem's layout for the speeds and forces of a solut
 from __future__ import annotations
 
 import time
+from contextlib import nullcontext
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from ..errors import InfeasibleError, SolverError
 from ..model import Grid, Vehicle
 from ..model.units import KWH_J
 from .acceleration import ReferenceAccelerator
-from .conic import FAST_SETTINGS, ConicSolver
+from .conic import FAST_SETTINGS, ConicSolver, keeping
 from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result
@@ -98,6 +99,7 @@ class ScpSolver:
         self._weights = node_weights(grid)
         self.last_optimum_mps: np.ndarray | None = None  # of the last run that verified
         self.warm = False  # the reference is the last optimum (set_vehicle): run() starts tight
+        self._redrive_solvers: dict = {}  # the exact re-drive's Clarabel solver, kept across runs
 
     @property
     def stage(self) -> str:
@@ -274,7 +276,11 @@ class ScpSolver:
         # 1.3 s; 2 m: 0.8 s of 7.6 s) but reports 1e-6 to 7e-6 more fuel and shifts braking
         # energy by about 1 % (measured on the built-in line and Braunschweig): it is the
         # fallback when the fixed-speed solve fails
-        optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
+        # a solver that runs again (a sizing loop) keeps the re-drive's Clarabel solver: the
+        # next vehicle's fixed-speed problem has its pattern, so ordering and symbolic
+        # factorisation serve again (a one-shot solve keeps nothing)
+        with keeping(self._redrive_solvers, self.grid.n_nodes) if not release else nullcontext():
+            optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
         if optimum.note:
             notes.append(optimum.note)
         if not optimum.drivable:
@@ -300,6 +306,7 @@ class ScpSolver:
         """Free the Clarabel solver (its KKT system and factors dominate the memory) and
         the assembled problems."""
         self.solver = self.problem = None
+        self._redrive_solvers = {}
 
     def _live_solver(self) -> ConicSolver | ScreenedSolver:
         if self.solver is None:

@@ -5,6 +5,7 @@ from conftest import TOL, rel
 
 import socp
 from socp import ScpSolver, Vehicle
+from socp.core.evaluate import figures
 from socp.core.reference import initial_reference
 
 
@@ -34,3 +35,19 @@ def test_set_vehicle_starts_from_the_last_optimum(short_route, short_grid):
     empty = ScpSolver(short_grid, base)
     empty.set_vehicle(bigger)
     assert np.array_equal(empty.v_ref, initial_reference(short_grid, bigger)) and not empty.warm
+
+
+def test_a_loop_keeps_the_redrive_solver(short_route, short_grid):
+    """The exact re-drive's Clarabel solver is kept across runs of one ScpSolver (no set-up
+    after the first), and the re-drive it gives is the one a fresh solver gives."""
+    solver = ScpSolver(short_grid, Vehicle())
+    assert solver.run().optimum.clarabel_setup_time_s > 0
+    bigger = Vehicle().resized(battery_scale=2.0)
+    solver.set_vehicle(bigger)
+    kept = solver.run()
+    assert kept.ok and kept.optimum.clarabel_setup_time_s == 0.0
+    fresh = socp.evaluate_profile(short_grid, bigger, kept.speed_mps)
+    assert rel(kept.summary()["fuel_mj"], figures(short_grid, bigger, fresh)["fuel_mj"]) < 1e-12
+    solver.release()
+    assert solver._redrive_solvers == {}
+
