@@ -98,10 +98,10 @@ def offset_battery_energy(problem, vehicle: Vehicle) -> None:
     lay.e_offset_kj, lay.window_rows, lay.window_scale = e_ref, window, scale
 
 
-def move_point(x: np.ndarray, z: np.ndarray, source, target) -> tuple[np.ndarray, np.ndarray]:
+def move_point(x: np.ndarray, z: np.ndarray, source, target, s: np.ndarray | None = None) -> tuple:
     """A primal-dual point of problem ``source`` in the units of ``target`` (the same
     pattern, e.g. re-assembled for a moved battery size): the same battery energies and the
-    same unscaled multipliers."""
+    same unscaled multipliers; with ``s``, also the slacks (``(x, z, s)``)."""
     a, b = source.layout, target.layout
     x = np.array(x, dtype=float)
     x[a.E] += a.e_offset_kj - b.e_offset_kj
@@ -109,4 +109,8 @@ def move_point(x: np.ndarray, z: np.ndarray, source, target) -> tuple[np.ndarray
     if not np.array_equal(a.window_rows, b.window_rows):
         raise ValueError("the two problems' battery window rows differ")
     z[a.window_rows] *= a.window_scale / b.window_scale
-    return x, z
+    if s is None:
+        return x, z
+    s = np.array(s, dtype=float)
+    s[a.window_rows] *= b.window_scale / a.window_scale
+    return x, z, s

@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from ..model.units import KJ, KN
 
@@ -179,6 +180,13 @@ class ScpLayout(_PowerSplitColumns):
         z = np.zeros(self.n_nodes)
         z[self.free_nodes] = x[self.z]
         return np.sqrt(np.maximum(z, 0.0))
+
+    def speed_jacobian(self, x: np.ndarray):
+        """``d speeds_mps(x) / d x`` (nodes x columns, sparse): ``1 / (2 v)`` on each z."""
+        z = np.maximum(x[self.z], 0.0)
+        with np.errstate(divide="ignore"):
+            d = np.where(z > 0, 0.5 / np.sqrt(np.where(z > 0, z, 1.0)), 0.0)
+        return sp.csr_matrix((d, (self.free_nodes, self.z)), shape=(self.n_nodes, x.size))
 
     def extra_time_s(self, x: np.ndarray) -> np.ndarray:
         """Elastic problems: the time each interval takes beyond its budget."""

@@ -62,7 +62,8 @@ def solve_job(job: RouteJob) -> dict:
         out["v_mps"] = result.speed_mps.copy()
         if job.gradient:
             sized = ("per_battery_scale", "per_generator_scale")  # the sizes a sizing chooses
-            out["sensitivities"] = {k: v for k, v in result.sensitivities_of(sized).items() if k != "per_budget_s"}
+            sens = result.sensitivities_of(sized).as_dict()
+            out["sensitivities"] = {k: v for k, v in sens.items() if k in sized}
     else:
         out["error"] = "; ".join([f"result {result.status}"] + list(result.notes))
     out["cpu_time_s"] = time.process_time() - cpu  # of the solve and its sensitivities, in the worker

@@ -13,7 +13,7 @@ from ..model.stops import stop_events
 from ..model.units import KWH_J
 
 from .evaluate import Evaluation, evaluate_profile, figures
-from .sensitivity import sensitivities
+from .sensitivity import DualPoint, Sensitivities, sensitivities
 
 if TYPE_CHECKING:  # signals.py imports this module
     from .signals import SignalReport
@@ -54,35 +54,31 @@ class Result:
     clarabel_setup_time_s: float = 0.0  # building Clarabel solvers (ordering, symbolic factor) on this grid
     coarse: "Result | None" = field(default=None, repr=False)  # continuation: the coarser solve
     evaluate_reference: bool = field(default=True, repr=False)  # False: a level whose reference is not driven
-    # (x, z, v_ref, use_numba) of the last convex solve: the sensitivities' dual point
-    dual_point: tuple | None = field(default=None, repr=False)
+    # the last convex solve of a converged SCP: where the sensitivities are taken
+    dual_point: DualPoint | None = field(default=None, repr=False)
     # traffic signals: which green windows were chosen and how they were met (core/signals.py)
     signal_report: "SignalReport | None" = field(default=None, repr=False)
     _reference: Evaluation | None = field(default=None, repr=False, init=False)
-    _sensitivities: dict | None = field(default=None, repr=False, init=False)
+    _sensitivities: Sensitivities | None = field(default=None, repr=False, init=False)
 
     @property
-    def sensitivities(self) -> dict:
+    def sensitivities(self) -> Sensitivities | None:
         """Marginal objective per second of each interval's budget and per unit of each
-        component size, from the convex problem's duals at convergence (see
-        ``sensitivity.py``); computed on first use (a few re-assemblies), empty if the SCP
-        did not converge."""
-        if self._sensitivities is None:
-            self._sensitivities = {}
-            if self.converged and self.dual_point is not None:
-                x, z, v_ref, use_numba = self.dual_point
-                self._sensitivities = sensitivities(self.grid, self.vehicle, v_ref, x, z, use_numba)
+        component size and charger, the derivative of the SCP's fixed point (see
+        ``sensitivity.py``); computed on first use (one KKT factorisation and a few
+        re-assemblies), None if the SCP did not converge."""
+        if self._sensitivities is None and self.converged and self.dual_point is not None:
+            self._sensitivities = sensitivities(self.grid, self.vehicle, self.dual_point)
         return self._sensitivities
 
-    def sensitivities_of(self, keys) -> dict:
-        """Only the sensitivities ``keys`` (and ``objective_unit``, ``per_budget_s``): a sizing
-        step needs its sizes' alone, and each costs two re-assemblies."""
+    def sensitivities_of(self, keys) -> Sensitivities | None:
+        """Only the sizes ``keys`` (budgets always): a sizing step needs its sizes' alone,
+        and each costs two re-assemblies."""
         if self._sensitivities is not None:
-            return {k: v for k, v in self._sensitivities.items() if k in keys or k in ("objective_unit", "per_budget_s")}
+            return self._sensitivities
         if not (self.converged and self.dual_point is not None):
-            return {}
-        x, z, v_ref, use_numba = self.dual_point
-        return sensitivities(self.grid, self.vehicle, v_ref, x, z, use_numba, keys=keys)
+            return None
+        return sensitivities(self.grid, self.vehicle, self.dual_point, keys=keys)
 
     @property
     def reference(self) -> Evaluation:
@@ -168,7 +164,8 @@ class Result:
         if self.signal_report is not None:
             out["signals"] = self.signal_report.summary()
         if reference if sensitivities is None else sensitivities:
-            out["sensitivities"] = self.sensitivities
+            sens = self.sensitivities
+            out["sensitivities"] = {} if sens is None else sens.as_dict()
         if reference:
             out.update(reference=figures(self.grid, self.vehicle, self.reference),
                        reference_evaluation_time_s=float(self.reference.solve_time_s))

@@ -27,6 +27,7 @@ from .evaluate import Evaluation, evaluate_profile
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result
 from .screening import ScreenedSolver
+from .sensitivity import DualPoint
 from .start import Start
 from .verify import verify
 
@@ -264,7 +265,7 @@ class ScpSolver:
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, own=extra, verification=check)
         total = self.assembly_time_s + (time.perf_counter() - begin)
-        dual_point = (sol.x, sol.z, self.v_ref.copy(), self.use_numba) if converged else None
+        dual_point = DualPoint(sol.x, sol.z, self.v_ref.copy(), self.use_numba) if converged else None
         status = "optimal" if converged and optimum.verified else (
             "not converged" if not converged else "not verified")
         return Result(

@@ -1,25 +1,75 @@
-"""Sensitivities of the optimum to budgets and component sizes, from the convex problem's
-duals at convergence (envelope theorem).
+"""Sensitivities of the SCP's fixed point to budgets, component sizes and chargers.
 
-At the optimum ``(x, z)`` of ``min 1/2 x'Px + q'x + c  s.t.  Ax + s = b, s in K`` the
-optimal value moves with a parameter p of the data as the Lagrangian does at fixed
-``(x, z)``: dV/dp = d/dp [1/2 x'P x + q'x + c + z'(A x - b)]. The budgets enter only b
-(dV/dT_j = -z of the schedule row); every other parameter is read off the problem
-re-assembled at p +- a small step (the sparsity pattern does not change), at the SCP's
-last linearisation. The objective is the run's headline figure: fuel in MJ (generator
-powertrains), battery energy in kWh (battery-electric) or cost in EUR (plug-in).
+What is differentiated is the fixed point, not the last convex problem: the SCP stops where
+the optimum ``u = (x, y)`` of the problem linearised at ``v_r`` has the speeds ``v_r``,
+``F(u; data(v_r, p)) = 0`` with ``v_r = V(x)`` (``F`` the KKT conditions, ``V`` the node
+speeds ``sqrt(z)``). Its objective ``J`` (the convex objective, exact at the reference)
+moves with a parameter ``p`` as
+
+    dJ/dp = dJ/dp|_u - lambda' dF/dp|_u,   (K + C)' lambda = dJ/du,
+
+``K`` the KKT matrix of the converged problem (``kkt.py``, factorised with qdldl) and
+``C = dF/d data . d data/d v_r . dV/dx`` how the linearisation moves with the reference
+(``assemble/reference_derivative.py``). ``C = 0`` is the envelope theorem on the last convex
+problem (``lambda = (0, -y)``: the Lagrangian); it misses 3-22 % (docs/method.md). One
+factorisation and a few GMRES steps preconditioned by it give ``lambda`` for every
+parameter; ``dF/dp`` and ``dJ/dp`` at fixed ``u`` are central differences of the problem
+re-assembled at ``p +- h`` (the same pattern), the point carried into its units.
+
+The objective is the run's headline figure: fuel in MJ (generator powertrains), battery
+energy in kWh (battery-electric) or cost in EUR (plug-in).
 """
 
 from __future__ import annotations
 
+import dataclasses
+from dataclasses import dataclass
+
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.linalg import LinearOperator, gmres
 
 from ..assemble import ConicProblem, build_scp_problem
 from ..assemble.energy_offset import move_point
+from ..assemble.reference_derivative import reference_derivative
+from ..errors import SolverError
 from ..model import Grid, InputError, Vehicle
 from ..model.units import KWH_J
+from .kkt import KktSystem
 
 RELATIVE_STEP = 1e-4  # of the parameter, central differences of the re-assembled data
+GMRES_RTOL = 1e-10
+GMRES_MAX_STEPS = 200
+
+
+@dataclass
+class DualPoint:
+    """The last convex solve of a converged SCP: where the sensitivities are taken."""
+
+    x: np.ndarray  # its optimum
+    z: np.ndarray  # its duals (Clarabel's z), every row of the full problem
+    v_ref: np.ndarray  # the reference speeds it was linearised at (m/s, per node)
+    use_numba: bool = True
+
+
+@dataclass
+class Sensitivities:
+    """Marginal objective (``objective_unit`` per unit of each parameter) at the fixed point;
+    a size a powertrain does not have, or one not asked for, is None."""
+
+    objective_unit: str  # "MJ", "kWh" or "EUR"
+    per_budget_s: list  # per second of each interval's budget
+    per_battery_scale: float | None = None
+    per_battery_energy_max_kwh: float | None = None
+    per_mass_kg: float | None = None
+    per_generator_scale: float | None = None
+    per_egu_power_max_kw: float | None = None
+    per_charger_kw: list | None = None  # per kW of each charger of the route (not a common one)
+    gmres_steps: int = 0  # preconditioned GMRES steps of the adjoint (0: the factor alone sufficed)
+
+    def as_dict(self) -> dict:
+        """The figures that exist, as JSON takes them (``summary()``)."""
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
 
 
 def objective_unit(vehicle: Vehicle) -> tuple[str, float]:
@@ -28,43 +78,103 @@ def objective_unit(vehicle: Vehicle) -> tuple[str, float]:
     return vehicle.kind.objective_unit(vehicle)
 
 
-def _lagrangian(p: ConicProblem, x: np.ndarray, z: np.ndarray) -> float:
-    return float(0.5 * x @ (p.P @ x) + p.q @ x + p.constant_kj + z @ (p.A @ x - p.b))
+def _entry_columns(M: sp.csc_matrix) -> np.ndarray:
+    return np.repeat(np.arange(M.shape[1]), np.diff(M.indptr))
 
 
-def sensitivities(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, x: np.ndarray, z: np.ndarray,
-                  use_numba: bool = True, keys=None) -> dict:
-    """Marginal objective per unit of each budget (per s) and size (per kWh, kW, kg, unit
-    of scale), at the optimum ``x`` with duals ``z`` of the SCP problem at ``v_ref``;
-    ``keys`` (e.g. ``("per_battery_scale",)``) computes only those (each size costs two
-    re-assemblies)."""
+def _linearisation_coupling(problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_ref: np.ndarray):
+    """``dF/dv_r`` ((n + m) x nodes, sparse) and ``dJ/dv_r`` (per node) at ``(x, y)``."""
+    n, m, nodes = problem.n, problem.m, v_ref.size
+    d = reference_derivative(problem, v_ref)
+    A, P = problem.A, problem.P
+    a_row, a_col = A.indices[d.a.pos], _entry_columns(A)[d.a.pos]
+    p_row, p_col = P.indices[d.p.pos], _entry_columns(P)[d.p.pos]
+    off = p_row != p_col  # P is upper triangular: an off-diagonal entry acts both ways
+    rows = [a_col, n + a_row, n + d.b.pos, p_row, p_col[off]]
+    cols = [d.a.node, d.a.node, d.b.node, d.p.node, d.p.node[off]]
+    vals = [d.a.val * y[a_row], d.a.val * x[a_col], -d.b.val, d.p.val * x[p_col], d.p.val[off] * x[p_row[off]]]
+    Fv = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n + m, nodes))
+    Jv = np.bincount(d.p.node, weights=np.where(off, 1.0, 0.5) * d.p.val * x[p_row] * x[p_col], minlength=nodes)
+    return Fv, Jv
+
+
+def fixed_point_adjoint(problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_ref: np.ndarray) -> tuple[np.ndarray, int]:
+    """``lambda`` of the module docstring at the fixed point ``(x, y)`` of ``problem``
+    (linearised at ``v_ref``, no proximal term), and the GMRES steps it took."""
+    n, m = problem.n, problem.m
+    kkt = KktSystem(problem, x, y)
+    Fv, Jv = _linearisation_coupling(problem, x, y, v_ref)
+    Dv = problem.layout.speed_jacobian(x)  # nodes x n
+    Ct = (Dv.T @ Fv.T).tocsr()  # n x (n + m): C' restricted to its nonzero (x) rows
+    g = np.concatenate([problem.P @ x + sp.triu(problem.P, 1).T @ x + problem.q + Dv.T @ Jv, np.zeros(m)])
+
+    def apply(lam):
+        out = kkt.K @ lam
+        out[:n] += Ct @ lam
+        return out
+
+    op = LinearOperator((n + m, n + m), matvec=apply, dtype=float)
+    pre = LinearOperator((n + m, n + m), matvec=kkt.solve, dtype=float)
+    steps = [0]
+    lam, info = gmres(op, g, x0=kkt.solve(g), rtol=GMRES_RTOL, atol=0.0, restart=GMRES_MAX_STEPS,
+                      maxiter=1, M=pre, callback=lambda _: steps.__setitem__(0, steps[0] + 1), callback_type="pr_norm")
+    if info < 0:
+        raise SolverError("sensitivities: GMRES on the fixed point's KKT system broke down", "gmres")
+    return lam, steps[0]
+
+
+def _objective_and_residual(problem: ConicProblem, x, y, s, lam) -> float:
+    """``J - lambda' F`` of ``problem`` at ``(x, y, s)``."""
+    P = problem.P
+    Px = P @ x + sp.triu(P, 1).T @ x
+    J = 0.5 * x @ Px + problem.q @ x + problem.constant_kj
+    n = problem.n
+    return float(J - lam[:n] @ (Px + problem.q + problem.A.T @ y) - lam[n:] @ (problem.A @ x + s - problem.b))
+
+
+def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None) -> Sensitivities:
+    """Marginal objective per unit of each budget (per s), size (per kWh, kW, kg, unit of
+    scale) and charger (per kW) at the SCP's fixed point ``point``; ``keys`` (e.g.
+    ``("per_battery_scale",)``) computes only those sizes (each costs two re-assemblies)."""
     unit, kj_per_unit = objective_unit(vehicle)
-    base = build_scp_problem(grid, vehicle, v_ref, use_numba=use_numba)
-    schedule = base.layout.block("schedule")
-    out = {"objective_unit": unit,
-           "per_budget_s": (-z[schedule] / kj_per_unit).tolist()}
+    v_ref = np.asarray(point.v_ref, float)
+    base = build_scp_problem(grid, vehicle, v_ref, use_numba=point.use_numba)
+    x, y = np.asarray(point.x, float), np.asarray(point.z, float)
+    s = base.b - base.A @ x
+    lam, steps = fixed_point_adjoint(base, x, y, v_ref)
+    here = _objective_and_residual(base, x, y, s, lam)
 
-    def lagrangian_at(field: str, value: float) -> float | None:
-        try:
-            moved = vehicle.replace(**{field: value})
-        except InputError:  # e.g. a window moved past a start charge given at its top
-            return None
-        problem = build_scp_problem(grid, moved, v_ref, use_numba=use_numba)
+    def value_at(moved_grid: Grid, moved: Vehicle) -> float:
+        problem = build_scp_problem(moved_grid, moved, v_ref, use_numba=point.use_numba)
         # the moved pack may have another battery-energy offset and window row scale
-        return _lagrangian(problem, *move_point(x, z, base, problem))
+        return _objective_and_residual(problem, *move_point(x, y, base, problem, s), lam)
 
-    def derivative(field: str, value: float, scale: float = 1.0) -> float:
-        """Central difference, one-sided where one side is not a valid vehicle."""
+    def derivative(make, value: float, scale: float = 1.0) -> float:
+        """Central difference of ``J - lambda' F`` in the parameter, one-sided where one
+        side is not a valid input (``make(value)`` raises InputError)."""
         h = RELATIVE_STEP * max(abs(value), 1e-9)
-        up, down = lagrangian_at(field, value + h), lagrangian_at(field, value - h)
+        sides = []
+        for v in (value + h, value - h):
+            try:
+                sides.append(value_at(*make(v)))
+            except InputError:  # e.g. a window moved past a start charge given at its top
+                sides.append(None)
+        up, down = sides
         if up is None and down is None:
             return float("nan")
-        if up is None or down is None:
-            here = _lagrangian(base, x, z)
-            slope = (up - here) / h if down is None else (here - down) / h
-        else:
-            slope = (up - down) / (2 * h)
+        slope = (up - down) / (2 * h) if up is not None and down is not None else (
+            (up - here) / h if down is None else (here - down) / h)
         return slope * scale / kj_per_unit
+
+    n = base.n
+    schedule = np.arange(base.m)[base.layout.block("schedule")]
+    if grid.route.keeps_timetable:  # the budgets also set the waits at the stops
+        def with_budget(j):
+            return lambda T: (dataclasses.replace(grid, budget_s=np.where(np.arange(grid.n_intervals) == j, T, grid.budget_s)), vehicle)
+        per_budget = [derivative(with_budget(j), float(grid.budget_s[j])) for j in range(grid.n_intervals)]
+    else:  # only the schedule rows' right-hand side: -dF/dT_j is that row's unit vector
+        per_budget = (lam[n + schedule] / kj_per_unit).tolist()
+    out = Sensitivities(objective_unit=unit, per_budget_s=per_budget, gmres_steps=steps)
 
     entries = [("per_battery_scale", "battery_scale", 1.0), ("per_battery_energy_max_kwh", "battery_energy_max_j", KWH_J),
                ("per_mass_kg", "mass_kg", 1.0)]
@@ -72,5 +182,16 @@ def sensitivities(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, x: np.ndarray
         entries += [("per_generator_scale", "generator_scale", 1.0), ("per_egu_power_max_kw", "egu_power_max_w", 1e3)]
     for key, field, scale in entries:
         if keys is None or key in keys:
-            out[key] = derivative(field, getattr(vehicle, field), scale)
+            make = (lambda f: lambda v: (grid, vehicle.replace(**{f: v})))(field)
+            setattr(out, key, derivative(make, getattr(vehicle, field), scale))
+    chargers = grid.route.chargers
+    if chargers is not None and not chargers.common and (keys is None or "per_charger_kw" in keys):
+        def with_charger(i):
+            def make(p):
+                power = chargers.power_w.copy()
+                power[i] = p
+                route = dataclasses.replace(grid.route, chargers=dataclasses.replace(chargers, power_w=power))
+                return dataclasses.replace(grid, route=route), vehicle
+            return make
+        out.per_charger_kw = [derivative(with_charger(i), float(chargers.power_w[i]), 1e3) for i in range(chargers.n)]
     return out
