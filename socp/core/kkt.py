@@ -10,12 +10,14 @@ projection of ``w`` onto the (self-dual) cone and ``-s`` that onto its polar, so
 ``dy = Q dw`` and ``ds = (Q - I) dw`` for ``Q`` the derivative of the projection:
 ``H = (I - Q) Q^+`` on the range of ``Q``, infinite on its null space (a row or cone
 direction that does not bind: ``dy = 0`` there). Zero-cone rows have ``H = 0``; a
-nonnegative row binds (``H = 0``) where ``y > s`` and not (``H = inf``) where ``y < s``. The
-infinite values are ``H_MAX``, so that such a row's ``dy`` is ``r / H_MAX``, negligible.
+nonnegative row binds (``H = 0``) where ``y > s`` and not (``H = inf``) where ``y < s``.
 
-The symmetric quasi-definite matrix ``[[P + d I, A'], [A, -(H + d I)]]`` (``d = DELTA``:
-``P`` is mostly zero) is factorised once with qdldl; ``solve`` refines against the
-unregularised one.
+Each cone's rows are turned to the eigenvectors of its ``H`` (``T``, orthogonal), so that
+``H`` is diagonal and a direction of infinite ``H`` is taken out exactly (its ``dy = 0``):
+a large finite value would leave ``dy = r / H``, and ``r`` is as large as the rows' data
+(1e6 for the window of a big pack in absolute kJ). The symmetric quasi-definite
+``[[P + d I, A'T], [T'A, -(H + d I)]]`` (``d = DELTA``: ``P`` is mostly zero) is factorised
+once with qdldl; ``solve`` refines against the unregularised one.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ import scipy.sparse as sp
 from ..assemble import ConicProblem
 
 DELTA = 1e-9  # static regularisation of both diagonal blocks (qdldl needs quasi-definite)
-H_MAX = 1e7  # the linearised complementarity of a row or cone direction that does not bind
+BINDS = 1e-7  # an eigenvalue of Q within this of 0 (a direction that does not bind) or of 1
 REFINE_STEPS = 3
 
 
@@ -49,44 +51,60 @@ def soc_projection_derivative(w: np.ndarray) -> np.ndarray:
     return out
 
 
-def complementarity(problem: ConicProblem, y: np.ndarray, s: np.ndarray) -> sp.csc_matrix:
-    """``H`` (``m x m``, block diagonal) at the optimum: ``ds = -H dy`` (module docstring)."""
+def complementarity(problem: ConicProblem, y: np.ndarray, s: np.ndarray) -> tuple[sp.csc_matrix, np.ndarray]:
+    """``(T, h)``: ``H = T diag(h) T'`` at the optimum (``ds = -H dy``), ``T`` orthogonal and
+    block diagonal (the identity on zero and nonnegative rows), ``h = inf`` on directions
+    that do not bind (module docstring)."""
     nz, nn, m = problem.n_zero, problem.n_nonneg, problem.m
-    diag = np.zeros(m)
+    h = np.zeros(m)
     lin = slice(nz, nz + nn)
-    diag[lin] = np.where(y[lin] > s[lin], 0.0, H_MAX)
-    rows, cols, vals = [np.arange(nz + nn)], [np.arange(nz + nn)], [diag[:nz + nn]]
+    h[lin] = np.where(y[lin] > s[lin], 0.0, np.inf)
+    rows, cols, vals = [np.arange(nz + nn)], [np.arange(nz + nn)], [np.ones(nz + nn)]
     if problem.n_soc:
         first = nz + nn
-        w = (y[first:] - s[first:]).reshape(-1, 3)
-        lam, vec = np.linalg.eigh(soc_projection_derivative(w))
-        h = np.where(lam > 1.0 / (1.0 + H_MAX), (1.0 - lam) / np.maximum(lam, 1e-300), H_MAX)
-        h = np.clip(h, 0.0, H_MAX)
-        blocks = np.einsum("kij,kj,klj->kil", vec, h, vec)
+        lam, vec = np.linalg.eigh(soc_projection_derivative((y[first:] - s[first:]).reshape(-1, 3)))
+        with np.errstate(divide="ignore"):
+            hc = np.where(lam < BINDS, np.inf, np.where(lam > 1.0 - BINDS, 0.0, (1.0 - lam) / lam))
+        h[first:] = hc.ravel()
         base = first + 3 * np.arange(problem.n_soc)
-        r = (base[:, None, None] + np.arange(3)[None, :, None]).repeat(3, axis=2)
-        c = (base[:, None, None] + np.arange(3)[None, None, :]).repeat(3, axis=1)
-        rows.append(r.ravel()), cols.append(c.ravel()), vals.append(blocks.ravel())
-    return sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m))
+        r = np.broadcast_to(base[:, None, None] + np.arange(3)[None, :, None], vec.shape)
+        c = np.broadcast_to(base[:, None, None] + np.arange(3)[None, None, :], vec.shape)
+        rows.append(r.ravel()), cols.append(c.ravel()), vals.append(vec.ravel())
+    T = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m))
+    return T, h
 
 
 class KktSystem:
-    """``K = [[P, A'], [A, -H]]`` at an optimum, factorised once (regularised) with qdldl."""
+    """``K = [[P, A'], [A, -H]]`` at an optimum, factorised once (regularised) with qdldl, in
+    the rows turned by ``T`` (``K = Tt K' Tt'``, ``Tt = diag(I, T)``)."""
 
     def __init__(self, problem: ConicProblem, x: np.ndarray, y: np.ndarray):
-        self.n, self.m = problem.n, problem.m
+        self.n, self.m = n, m = problem.n, problem.m
         s = problem.b - problem.A @ x  # the slack (rows left out by screening: not binding)
-        H = complementarity(problem, np.asarray(y, float), s)
+        T, h = complementarity(problem, np.asarray(y, float), s)
+        self.T = sp.block_diag([sp.identity(n), T], format="csr")
+        self.free = np.concatenate([np.ones(n, bool), np.isfinite(h)])  # taken-out directions: dy = 0
+        keep = sp.diags(np.isfinite(h).astype(float))
+        At = (keep @ (T.T @ problem.A)).tocsc()
+        # a direction taken out: -1 on its diagonal, nothing else, right-hand side 0
+        D = sp.diags(np.where(np.isfinite(h), h, 1.0))
         P = problem.P  # upper triangular
-        P_sym = P + sp.triu(P, 1).T
-        self.K = sp.bmat([[P_sym, problem.A.T], [problem.A, -H]], format="csc")
-        reg = np.concatenate([np.full(self.n, DELTA), np.full(self.m, -DELTA)])
-        upper = sp.bmat([[P, problem.A.T], [None, -sp.triu(H)]], format="csc") + sp.diags(reg, format="csc")
+        self.K = sp.bmat([[P + sp.triu(P, 1).T, At.T], [At, -D]], format="csc")
+        reg = sp.diags(np.concatenate([np.full(n, DELTA), np.full(m, -DELTA)]))
+        upper = sp.bmat([[P, At.T], [None, -D]], format="csc") + reg
         self._factor = qdldl.Solver(sp.csc_matrix(upper), upper=True)
 
-    def solve(self, rhs: np.ndarray) -> np.ndarray:
-        """``K^-1 rhs``: the regularised factor, refined against ``K``."""
-        u = self._factor.solve(rhs)
+    def _turned_solve(self, r: np.ndarray) -> np.ndarray:
+        r = np.where(self.free, r, 0.0)
+        u = self._factor.solve(r)
         for _ in range(REFINE_STEPS):
-            u = u + self._factor.solve(rhs - self.K @ u)
+            u = u + self._factor.solve(r - self.K @ u)
         return u
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``K^-1 rhs`` (in the original rows): the regularised factor, refined against ``K``."""
+        return self.T @ self._turned_solve(self.T.T @ rhs)
+
+    def matvec(self, u: np.ndarray) -> np.ndarray:
+        """``K u`` (a taken-out direction: its own component)."""
+        return self.T @ (self.K @ (self.T.T @ u))

@@ -109,7 +109,7 @@ def fixed_point_adjoint(problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_r
     g = np.concatenate([problem.P @ x + sp.triu(problem.P, 1).T @ x + problem.q + Dv.T @ Jv, np.zeros(m)])
 
     def apply(lam):
-        out = kkt.K @ lam
+        out = kkt.matvec(lam)
         out[:n] += Ct @ lam
         return out
 
@@ -132,16 +132,21 @@ def _objective_and_residual(problem: ConicProblem, x, y, s, lam) -> float:
     return float(J - lam[:n] @ (Px + problem.q + problem.A.T @ y) - lam[n:] @ (problem.A @ x + s - problem.b))
 
 
-def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None) -> Sensitivities:
+def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, envelope: bool = False) -> Sensitivities:
     """Marginal objective per unit of each budget (per s), size (per kWh, kW, kg, unit of
     scale) and charger (per kW) at the SCP's fixed point ``point``; ``keys`` (e.g.
-    ``("per_battery_scale",)``) computes only those sizes (each costs two re-assemblies)."""
+    ``("per_battery_scale",)``) computes only those sizes (each costs two re-assemblies).
+    ``envelope=True``: the envelope theorem on the last convex problem instead (``C = 0``,
+    the method before this one; for comparisons)."""
     unit, kj_per_unit = objective_unit(vehicle)
     v_ref = np.asarray(point.v_ref, float)
     base = build_scp_problem(grid, vehicle, v_ref, use_numba=point.use_numba)
     x, y = np.asarray(point.x, float), np.asarray(point.z, float)
     s = base.b - base.A @ x
-    lam, steps = fixed_point_adjoint(base, x, y, v_ref)
+    if envelope:
+        lam, steps = np.concatenate([np.zeros(base.n), -y]), 0
+    else:
+        lam, steps = fixed_point_adjoint(base, x, y, v_ref)
     here = _objective_and_residual(base, x, y, s, lam)
 
     def value_at(moved_grid: Grid, moved: Vehicle) -> float:

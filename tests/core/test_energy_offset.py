@@ -113,9 +113,9 @@ def test_a_primal_dual_point_moves_between_pack_sizes(line20):
 
 
 def test_sensitivities_of_a_big_pack_do_not_depend_on_the_units(monkeypatch):
-    # the duals of the window rows are scaled and the energies offset; the envelope theorem
-    # is read in consistent units (core/sensitivity.py), so the figures are those of the
-    # absolute problem
+    # the duals of the window rows are scaled and the energies offset; the fixed point's
+    # derivative is read in consistent units (core/sensitivity.py), so the figures are those
+    # of the absolute problem
     route = socp.load_route(DATA / "short_line.toml")
     veh = _bev(600.0, battery_energy_min_kwh=20.0).replace(battery_energy_start_j=540.0 * KWH_J)
     off = socp.solve(route, veh)
@@ -123,8 +123,8 @@ def test_sensitivities_of_a_big_pack_do_not_depend_on_the_units(monkeypatch):
     sa = _absolute(monkeypatch, lambda: ab.sensitivities)  # read from its own (absolute) problem
     assert off.ok and ab.ok
     so = off.sensitivities
-    assert np.allclose(so["per_budget_s"], sa["per_budget_s"], rtol=1e-3)
+    assert np.allclose(so.per_budget_s, sa.per_budget_s, rtol=1e-3)
     for key in ("per_battery_scale", "per_mass_kg"):
-        assert so[key] == pytest.approx(sa[key], rel=1e-3), key
+        assert getattr(so, key) == pytest.approx(getattr(sa, key), rel=1e-3), key
     # the window never binds (start below the top): no marginal value, in either units
-    assert abs(so["per_battery_energy_max_kwh"]) < 1e-6 and abs(sa["per_battery_energy_max_kwh"]) < 1e-6
+    assert abs(so.per_battery_energy_max_kwh) < 1e-6 and abs(sa.per_battery_energy_max_kwh) < 1e-6
