@@ -16,7 +16,7 @@ Each cone's rows are turned to the eigenvectors of its ``H`` (``T``, orthogonal)
 ``H`` is diagonal and a direction of infinite ``H`` is taken out exactly (its ``dy = 0``):
 a large finite value would leave ``dy = r / H``, and ``r`` is as large as the rows' data
 (1e6 for the window of a big pack in absolute kJ). The symmetric quasi-definite
-``[[P + d I, A'T], [T'A, -(H + d I)]]`` (``d = DELTA``: ``P`` is mostly zero) is factorised
+``[[P + d I, A'T], [T'A, -(H + d I)]]`` (``d`` of ``DELTAS``: ``P`` is mostly zero) is factorised
 once with qdldl; ``solve`` refines against the unregularised one.
 """
 
@@ -27,8 +27,13 @@ import qdldl
 import scipy.sparse as sp
 
 from ..assemble import ConicProblem
+from ..errors import SolverError
 
-DELTA = 1e-9  # static regularisation of both diagonal blocks (qdldl needs quasi-definite)
+# static regularisation of both diagonal blocks (qdldl needs quasi-definite; at 1e-9 a
+# pivot of a hybrid's problem lost its sign to round-off); a larger one if it still fails.
+# Refinement and the GMRES of ``sensitivity.py`` work against the unregularised matrix: the
+# sensitivities agreed to 1e-14 between 1e-8 and 1e-6.
+DELTAS = (1e-7, 1e-5, 1e-3)
 BINDS = 1e-7  # an eigenvalue of Q within this of 0 (a direction that does not bind) or of 1
 REFINE_STEPS = 3
 
@@ -90,9 +95,15 @@ class KktSystem:
         D = sp.diags(np.where(np.isfinite(h), h, 1.0))
         P = problem.P  # upper triangular
         self.K = sp.bmat([[P + sp.triu(P, 1).T, At.T], [At, -D]], format="csc")
-        reg = sp.diags(np.concatenate([np.full(n, DELTA), np.full(m, -DELTA)]))
-        upper = sp.bmat([[P, At.T], [None, -D]], format="csc") + reg
-        self._factor = qdldl.Solver(sp.csc_matrix(upper), upper=True)
+        upper = sp.bmat([[P, At.T], [None, -D]], format="csc")
+        for delta in DELTAS:
+            reg = sp.diags(np.concatenate([np.full(n, delta), np.full(m, -delta)]))
+            try:
+                self._factor = qdldl.Solver(sp.csc_matrix(upper + reg), upper=True)
+                break
+            except RuntimeError:  # "not quasi-definite": a pivot lost its sign to round-off
+                if delta == DELTAS[-1]:
+                    raise SolverError("sensitivities: the KKT system could not be factorised", "qdldl") from None
 
     def _turned_solve(self, r: np.ndarray) -> np.ndarray:
         r = np.where(self.free, r, 0.0)
