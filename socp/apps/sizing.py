@@ -10,8 +10,8 @@ vehicle's component) within ``[lower, upper]``::
 profile and power split of the vehicle at ``x``: one full solve, exactly verified. The
 sizes enter that solve through power limits times speed and through mass, not convexly,
 so the outer problem is solved by L-BFGS-B (``scipy.optimize``) in scales normalised to
-[0, 1], with the gradient from the solve's sensitivities (the duals at convergence,
-mass change included) at the sizing's prices. Each evaluation solves every route once, in
+[0, 1], with the gradient from the solve's sensitivities (the derivative of the SCP's
+fixed point, ``core/sensitivity.py``; mass change included) at the sizing's prices. Each evaluation solves every route once, in
 parallel, each warm-started from that route's last optimum speed. A size at which some
 route cannot be driven is a wall to the optimiser (a value above every feasible one, so
 its line search steps back); the start is the base vehicle's sizes within the bounds, or

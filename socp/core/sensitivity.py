@@ -39,7 +39,7 @@ from .kkt import KktSystem
 
 RELATIVE_STEP = 1e-4  # of the parameter, central differences of the re-assembled data
 GMRES_RTOL = 1e-10
-GMRES_MAX_STEPS = 200
+GMRES_MAX_STEPS = 40  # scipy keeps (restart + 1) vectors: a larger restart made each step dearer
 
 
 @dataclass
