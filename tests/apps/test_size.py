@@ -79,19 +79,22 @@ def test_profiles_pass_through_the_optimum(sized):
 
 def test_gradient_is_the_sensitivities_in_eur_per_100km():
     # energy part: the solve's sensitivities, held to the finite differences of full solves
-    # as the sensitivities themselves are (10 %; 0-5 % here at ds 10 m); components: exact
+    # as the sensitivities themselves are (3 %, tests/core/test_sensitivity.py); components: exact
     problem = sizing_problem([SHORT], BOUNDS, COST, ds=10.0)
     evaluate = _Evaluations(problem, InlineRoutes(), 1e-3, 20, None)
+    # the differences: full solves converged far below what the step moves, and a step where
+    # the cost is still straight (battery: 0.05 was 5 % off the limit, 0.002 1e-5)
+    tight = _Evaluations(problem, InlineRoutes(), 1e-6, 30, None)
     here = {"battery_scale": 1.0, "generator_scale": 1.0}
     point = evaluate(here)
-    for key, h in (("battery_scale", 0.05), ("generator_scale", 0.05)):
-        up, down = (evaluate({**here, key: here[key] + s * h}, gradient=False).cost for s in (1, -1))
+    for key, h in (("battery_scale", 0.002), ("generator_scale", 0.002)):
+        up, down = (tight({**here, key: here[key] + s * h}, gradient=False).cost for s in (1, -1))
         component = key.removesuffix("_scale") + "_cost_eur_per_100km"
         assert (up[component] - down[component]) / (2 * h) == pytest.approx(
             point.components[key.removesuffix("_scale")]["per_scale_eur_per_100km"], rel=1e-9)
         fd = (up["energy_cost_eur_per_100km"] - down["energy_cost_eur_per_100km"]) / (2 * h)
         energy = point.gradient[key] - point.components[key.removesuffix("_scale")]["per_scale_eur_per_100km"]
-        assert energy == pytest.approx(fd, rel=0.1), key
+        assert energy == pytest.approx(fd, rel=0.03), key
 
 
 def test_infeasible_start_moves_to_the_largest_sizes_and_walls_hold():
