@@ -135,3 +135,23 @@ def test_soc_projection_derivative():
     for k in range(w.shape[0]):
         fd = np.column_stack([(_project(w[k] + h * e) - _project(w[k] - h * e)) / (2 * h) for e in np.eye(3)])
         assert np.allclose(D[k], fd, atol=1e-6)
+
+
+def test_budgets_of_a_timetable_set_the_waits_too():
+    # a bus that keeps its timetable waits out what an interval leaves unused, auxiliaries
+    # on: the last budget binds nothing on the drive and costs its wait (re-assembled, not
+    # only the schedule row)
+    bev = bench_vehicle("battery-electric")
+    route = dataclasses.replace(random_line(1, bev), timetable=True)
+    result = socp.solve(route, bev)
+    assert result.ok and route.keeps_timetable
+    j = route.n_intervals - 1
+
+    def used(t):
+        b = route.budget_s.copy()
+        b[j] = t
+        return socp.solve(route.with_budgets(b), bev, eps_mps=TIGHT_EPS).summary(
+            reference=False, sensitivities=False)["battery_energy_used_kwh"]
+    fd = central(used, float(route.budget_s[j]), 0.02)
+    assert fd > 0  # 12 kW of auxiliaries while waiting
+    assert error(result.sensitivities.per_budget_s[j], fd, 0.0) <= RTOL
