@@ -12,7 +12,7 @@ moves with a parameter ``p`` as
 ``C = dF/d data . d data/d v_r . dV/dx`` how the linearisation moves with the reference
 (``assemble/reference_derivative.py``). ``C = 0`` is the envelope theorem on the last convex
 problem (``lambda = (0, -y)``: the Lagrangian); it misses 3-22 % (docs/method.md). One
-factorisation and a few GMRES steps preconditioned by it give ``lambda`` for every
+factorisation and a few GMRES steps preconditioned by it (``gmres.py``) give ``lambda`` for every
 parameter; ``dF/dp`` and ``dJ/dp`` at fixed ``u`` are central differences of the problem
 re-assembled at ``p +- h`` (the same pattern), the point carried into its units.
 
@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.linalg import LinearOperator, gmres
 
 from ..assemble import ConicProblem, build_scp_problem
 from ..assemble.energy_offset import move_point
@@ -35,11 +34,12 @@ from ..assemble.reference_derivative import reference_derivative
 from ..errors import SolverError
 from ..model import Grid, InputError, Vehicle
 from ..model.units import KWH_J
+from .gmres import gmres
 from .kkt import KktSystem
 
 RELATIVE_STEP = 1e-4  # of the parameter, central differences of the re-assembled data
 GMRES_RTOL = 1e-10
-GMRES_MAX_STEPS = 40  # scipy keeps (restart + 1) vectors: a larger restart made each step dearer
+GMRES_MAX_STEPS = 60  # 6-10 were needed on the lines tried
 
 
 @dataclass
@@ -113,14 +113,11 @@ def fixed_point_adjoint(problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_r
         out[:n] += Ct @ lam
         return out
 
-    op = LinearOperator((n + m, n + m), matvec=apply, dtype=float)
-    pre = LinearOperator((n + m, n + m), matvec=kkt.solve, dtype=float)
-    steps = [0]
-    lam, info = gmres(op, g, x0=kkt.solve(g), rtol=GMRES_RTOL, atol=0.0, restart=GMRES_MAX_STEPS,
-                      maxiter=1, M=pre, callback=lambda _: steps.__setitem__(0, steps[0] + 1), callback_type="pr_norm")
-    if info < 0:
-        raise SolverError("sensitivities: GMRES on the fixed point's KKT system broke down", "gmres")
-    return lam, steps[0]
+    lam, steps, converged = gmres(apply, kkt.solve, g, kkt.solve(g), GMRES_RTOL, GMRES_MAX_STEPS)
+    if not converged:
+        raise SolverError(f"sensitivities: GMRES on the fixed point's KKT system did not converge in {steps} steps "
+                          "(the SCP's map is not a contraction there)", "gmres")
+    return lam, steps
 
 
 def _objective_and_residual(problem: ConicProblem, x, y, s, lam) -> float:

@@ -12,6 +12,7 @@ import socp
 from socp.assemble import build_scp_problem, relinearise
 from socp.assemble.chargers import CHARGE_PREMIUM
 from socp.assemble.reference_derivative import reference_derivative
+from socp.core.gmres import gmres
 from socp.core.kkt import soc_projection_derivative
 from socp.model import SignalPlan, load_route, make_grid
 from socp.model.chargers import Chargers
@@ -155,3 +156,18 @@ def test_budgets_of_a_timetable_set_the_waits_too():
     fd = central(used, float(route.budget_s[j]), 0.02)
     assert fd > 0  # 12 kW of auxiliaries while waiting
     assert error(result.sensitivities.per_budget_s[j], fd, 0.0) <= RTOL
+
+
+def test_gmres_solves_a_preconditioned_system():
+    rng = np.random.default_rng(6)
+    n = 60
+    base = np.diag(rng.uniform(1, 3, n)) + 0.1 * rng.standard_normal((n, n))
+    coupling = 0.3 * np.outer(rng.standard_normal(n), rng.standard_normal(n)) / n
+    A = base + coupling
+    b = rng.standard_normal(n)
+    inverse = np.linalg.inv(base)
+    x, steps, converged = gmres(lambda v: A @ v, lambda v: inverse @ v, b, np.zeros(n), 1e-12, 40)
+    assert converged and steps <= 5  # the preconditioned matrix is the identity plus rank one
+    assert np.allclose(A @ x, b, rtol=0, atol=1e-10)
+    _, _, converged = gmres(lambda v: A @ v, lambda v: v, b, np.zeros(n), 1e-12, 3)
+    assert not converged  # unpreconditioned, three steps do not reach 1e-12
