@@ -65,7 +65,10 @@ class Sensitivities:
     per_generator_scale: float | None = None
     per_egu_power_max_kw: float | None = None
     per_charger_kw: list | None = None  # per kW of each charger of the route (not a common one)
-    gmres_steps: int = 0  # preconditioned GMRES steps of the adjoint (0: the factor alone sufficed)
+    # "fixed point"; "envelope" when asked for, or "envelope (why)" where the fixed point's
+    # system could not be solved (the figures are then the last convex problem's)
+    method: str = "fixed point"
+    gmres_steps: int = 0  # preconditioned GMRES steps of the adjoint
 
     def as_dict(self) -> dict:
         """The figures that exist, as JSON takes them (``summary()``)."""
@@ -115,8 +118,8 @@ def fixed_point_adjoint(problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_r
 
     lam, steps, converged = gmres(apply, kkt.solve, g, kkt.solve(g), GMRES_RTOL, GMRES_MAX_STEPS)
     if not converged:
-        raise SolverError(f"sensitivities: GMRES on the fixed point's KKT system did not converge in {steps} steps "
-                          "(the SCP's map is not a contraction there)", "gmres")
+        raise SolverError(f"sensitivities: GMRES on the fixed point's KKT system did not converge in {steps} steps",
+                          "gmres")
     return lam, steps
 
 
@@ -140,10 +143,13 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
     base = build_scp_problem(grid, vehicle, v_ref, use_numba=point.use_numba)
     x, y = np.asarray(point.x, float), np.asarray(point.z, float)
     s = base.b - base.A @ x
-    if envelope:
-        lam, steps = np.concatenate([np.zeros(base.n), -y]), 0
-    else:
-        lam, steps = fixed_point_adjoint(base, x, y, v_ref)
+    lam, steps, method = np.concatenate([np.zeros(base.n), -y]), 0, "envelope"
+    if not envelope:
+        try:
+            lam, steps = fixed_point_adjoint(base, x, y, v_ref)
+            method = "fixed point"
+        except SolverError as exc:  # figures still, the envelope's, saying why
+            method = f"envelope ({exc})"
     here = _objective_and_residual(base, x, y, s, lam)
 
     def value_at(moved_grid: Grid, moved: Vehicle) -> float:
@@ -176,7 +182,7 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
         per_budget = [derivative(with_budget(j), float(grid.budget_s[j])) for j in range(grid.n_intervals)]
     else:  # only the schedule rows' right-hand side: -dF/dT_j is that row's unit vector
         per_budget = (lam[n + schedule] / kj_per_unit).tolist()
-    out = Sensitivities(objective_unit=unit, per_budget_s=per_budget, gmres_steps=steps)
+    out = Sensitivities(objective_unit=unit, per_budget_s=per_budget, method=method, gmres_steps=steps)
 
     entries = [("per_battery_scale", "battery_scale", 1.0), ("per_battery_energy_max_kwh", "battery_energy_max_j", KWH_J),
                ("per_mass_kg", "mass_kg", 1.0)]

@@ -12,7 +12,9 @@ import socp
 from socp.assemble import build_scp_problem, relinearise
 from socp.assemble.chargers import CHARGE_PREMIUM
 from socp.assemble.reference_derivative import reference_derivative
+from socp.core import sensitivity
 from socp.core.gmres import gmres
+from socp.core.sensitivity import sensitivities
 from socp.core.kkt import soc_projection_derivative
 from socp.model import SignalPlan, load_route, make_grid
 from socp.model.chargers import Chargers
@@ -26,6 +28,7 @@ def check_against_full_solves(route, vehicle):
     result = socp.solve(route, vehicle)
     assert result.ok
     sens = result.sensitivities
+    assert sens.method == "fixed point" and sens.gmres_steps > 0
     fd = differences(route, vehicle, sens.objective_unit)
     budgets = np.array([d for d, _ in fd["per_budget_s"]])
     # more time never costs more (a budget that does not bind: 0, to the solves' accuracy)
@@ -171,3 +174,13 @@ def test_gmres_solves_a_preconditioned_system():
     assert np.allclose(A @ x, b, rtol=0, atol=1e-10)
     _, _, converged = gmres(lambda v: A @ v, lambda v: v, b, np.zeros(n), 1e-12, 3)
     assert not converged  # unpreconditioned, three steps do not reach 1e-12
+
+
+def test_an_unsolved_adjoint_falls_back_to_the_envelope_and_says_so(monkeypatch):
+    result = socp.solve(load_route(DATA / "short_line.toml"))
+    assert result.sensitivities.method == "fixed point"
+    envelope = sensitivities(result.grid, result.vehicle, result.dual_point, envelope=True)
+    monkeypatch.setattr(sensitivity, "GMRES_MAX_STEPS", 1)
+    fallen = sensitivities(result.grid, result.vehicle, result.dual_point)
+    assert fallen.method.startswith("envelope (sensitivities: GMRES") and envelope.method == "envelope"
+    assert fallen.per_budget_s == envelope.per_budget_s and fallen.per_mass_kg == envelope.per_mass_kg
