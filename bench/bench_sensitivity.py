@@ -29,7 +29,7 @@ import numpy as np
 
 import socp
 from socp.core.reference import minimum_time_profile
-from socp.model import InputError, Route, make_grid
+from socp.model import InputError, Route, make_grid, powertrains
 from socp.model.units import KWH_J
 
 REPO = Path(__file__).resolve().parents[1]
@@ -39,13 +39,14 @@ TIGHT_EPS = 1e-6  # the full solves of the differences: converged far below what
 BUDGET_STEP_S = 0.02
 RELATIVE_STEP = 2e-3  # of a size or the mass
 KMH = 1 / 3.6
-POWERTRAINS = ("series-hybrid", "battery-electric", "plug-in-series", "fuel-cell")
+POWERTRAINS = powertrains.names()  # every registered one (names live in the powertrains' homes)
 
 
 def bench_vehicle(powertrain: str):
-    """The default bus of each powertrain; the battery-electric one with 12 kW auxiliaries."""
-    extra = {"auxiliary_power_kw": 12.0} if powertrain == "battery-electric" else {}
-    return socp.vehicle(powertrain=powertrain, **extra)
+    """The default bus of each powertrain; one without a generator (battery-electric) with
+    12 kW auxiliaries."""
+    vehicle = socp.vehicle(powertrain=powertrain)
+    return vehicle if vehicle.has_generator else socp.vehicle(powertrain=powertrain, auxiliary_power_kw=12.0)
 
 
 def random_line(seed: int, vehicle, intervals: int = 4) -> Route:
