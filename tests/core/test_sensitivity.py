@@ -1,74 +1,186 @@
-"""Sensitivities from the duals at convergence against finite differences of full solves."""
+"""Sensitivities, the derivative of the SCP's fixed point, against central differences of
+full solves on lines generated at random (issue 29: within 3 %)."""
+
+import dataclasses
 
 import numpy as np
 import pytest
+from bench_sensitivity import TIGHT_EPS, bench_vehicle, central, differences, error, random_line
 from conftest import DATA
 
 import socp
+from socp.assemble import build_scp_problem, relinearise
+from socp.assemble.chargers import CHARGE_PREMIUM
+from socp.assemble.reference_derivative import reference_derivative
+from socp.core import sensitivity
+from socp.core.gmres import gmres
+from socp.core.sensitivity import sensitivities
+from socp.core.kkt import soc_projection_derivative
+from socp.model import SignalPlan, load_route, make_grid
+from socp.model.chargers import Chargers
 
-# The duals are those of the convex problem at the SCP's last linearisation, the finite
-# differences those of full solves. The convex problem freezes the battery-loss and fuel
-# coefficients at the reference speed, and the duals do not see those move with the
-# optimum: measured on the short line, budgets agree to 7 % for the hybrid (mass and sizes
-# to 3 %), 11 % for the battery-electric and 19 % for the plug-in bus, whose battery works
-# hardest. The issue's target, 10 %, holds for the hybrid; the others are held to what the
-# method gives, with margin.
-SENSITIVITY_RTOL = {"series-hybrid": 0.10, "battery-electric": 0.2, "plug-in-series": 0.3}
-
-
-def _headline(result):
-    s = result.summary(reference=False, sensitivities=False)
-    unit = result.sensitivities["objective_unit"]
-    return {"MJ": s.get("fuel_mj"), "kWh": s["battery_energy_used_kwh"], "EUR": s.get("cost_eur")}[unit]
+RTOL = 0.03  # the issue's bound; a figure that hardly matters is judged against the largest of its kind
 
 
-def _fd(route, vehicle, field, h, scale=1.0):
-    val = getattr(vehicle, field)
-    up = _headline(socp.solve(route, vehicle.replace(**{field: val + h})))
-    down = _headline(socp.solve(route, vehicle.replace(**{field: val - h})))
-    return (up - down) / (2 * h) * scale
-
-
-@pytest.fixture(scope="module")
-def short():
-    return socp.load_route(DATA / "short_line.toml")
-
-
-@pytest.mark.parametrize("powertrain, unit", [("series-hybrid", "MJ"), ("battery-electric", "kWh"),
-                                              ("plug-in-series", "EUR")])
-def test_budget_and_mass_sensitivities_match_finite_differences(short, powertrain, unit):
-    veh = socp.vehicle(powertrain=powertrain)
-    result = socp.solve(short, veh)
+def check_against_full_solves(route, vehicle):
+    """Every sensitivity of a solve at the default tolerance within RTOL of the central
+    differences of full solves (``bench_sensitivity.differences``)."""
+    result = socp.solve(route, vehicle)
     assert result.ok
     sens = result.sensitivities
-    assert sens["objective_unit"] == unit
-    assert len(sens["per_budget_s"]) == short.n_intervals
-    for j in range(short.n_intervals):
-        b = short.budget_s.copy()
-        b[j] += 1.0
-        up = _headline(socp.solve(short.with_budgets(b), veh))
-        b[j] -= 2.0
-        down = _headline(socp.solve(short.with_budgets(b), veh))
-        fd = (up - down) / 2
-        assert fd < 0  # more time never costs more
-        assert sens["per_budget_s"][j] == pytest.approx(fd, rel=SENSITIVITY_RTOL[powertrain])
-    assert sens["per_mass_kg"] == pytest.approx(_fd(short, veh, "mass_kg", 200.0), rel=SENSITIVITY_RTOL[powertrain])
+    assert sens.method == "fixed point" and sens.gmres_steps > 0
+    fd = differences(route, vehicle, sens.objective_unit)
+    budgets = np.array([d for d, _ in fd["per_budget_s"]])
+    # more time never costs more (a budget that does not bind: 0, to the solves' accuracy)
+    assert np.all(budgets < 1e-4 * np.max(np.abs(budgets)))
+    assert fd["per_mass_kg"][0] > 0
+    for key, value in fd.items():
+        pairs = zip(sens.per_budget_s, value) if key == "per_budget_s" else [(getattr(sens, key), value)]
+        for j, (reported, (d, yardstick)) in enumerate(pairs):
+            assert error(reported, d, yardstick) <= RTOL, f"{key} {j}: {reported:.6g} against {d:.6g}"
+    return sens
 
 
-def test_size_sensitivities_match_finite_differences(short):
-    veh = socp.Vehicle()
-    sens = socp.solve(short, veh).sensitivities
-    for key, field, h in (("per_battery_scale", "battery_scale", 0.05), ("per_generator_scale", "generator_scale", 0.05)):
-        fd = _fd(short, veh, field, h)
-        assert abs(fd) > 1e-3  # resolvable
-        assert sens[key] == pytest.approx(fd, rel=SENSITIVITY_RTOL["series-hybrid"]), key
-    # a window and a generator far from binding: no marginal value
-    assert abs(sens["per_battery_energy_max_kwh"]) < 1e-3 and abs(sens["per_egu_power_max_kw"]) < 1e-3
+@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])
+def test_battery_electric_bus_with_payload_and_auxiliaries(seed):
+    bev = bench_vehicle("battery-electric")  # 12 kW auxiliaries; the random line has a payload
+    route = random_line(seed, bev)
+    sens = check_against_full_solves(route, bev)
+    assert sens.objective_unit == "kWh" and sens.per_generator_scale is None
 
 
-def test_sensitivities_in_the_summary_json():
-    result = socp.solve(socp.load_route(DATA / "short_line.toml"))
+@pytest.mark.parametrize("seed", [1, pytest.param(2, marks=pytest.mark.slow)])
+def test_series_hybrid(seed):
+    hybrid = socp.vehicle(powertrain="series-hybrid")
+    sens = check_against_full_solves(random_line(seed, hybrid), hybrid)
+    assert sens.objective_unit == "MJ"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("powertrain", ["plug-in-series", "fuel-cell"])
+def test_the_other_powertrains(powertrain):
+    veh = bench_vehicle(powertrain)
+    check_against_full_solves(random_line(3, veh), veh)
+
+
+def test_charger_power():
+    # a pack that needs the charger at the first stop: its power binds
+    route = dataclasses.replace(load_route(DATA / "short_line.toml"),
+                                chargers=Chargers(position_m=np.array([640.0]), power_w=np.array([70e3])))
+    bev = socp.vehicle(powertrain="battery-electric", auxiliary_power_kw=10.0, battery_energy_max_kwh=3.0,
+                       battery_energy_min_kwh=0.2, battery_energy_start_kwh=1.68, battery_energy_end_min_kwh=0.2)
+    result = socp.solve(route, bev)
+    assert result.ok
+    (reported,) = result.sensitivities.per_charger_kw
+    eta = bev.charger_efficiency
+
+    def objective(power_w):  # battery energy used less the charge, the grid energy at eta (and its premium)
+        r = socp.solve(dataclasses.replace(route, chargers=Chargers(position_m=np.array([640.0]), power_w=np.array([power_w]))),
+                       bev, eps_mps=TIGHT_EPS)
+        s = r.summary(reference=False, sensitivities=False)
+        return s["battery_energy_start_kwh"] - s["battery_energy_end_kwh"] + eta * (1 + CHARGE_PREMIUM) * s["grid_energy_kwh"]
+    fd = central(objective, 70e3, 100.0) * 1e3
+    assert fd < 0  # a stronger charger saves energy on the drive
+    assert error(reported, fd, 0.0) <= RTOL
+
+
+def test_summary_json_and_no_sensitivities_without_convergence():
+    result = socp.solve(load_route(DATA / "short_line.toml"))
     s = result.summary()
     assert set(s["sensitivities"]) >= {"objective_unit", "per_budget_s", "per_battery_scale", "per_generator_scale",
                                        "per_battery_energy_max_kwh", "per_egu_power_max_kw", "per_mass_kg"}
+    assert "per_charger_kw" not in s["sensitivities"]  # no chargers on the line
     assert np.all(np.isfinite(s["sensitivities"]["per_budget_s"]))
+    unconverged = socp.solve(load_route(DATA / "short_line.toml"), max_iterations=1, continuation=False)
+    assert not unconverged.converged and unconverged.sensitivities is None
+    assert unconverged.summary()["sensitivities"] == {}
+
+
+@pytest.mark.parametrize("plan", [None, SignalPlan(window=(0, 2), halt=(False, False), tangent=(True, True))])
+def test_reference_derivative_is_that_of_the_kernels(plan):
+    # the tangent signal rows (kernels._signal_kernel) only where the plan asks for them
+    route = socp.builtin_route() if plan is None else load_route(
+        DATA.parents[1] / "examples" / "signal_line.toml").with_signal_plan(plan)
+    grid = make_grid(route, 10.0)
+    rng = np.random.default_rng(4)
+    v = np.where(grid.is_stop, 0.0, rng.uniform(0.5, 15.0, grid.n_nodes))  # some below the tangents' floor
+    problem = build_scp_problem(grid, socp.Vehicle(), v, use_numba=False)
+    assert (problem.update.signal is not None) == (plan is not None)
+    d = reference_derivative(problem, v)
+
+    def values(at):
+        relinearise(problem, at, use_numba=False)
+        return problem.A.data.copy(), problem.b.copy(), problem.P.data.copy()
+    h = 1e-6
+    for i in rng.choice(np.flatnonzero(~grid.is_stop), 25, replace=False):
+        up, down = values(v + h * (np.arange(v.size) == i)), values(v - h * (np.arange(v.size) == i))
+        for part, u, dn in zip((d.a, d.b, d.p), up, down):
+            mine = np.zeros(u.size)
+            np.add.at(mine, part.pos[part.node == i], part.val[part.node == i])
+            fd = (u - dn) / (2 * h)
+            assert np.allclose(mine, fd, rtol=1e-6, atol=1e-7 * max(1.0, np.abs(fd).max()))
+
+
+def _project(w):
+    t, u = w[0], w[1:]
+    nu = np.linalg.norm(u)
+    if t >= nu:
+        return w.copy()
+    if t <= -nu:
+        return np.zeros(3)
+    return 0.5 * (1 + t / nu) * np.concatenate([[nu], u])
+
+
+def test_soc_projection_derivative():
+    rng = np.random.default_rng(5)
+    w = rng.standard_normal((40, 3)) * [1.0, 2.0, 2.0]
+    D = soc_projection_derivative(w)
+    h = 1e-7
+    for k in range(w.shape[0]):
+        fd = np.column_stack([(_project(w[k] + h * e) - _project(w[k] - h * e)) / (2 * h) for e in np.eye(3)])
+        assert np.allclose(D[k], fd, atol=1e-6)
+
+
+def test_budgets_of_a_timetable_set_the_waits_too():
+    # a bus that keeps its timetable waits out what an interval leaves unused, auxiliaries
+    # on: the last budget binds nothing on the drive and costs its wait (re-assembled, not
+    # only the schedule row)
+    bev = bench_vehicle("battery-electric")
+    route = dataclasses.replace(random_line(1, bev), timetable=True)
+    result = socp.solve(route, bev)
+    assert result.ok and route.keeps_timetable
+    j = route.n_intervals - 1
+
+    def used(t):
+        b = route.budget_s.copy()
+        b[j] = t
+        return socp.solve(route.with_budgets(b), bev, eps_mps=TIGHT_EPS).summary(
+            reference=False, sensitivities=False)["battery_energy_used_kwh"]
+    fd = central(used, float(route.budget_s[j]), 0.02)
+    assert fd > 0  # 12 kW of auxiliaries while waiting
+    assert error(result.sensitivities.per_budget_s[j], fd, 0.0) <= RTOL
+
+
+def test_gmres_solves_a_preconditioned_system():
+    rng = np.random.default_rng(6)
+    n = 60
+    base = np.diag(rng.uniform(1, 3, n)) + 0.1 * rng.standard_normal((n, n))
+    coupling = 0.3 * np.outer(rng.standard_normal(n), rng.standard_normal(n)) / n
+    A = base + coupling
+    b = rng.standard_normal(n)
+    inverse = np.linalg.inv(base)
+    x, steps, converged = gmres(lambda v: A @ v, lambda v: inverse @ v, b, np.zeros(n), 1e-12, 40)
+    assert converged and steps <= 5  # the preconditioned matrix is the identity plus rank one
+    assert np.allclose(A @ x, b, rtol=0, atol=1e-10)
+    _, _, converged = gmres(lambda v: A @ v, lambda v: v, b, np.zeros(n), 1e-12, 3)
+    assert not converged  # unpreconditioned, three steps do not reach 1e-12
+
+
+def test_an_unsolved_adjoint_falls_back_to_the_envelope_and_says_so(monkeypatch):
+    result = socp.solve(load_route(DATA / "short_line.toml"))
+    assert result.sensitivities.method == "fixed point"
+    envelope = sensitivities(result.grid, result.vehicle, result.dual_point, envelope=True)
+    monkeypatch.setattr(sensitivity, "GMRES_MAX_STEPS", 1)
+    fallen = sensitivities(result.grid, result.vehicle, result.dual_point)
+    assert fallen.method.startswith("envelope (sensitivities: GMRES") and envelope.method == "envelope"
+    assert fallen.per_budget_s == envelope.per_budget_s and fallen.per_mass_kg == envelope.per_mass_kg
