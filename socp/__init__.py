@@ -27,7 +27,7 @@ _EXPORTS = {  # name -> module that defines it
     "InputError": ".model", "Route": ".model", "Vehicle": ".model", "builtin_route": ".model",
     "load_route": ".model", "load_vehicle": ".model", "make_grid": ".model", "vehicle": ".model",
     "Signals": ".model", "read_signals": ".model",
-    "DEFAULT_DS_M": ".core.api", "solve": ".core.api",
+    "DEFAULT_DS_M": ".core.api", "solve": ".apps.solve",
     "InfeasibleError": ".errors", "ScheduleError": ".errors", "SocpError": ".errors", "SolverError": ".errors",
     "Evaluation": ".core.evaluate", "evaluate_profile": ".core.evaluate",
     "Result": ".core.result", "time_cycle": ".core.result",

@@ -27,7 +27,8 @@ from ..model import Vehicle, make_grid
 from ..model.day import Day, JoinedDay
 from ..model.stops import stop_events
 from ..model.units import KWH_J
-from ..core.api import DEFAULT_DS_M, solve
+from ..core.api import DEFAULT_DS_M
+from .solve import solve
 from ..core.chargers import charger_stops
 from ..core.reference import check_schedule
 from ..core.result import Result

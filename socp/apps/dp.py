@@ -110,7 +110,7 @@ from ..model.units import KWH_J
 from . import dp_kernels as K
 from .dp_grid import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
 from . import powertrains
-from ..core.api import solve
+from .solve import solve
 from ..errors import InfeasibleError, InputError
 from ..core.evaluate import Evaluation, evaluate_profile, figures
 from ..core.reference import check_schedule

@@ -21,7 +21,8 @@ from ..errors import ScheduleError
 from ..core.reference import check_schedule
 from ..core.result import Result, node_times_s, schedule_dwell_s, time_cycle
 from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
-from ..core.signals import solve_with_signals
+from .signals.recorded import recorded_plans
+from .signals.search import solve_with_signals
 
 # --stretch relaxes an infeasible budget to the minimum achievable time plus this share,
 # so the relaxed interval is not driven at the traction limit all the way.
@@ -98,7 +99,7 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
     With ``stretch``, budgets below the minimum achievable time are relaxed to it (plus
     ``STRETCH_SLACK``) and reported; otherwise :class:`ScheduleError` names them. With
     ``signals`` (:class:`model.Signals`, on the runs' clock), each is passed on green or
-    halted at until green (``core/signals.py``; the timetable is then the runs' own).
+    halted at until green (``apps/signals/``; the windows the runs used are tried too; the timetable is then the runs' own).
     ``progress(stage, iteration)`` is called after every SCP iteration (:meth:`ScpSolver.run`).
     """
     vehicle = vehicle or Vehicle()
@@ -114,7 +115,8 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
         return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, progress=progress)
 
     if cr.route.signals is not None:
-        result = solve_with_signals(cr.route, vehicle, ds, solve, progress=progress)
+        result = solve_with_signals(cr.route, vehicle, ds, solve, progress=progress,
+                                    hints=recorded_plans(cr, cr_options(options).standstill_kmh))
     else:
         result = solve(cr.route)
     grid = result.grid

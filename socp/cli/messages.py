@@ -27,11 +27,14 @@ def _grid_hint(exc, ds: float, route) -> str | None:
 def add_hints(exc, ds: float, route=None, stretch: bool = False):
     """``exc`` (an InfeasibleError or ScheduleError) with its message extended in place:
     ``stretch`` suggests ``--stretch`` for budgets the vehicle cannot meet (not for a grade
-    it cannot climb), and a coarse grid is named as a possible cause."""
+    it cannot climb), and a coarse grid is named as a possible cause (or as the cause, for a
+    traffic signal whose windows a finer grid reaches: ``SignalWindowError.grid_only``)."""
     hints = []
     intervals = getattr(exc, "intervals", None)
     if stretch and intervals and all(math.isfinite(d.get("min_time_s", math.nan)) for d in intervals):
         hints.append("--stretch relaxes such budgets to the vehicle's minimum time plus 1 %")
+    if getattr(exc, "grid_only", False):  # a signal's window out of reach on this grid only
+        hints.append(f"try a smaller --ds than {ds:g} m")
     if route is not None:
         hint = _grid_hint(exc, ds, route)
         if hint:

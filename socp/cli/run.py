@@ -38,7 +38,7 @@ def _route_file(arg: str | None) -> Path:
 def run(args) -> int:
     from ..model import load_route
 
-    from ..core.api import solve
+    from ..apps.solve import solve
     from ..errors import InfeasibleError
     from ..io.out_dir import check_out_dir
     from ..io.outputs import write_outputs

@@ -1,25 +1,28 @@
-"""The one-call API."""
+"""One route, one solve: ``solve_route``. A route with traffic signals whose windows are
+not chosen yet goes through ``socp.solve`` (``apps/solve.py``), which chooses them (a search
+over solves of this function) and dispatches the rest here."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from ..errors import SocpError
+from ..model import InputError
 from ..model import Route, Vehicle, make_grid
 from .continuation import coarse_start, wants_continuation
 from .reference import initial_reference
 from .result import Result
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
-from .signals import solve_with_signals
 
 DEFAULT_DS_M = 10.0
 
 
-def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
+def solve_route(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
           v_ref: np.ndarray | None = None, eps_mps: float = DEFAULT_EPS_MPS,
           max_iterations: int = DEFAULT_MAX_ITERATIONS, continuation: bool = True, progress=None,
           **clarabel_settings) -> Result:
-    """Filter ``route`` for ``vehicle``: the fuel-optimal profile the vehicle follows exactly.
+    """Filter ``route`` for ``vehicle``: the fuel-optimal profile the vehicle follows exactly
+    (``socp.solve`` takes the same arguments and also chooses traffic signals' windows).
 
     Parameters
     ----------
@@ -45,16 +48,15 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
     -------
     Result
         ``result.ok`` is True only when SCP converged and the exact re-check passed. A route
-        with traffic signals is solved with each signal passed on green (or halted at, until
-        green): ``result.signal_report`` says how (``core/signals.py``).
+        with traffic signals needs its plan (``Route.with_signal_plan``): each signal is then
+        passed in its planned window, or halted at until its green start.
     """
     vehicle = vehicle or Vehicle()
     kwargs = dict(eps_mps=eps_mps, max_iterations=max_iterations, continuation=continuation, progress=progress,
                   **clarabel_settings)
     if route.signals is not None and route.signal_plan is None:
-        return solve_with_signals(route, vehicle, ds,
-                                  lambda r, v: _solve_route(r, vehicle, ds, v_ref=v_ref if v is None else v, **kwargs),
-                                  progress=progress)
+        raise InputError(f"route '{route.name}' has traffic signals without a chosen window each: socp.solve "
+                         f"chooses them (apps/signals/), or give a plan (Route.with_signal_plan)")
     return _solve_route(route, vehicle, ds, v_ref=v_ref, **kwargs)
 
 

@@ -54,9 +54,10 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
     """The paper's Table IV figures and the contract's summary numbers for one profile."""
     v = ev.v_mps
     dt = segment_times_s(grid, v)
-    t_int = grid.interval_sums(dt)
+    pieces = grid.interval_sums(dt)
     driving = float(dt.sum())
-    standing = float(stop_events(grid).standing_s(dt).sum())
+    at_stops = stop_events(grid).standing_s(dt)
+    standing = float(at_stops.sum())
     dist = grid.length_m
     f_t = traction_force_n(vehicle, grid, v * v)
     drag = drag_coefficient_n_per_m2s2(vehicle) * 0.5 * (v[:-1] ** 2 + v[1:] ** 2)
@@ -64,12 +65,14 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
         "distance_m": dist,
         "driving_time_s": driving,
         "total_time_s": driving + standing,
-        "interval_times_s": t_int.tolist(),
+        "interval_times_s": route_interval_times_s(grid, pieces, at_stops).tolist(),
         "drag_energy_kwh": float(np.sum(drag * grid.ds_m)) / KWH_J,
         "max_speed_kmh": float(v.max()) * 3.6,
         "mean_speed_kmh": dist / driving * 3.6 if driving > 0 else 0.0,
         "drivable": ev.drivable,
     }
+    if grid.route.signal_plan is not None:  # halts split intervals: their pieces' driving times
+        out["piece_times_s"] = pieces.tolist()
     if ev.drivable:
         ver = ev.verification
         used_j = float(ev.battery_j[0]) - ver.battery_end_j  # chemical, dwell drains included
@@ -89,6 +92,17 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
     else:
         out["reason"] = ev.reason
     return out
+
+
+def route_interval_times_s(grid: Grid, pieces_s: np.ndarray, standing_s: np.ndarray) -> np.ndarray:
+    """Per interval of the route as given (a halt at a red signal, a stop of the grid's
+    route, splits one in two pieces): its pieces' driving times and the halts' waits."""
+    halt = np.asarray(grid.route.signal_stop, bool)
+    if not halt.any():
+        return pieces_s
+    own = np.cumsum(~halt)[:-1] - 1  # the route's interval of each piece (and of the stop it starts at)
+    return (np.bincount(own, weights=pieces_s, minlength=own[-1] + 1)
+            + np.bincount(own[halt[:-1]], weights=standing_s[:-1][halt[:-1]], minlength=own[-1] + 1))
 
 
 def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:

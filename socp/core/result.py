@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,9 +13,7 @@ from ..model.units import KWH_J
 
 from .evaluate import Evaluation, evaluate_profile, figures
 from .sensitivity import sensitivities
-
-if TYPE_CHECKING:  # signals.py imports this module
-    from .signals import SignalReport
+from .signal_report import SignalReport
 
 
 @dataclass
@@ -56,8 +53,8 @@ class Result:
     evaluate_reference: bool = field(default=True, repr=False)  # False: a level whose reference is not driven
     # (x, z, v_ref, use_numba) of the last convex solve: the sensitivities' dual point
     dual_point: tuple | None = field(default=None, repr=False)
-    # traffic signals: which green windows were chosen and how they were met (core/signals.py)
-    signal_report: "SignalReport | None" = field(default=None, repr=False)
+    # traffic signals: which green windows were chosen and how they were met (apps/signals/)
+    signal_report: SignalReport | None = field(default=None, repr=False)
     _reference: Evaluation | None = field(default=None, repr=False, init=False)
     _sensitivities: dict | None = field(default=None, repr=False, init=False)
 

@@ -9,6 +9,7 @@ solving (:func:`socp.io.out_dir.check_out_dir`, whose table names each command's
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -101,7 +102,7 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
             written.append(out_dir / name)
     if signals:
         path = out_dir / "signals.csv"
-        rows = signals.signals
+        rows = [dataclasses.asdict(r) for r in signals.signals]
         write_text(path, csv_text({k: np.array([r[k] for r in rows]) for k in rows[0]}))
         written.append(path)
     if charging is not None:  # a row per charger: its grid energy, what reached the battery

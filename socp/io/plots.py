@@ -122,7 +122,7 @@ def _mark_signals(ax, result: Result) -> None:
     if sig is None:
         return
     rows = result.signal_report.signals if result.signal_report is not None else []
-    halted = {r["signal"] for r in rows if r["stopped"]}
+    halted = {r.signal for r in rows if r.stopped}
     labelled = set()
     for i in range(sig.n):
         label = "signal (halted at red)" if (i + 1) in halted else "signal (passed on green)"
@@ -236,9 +236,9 @@ def plot_signals(result: Result, path: Path, recorded=()) -> None:
         ax.plot(rep.without_time_s, rep.without_m / 1e3, "--", color="tab:orange", lw=1.1,
                 label="optimum without signals", zorder=4)
     ax.plot(t_path, s_path / 1e3, color="tab:blue", lw=1.6, label="filtered (signals passed on green)", zorder=5)
-    stopped = [r for r in rep.signals if r["stopped"]]
+    stopped = [r for r in rep.signals if r.stopped]
     if stopped:
-        ax.plot([r["passing_time_s"] for r in stopped], [r["position_m"] / 1e3 for r in stopped], "o", mfc="none",
+        ax.plot([r.passing_time_s for r in stopped], [r.position_m / 1e3 for r in stopped], "o", mfc="none",
                 color="k", ms=7, label="halted at red, leaves at green", zorder=6)
     ax.plot(t_arr[g.stop_nodes[~g.route.signal_stop]], result.distance_m[g.stop_nodes[~g.route.signal_stop]] / 1e3,
             "v", color="k", ms=4, label="stops", zorder=6)

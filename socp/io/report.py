@@ -35,7 +35,7 @@ def summary_text(result: Result) -> str:
     s = result.summary()
     ref = s["reference"]
     halts = int(result.grid.route.signal_stop.sum())
-    intervals = len(s["interval_times_s"]) - halts
+    intervals = len(s["interval_times_s"])
     lines = [f"Route '{s['route']}': {s['distance_m'] / 1e3:.2f} km, {intervals} intervals"
              + (f" (split by {halts} halts at red signals)" if halts else "")
              + f", {s['nodes']} nodes (ds {s['ds_m']:.2f} m)", ""]
@@ -99,18 +99,18 @@ def signals_text(result: Result) -> str:
     label, with_, unit = headline_figure(s, result.vehicle)
     _, without, _ = headline_figure(rep.figures_without, result.vehicle)
     rows = rep.signals
-    halted = [r for r in rows if r["stopped"]]
-    on_green = sum(r["outside_green_s"] <= 1e-6 for r in rows)
+    halted = [r for r in rows if r.stopped]
+    on_green = sum(r.outside_green_s <= 1e-6 for r in rows)
     lines = [f"Signals: {len(rows)}; passed on green (checked against the signal timings): {on_green}; "
              f"halted at red until green: {len(halted)}",
              f"  price of the signals: {label} {with_:.3f} {unit} against {without:.3f} {unit} without them "
              f"({with_ - without:+.3f} {unit}, {100 * (with_ / without - 1):+.1f} %); {len(rep.trials)} trial solves "
-             f"choosing the windows in {rep.time_s:.1f} s",
+             f"choosing the windows in {rep.time_s:.1f} s (the choices between them {rep.choice_time_s:.2f} s)",
              f"  {'#':>3}{'at m':>8}{'green window s':>20}{'passes s':>10}{'km/h':>7}  stopped{'wait s':>8}"]
     for r in rows:
-        window = f"{r['green_from_s']:.1f}-{r['green_to_s']:.1f}"
-        lines.append(f"  {r['signal']:>3}{r['position_m']:>8.0f}{window:>20}{r['passing_time_s']:>10.1f}"
-                     f"{r['speed_kmh']:>7.1f}  {'yes' if r['stopped'] else 'no':>7}{r['wait_s']:>8.1f}")
+        window = f"{r.green_from_s:.1f}-{r.green_to_s:.1f}"
+        lines.append(f"  {r.signal:>3}{r.position_m:>8.0f}{window:>20}{r.passing_time_s:>10.1f}"
+                     f"{r.speed_kmh:>7.1f}  {'yes' if r.stopped else 'no':>7}{r.wait_s:>8.1f}")
     return "\n".join(lines)
 
 

@@ -10,7 +10,7 @@ import pytest
 import socp
 from socp.core.api import _solve_route
 from socp.core.reference import retimed_speeds, timed_profile
-from socp.core.signals import WORK_TIMES, solve_with_signals
+from socp.apps.signals.search import WORK_TIMES, solve_with_signals
 from socp.model import make_grid
 
 LINE = Path(__file__).resolve().parents[2] / "examples" / "signal_line.toml"

@@ -70,12 +70,12 @@ def test_route91_every_signal_is_passed_on_green_in_the_filtered_1hz_cycle(route
     # the recorded trip stands at red signals: the filter halts at some, passes others
     rows = res.signal_report.signals
     assert len(rows) == table.shape[0]
-    halted = [r for r in rows if r["stopped"]]
+    halted = [r for r in rows if r.stopped]
     assert 0 < len(halted) < len(rows)
     for r in halted:  # the 1 Hz cycle stands within its drift of the line for the wait
         s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
-        standing = (v == 0) & (np.abs(s - r["position_m"]) < DRIFT_M)
-        assert np.sum(standing) >= int(r["wait_s"]) - 1
+        standing = (v == 0) & (np.abs(s - r.position_m) < DRIFT_M)
+        assert np.sum(standing) >= int(r.wait_s) - 1
 
 
 @need_r91
@@ -114,7 +114,7 @@ def test_a_route_file_signal_is_passed_on_green():
     res = socp.solve(route, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert 50.0 <= row["passing_time_s"] <= 60.0
+    assert 50.0 <= row.passing_time_s <= 60.0
     free = res.signal_report.summary()["without_signals"]
     assert res.summary(reference=False)["fuel_mj"] >= free["fuel_mj"] * (1 - 1e-9)
 
@@ -127,11 +127,10 @@ def test_a_halt_at_red_when_the_window_is_late():
     res = socp.solve(route, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert row["stopped"] and row["wait_s"] > 30
-    assert 150.0 <= row["passing_time_s"] <= 160.0
+    assert row.stopped and row.wait_s > 30
+    assert 150.0 <= row.passing_time_s <= 160.0
     assert res.grid.route.signal_stop.sum() == 1
-    outcomes = {t["why"]: t["outcome"] for t in res.signal_report.trials}
-    passing = float(outcomes["signal 1: pass instead of halting"].split()[1])
+    passing = {t.why: t.objective_mj for t in res.signal_report.trials}["signal 1: pass instead of halting"]
     assert passing > res.signal_report.objective_mj
 
 
@@ -141,7 +140,7 @@ def test_passing_wins_where_halting_costs_a_hard_start():
     res = socp.solve(route, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert not row["stopped"] and 70.0 <= row["passing_time_s"] <= 78.0 and row["speed_kmh"] > 20
+    assert not row.stopped and 70.0 <= row.passing_time_s <= 78.0 and row.speed_kmh > 20
 
 
 def test_no_reachable_green_window_names_the_signal():
@@ -284,7 +283,7 @@ def test_the_wait_at_a_halt_drains_the_battery_with_the_auxiliary_load():
     res = socp.solve(route, hybrid, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert row["stopped"] and row["wait_s"] > 30
+    assert row.stopped and row.wait_s > 30
     s = res.summary(reference=False)
     assert objective_mj(res) == pytest.approx(s["fuel_mj"], rel=1e-5)
     # on its timetable the bus stands at the halt and, for what is left, at the last stop:
@@ -293,8 +292,8 @@ def test_the_wait_at_a_halt_drains_the_battery_with_the_auxiliary_load():
     assert s["auxiliary_energy_kwh"] == pytest.approx(10.0 * 220.0 / 3600, rel=1e-9)
     # the same halt without auxiliaries: the wait's drain is what the fuel pays for
     quiet = socp.solve(route, socp.Vehicle(), ds=10.0)
-    assert quiet.signal_report.signals[0]["stopped"]
-    assert s["fuel_mj"] > quiet.summary(reference=False)["fuel_mj"] + 10e3 * row["wait_s"] / 1e6
+    assert quiet.signal_report.signals[0].stopped
+    assert s["fuel_mj"] > quiet.summary(reference=False)["fuel_mj"] + 10e3 * row.wait_s / 1e6
 
 
 def test_a_battery_bus_with_auxiliaries_crawls_rather_than_waits():
@@ -304,9 +303,9 @@ def test_a_battery_bus_with_auxiliaries_crawls_rather_than_waits():
 
     bev = socp.vehicle(powertrain="battery-electric", auxiliary_power_kw=10.0)
     chosen = socp.solve(_line_with_signal(150.0, 10.0, 190.0, budget=220.0), bev, ds=10.0)
-    assert chosen.ok and not chosen.signal_report.signals[0]["stopped"]
-    halts = [t for t in chosen.signal_report.trials if t["plan"].startswith("1:halt") and "objective" in t["outcome"]]
-    assert halts and all(float(t["outcome"].split()[1]) > objective_mj(chosen) for t in halts)
+    assert chosen.ok and not chosen.signal_report.signals[0].stopped
+    halts = [t for t in chosen.signal_report.trials if t.plan.startswith("1:halt") and t.objective_mj is not None]
+    assert halts and all(t.objective_mj > objective_mj(chosen) for t in halts)
 
 
 @pytest.mark.parametrize("powertrain, halt", [("series-hybrid", True), ("battery-electric", False),

@@ -15,7 +15,7 @@ import pytest
 from conftest import DATA, rel
 
 from socp.model import InputError, cycle_from_arrays, load_route, vehicle_from_mapping
-from socp.core.api import solve
+from socp.apps.solve import solve
 from socp.cli import main
 from socp.errors import SocpError
 from socp.apps.filtering import filter_cycles

@@ -19,12 +19,12 @@ def no_solving(monkeypatch):
     import socp.apps.filtering
     import socp.apps.sizing
     import socp.apps.sweep
-    import socp.core.api
+    import socp.apps.solve
 
     def solved(*args, **kwargs):
         raise AssertionError("solved before the arguments were checked")
 
-    for module, name in ((socp.core.api, "solve"), (socp.apps.filtering, "filter_cycles"), (socp.apps.sweep, "sweep"),
+    for module, name in ((socp.apps.solve, "solve"), (socp.apps.filtering, "filter_cycles"), (socp.apps.sweep, "sweep"),
                          (socp.apps.sizing, "size"), (socp.apps.dp, "compare")):
         monkeypatch.setattr(module, name, solved)
 

@@ -26,12 +26,12 @@ def test_out_that_cannot_be_a_folder_is_one_line_before_solving(tmp_path, comman
 
 
 def test_out_is_checked_before_the_solve(tmp_path, monkeypatch, capsys):
-    import socp.core.api
+    import socp.apps.solve
 
     def no_solve(*args, **kwargs):
         raise AssertionError("solved before the output folder was checked")
 
-    monkeypatch.setattr(socp.core.api, "solve", no_solve)
+    monkeypatch.setattr(socp.apps.solve, "solve", no_solve)
     (tmp_path / "taken").write_text("")
     assert main(["run", str(SHORT), "--out", str(tmp_path / "taken")]) == 1
     assert "is an existing file" in capsys.readouterr().err

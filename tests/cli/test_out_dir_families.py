@@ -48,12 +48,12 @@ def test_every_pair_of_commands(tmp_path, capsys, monkeypatch, written, first, s
     import socp.apps.filtering
     import socp.apps.sizing
     import socp.apps.sweep
-    import socp.core.api
+    import socp.apps.solve
 
     def solved(*args, **kwargs):
         raise AssertionError("solved before the output folder was checked")
 
-    for module, name in ((socp.core.api, "solve"), (socp.apps.filtering, "filter_cycles"), (socp.apps.sweep, "sweep"),
+    for module, name in ((socp.apps.solve, "solve"), (socp.apps.filtering, "filter_cycles"), (socp.apps.sweep, "sweep"),
                          (socp.apps.sizing, "size")):
         monkeypatch.setattr(module, name, solved)
     out = tmp_path / "out"

@@ -54,7 +54,7 @@ import matplotlib
 import numpy as np
 from pathlib import Path
 from socp.model import cycle_from_arrays, load_route
-from socp.core.api import solve
+from socp.apps.solve import solve
 from socp.apps.filtering import filter_cycles
 from socp.io.outputs import write_filter_outputs, write_outputs
 from socp.io.plots import plot_sweep

@@ -1,0 +1,93 @@
+"""When a bus can pass each traffic signal: the minimum driving time of every piece of road
+between two consecutive marks of an interval (its stops and the signals inside), for each
+way of meeting the piece's ends (passing a signal, or standing at it in a halt).
+
+The bounds come from the vehicle's fastest profile (``core.reference.fastest_z``: traction
+and deceleration limits, speed limits) with standstills at the piece's halted ends only;
+any profile that stands there (and perhaps elsewhere) is no faster at any point, so each
+piece's time is a true lower bound for the grid it is computed on. The slowest profile is
+not bounded below (a bus may crawl): the latest passing times come from the deadlines.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ...core.reference import _decel_cap, fastest_z
+from ...model import Grid, Route, Vehicle, make_grid
+from ...model.physics import segment_times_s
+
+
+@dataclass(frozen=True, eq=False)
+class Reach:
+    """Piece times of a plan-free route with signals on a grid of spacing ``ds_m``.
+
+    ``before_s[i, p, h]``: minimum time from the mark before signal i (its interval's start
+    stop, or signal i - 1) to signal i, standing at that mark (``p`` = 1; always at a stop)
+    or passing it, and standing at signal i (``h`` = 1) or passing it. ``after_s[i, h]``:
+    from signal i to its interval's end stop (used for the last signal of an interval)."""
+
+    route: Route
+    ds_m: float
+    interval: np.ndarray  # (n,) the interval each signal lies in
+    first: np.ndarray  # (n,) bool: the first signal of its interval
+    last: np.ndarray  # (n,) bool: the last signal of its interval
+    depart_s: np.ndarray  # (n_intervals,) when the bus leaves each interval's start stop
+    deadline_s: np.ndarray  # (n_intervals,) when it must be at the interval's end stop
+    before_s: np.ndarray  # (n, 2, 2)
+    after_s: np.ndarray  # (n, 2)
+
+
+def _cumulative_times(grid: Grid, vehicle: Vehicle, standing: np.ndarray) -> np.ndarray:
+    """Time from the grid's start to every node along the fastest profile that stands at the
+    stops and at the nodes ``standing`` (inf past a node it cannot move off)."""
+    still = grid.is_stop.copy()
+    still[standing] = True
+    g = dataclasses.replace(grid, is_stop=still)
+    cap = grid.v_max_mps ** 2
+    cap[still] = 0.0
+    z = fastest_z(g, vehicle, _decel_cap(g, vehicle.decel_max_mps2, cap))
+    v = np.sqrt(np.maximum(z, 0.0))
+    dt = segment_times_s(g, v)
+    dt[(z[:-1] < 0) | (z[1:] < 0) | ~np.isfinite(dt)] = np.inf
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def reach(route: Route, vehicle: Vehicle, ds: float) -> Reach:
+    """The piece times of ``route`` (plan-free, with signals) on the grid of spacing ``ds``."""
+    grid = make_grid(route, ds)
+    n = grid.signal_nodes
+    m = n.size
+    j_of = route.signal_interval()
+    first = np.ones(m, bool)
+    first[1:] = j_of[1:] != j_of[:-1]
+    last = np.ones(m, bool)
+    last[:-1] = j_of[:-1] != j_of[1:]
+    start, end = grid.stop_nodes[j_of], grid.stop_nodes[j_of + 1]
+    prev = np.where(first, start, np.concatenate([[0], n[:-1]]))
+
+    passing = _cumulative_times(grid, vehicle, np.zeros(0, np.int64))
+    everywhere = _cumulative_times(grid, vehicle, n)
+    before = np.empty((m, 2, 2))
+    after = np.empty((m, 2))
+    # standing at neither end, both ends (a standstill at either end cuts the profile
+    # there, so the others' standstills do not reach this piece)
+    before[:, 0, 0] = passing[n] - passing[prev]
+    before[:, 1, 1] = everywhere[n] - everywhere[prev]
+    after[:, 0] = passing[end] - passing[n]
+    after[:, 1] = everywhere[end] - everywhere[n]
+    for i in range(m):  # standing at signal i alone: the pieces on either side of it
+        alone = _cumulative_times(grid, vehicle, n[i:i + 1])
+        before[i, 0, 1] = alone[n[i]] - alone[prev[i]]
+        if not last[i]:
+            before[i + 1, 1, 0] = alone[n[i + 1]] - alone[n[i]]
+    before[first, 1, :] = before[first, 0, :]  # a stop is always stood at: both profiles stand there
+    depart = route.timetable_departures_s()[:-1]
+    return Reach(route=route, ds_m=float(np.mean(grid.ds_m)), interval=j_of, first=first, last=last,
+                 depart_s=depart, deadline_s=depart + route.budget_s, before_s=before, after_s=after)
+
+
+__all__ = ["Reach", "reach"]
