@@ -1,7 +1,8 @@
 """Solve a route with traffic signals, each passed on green (docs/method.md, section 9).
 
 1. The route is solved without its signals, on the same timetable: its objective is what
-   the signals are priced against, its passing times the targets of the choice.
+   the signals are priced against, its passing times the targets of the choice (where that
+   solve fails, the route without its timetable, noted in the result).
 2. The windows are chosen as a whole (``paths.choose``: a shortest path over the reachable
    (signal, window, pass or halt)), and the route is solved once with them; a recorded
    trip's own windows (``hints``) are solved too, and the better result kept.
@@ -90,8 +91,16 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
 
     base = route.without_signal_plan()
     sig = base.signals
-    # the price of the signals is against the same timetable without them
+    # the price of the signals is against the same timetable without them; where that does
+    # not solve, the route without its timetable still gives the choice its targets
     free = timed_solve(dataclasses.replace(base, signals=None, timetable=True), None)
+    notes = []
+    if not free.ok and not base.timetable:
+        untimed = timed_solve(dataclasses.replace(base, signals=None), None)
+        if untimed.ok:
+            notes.append(f"the price of the signals is against the route without them and without its timetable: "
+                         f"on its timetable it ended {free.status}")
+            free = untimed
     if not free.ok:
         return free
     target = passing_times_s(free.grid, free.speed_mps, sig.position_m)
@@ -184,6 +193,7 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
         without_mps=free.speed_mps,
         without_time_s=node_times_s(free.grid, free.speed_mps, schedule_dwell_s(free.grid, free.speed_mps)))
     best.solve_time_s = time.perf_counter() - begin
+    best.notes.extend(notes)
     return SignalsResult.of(best, work)
 
 
