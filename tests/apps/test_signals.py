@@ -335,12 +335,27 @@ def test_same_convex_problem_as_the_cvxpy_peer_with_signals(powertrain, halt):
     # tolerance, so a wait drain left out on either side would be seen)
 
 
-def test_sweeps_and_the_dp_check_refuse_a_route_with_signals():
+def test_a_sweep_solves_a_route_with_signals_each_case_on_green():
+    """Sweeps and sizing take routes with signals (issue 26): each case chooses its windows,
+    or reuses its neighbour's when they still solve; the DP check still refuses them."""
     from socp.apps.dp import solve_dp
-    from socp.apps.sweep.cases import prepare, route_spec
+    from socp.apps.sweep import sweep
+    from socp.apps.sweep.cases import route_spec
+    from socp.apps.sweep.worker import clear_cache, solve_on_route
 
     line = Path(__file__).resolve().parents[2] / "examples" / "signal_line.toml"
-    with pytest.raises(InputError, match=r"sweeps and sizing do not choose traffic-signal windows"):
-        prepare(route_spec(str(line)), 10.0)
+    rows = sweep({"mass_kg": [14000, 16000]}, [str(line)], ds=10.0, workers=0, frame=False)
+    assert [r["status"] for r in rows] == ["optimal", "optimal"]
+    assert rows[1]["fuel_mj"] > rows[0]["fuel_mj"]  # heavier, same windows or not: more fuel
+    clear_cache()  # the sizing's path: two sizes one after the other on one worker
+    spec = route_spec(str(line))
+    first = solve_on_route(spec, 10.0, socp.vehicle(mass_kg=14000))
+    second = solve_on_route(spec, 10.0, socp.vehicle(mass_kg=14500))
+    assert first.ok and second.ok
+    assert second.signal_report.trials[0].why == "the neighbouring case's windows"
+    for res in (first, second):
+        check = {c.name: c for c in res.optimum.verification.checks}["signals passed on green"]
+        assert check.ok and all(r.outside_green_s == 0.0 for r in res.signal_report.signals)
+    assert second.summary(reference=False)["fuel_mj"] == pytest.approx(rows[0]["fuel_mj"], rel=0.05)
     with pytest.raises(InputError, match=r"validate-dp does not model traffic signals"):
         solve_dp(socp.load_route(line), ds=10.0)

@@ -71,13 +71,15 @@ class SignalsResult(Result):
 
 
 def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progress=None,
-                       hints=()) -> Result:
+                       hints=(), reuse: SignalPlan | None = None) -> Result:
     """Solve ``route`` (which carries signals) with each signal passed on green.
 
     ``solve(route, v_ref)`` solves one route (``v_ref`` None: the caller's own first
     reference); ``progress.say(text)``, if the progress object has it, hears of each trial;
     ``hints``: ``(SignalPlan, why)`` pairs to solve beside the first choice (a recorded
-    trip's own windows). Returns the best result, with ``result.signal_report``."""
+    trip's own windows); ``reuse``: a plan kept as it is when it solves (a neighbouring
+    case's in a sweep), without a search. Returns the best result, with
+    ``result.signal_report``."""
     begin = time.perf_counter()
     work = dict.fromkeys(WORK_TIMES, 0.0)
     choosing = [0.0]
@@ -94,7 +96,7 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
     # the price of the signals is against the same timetable without them; where that does
     # not solve, the route without its timetable still gives the choice its targets
     free = timed_solve(dataclasses.replace(base, signals=None, timetable=True), None)
-    notes = []
+    notes, timetabled = [], free
     if not free.ok and not base.timetable:
         untimed = timed_solve(dataclasses.replace(base, signals=None), None)
         if untimed.ok:
@@ -147,8 +149,13 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
         return None
 
     best, plan = None, first.plan
-    for choice, why in [(first, "the shortest path over the reachable windows")] + [
-            (plan_for(dict(enumerate(zip(h.window, h.halt)))), why) for h, why in hints]:
+    reused = None if reuse is None else plan_for(dict(enumerate(zip(reuse.window, reuse.halt))))
+    if isinstance(reused, Choice):
+        best = attempt(reused, free, "the neighbouring case's windows")
+        plan = reused.plan if best is not None else plan
+    keep_reused = best is not None  # a neighbour's plan that solves is kept as it is
+    for choice, why in ([] if best is not None else [(first, "the shortest path over the reachable windows")] + [
+            (plan_for(dict(enumerate(zip(h.window, h.halt)))), why) for h, why in hints]):
         if isinstance(choice, Unreachable):
             trials.append(SignalTrial("", why, f"unreachable on this grid at {sig.describe(choice.signal)}"))
             continue
@@ -160,7 +167,8 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
     if best is None:
         # the plan cannot be met as a whole (the reachable spans are bounds, not a proof):
         # each signal's choice changed in turn, the rest re-planned
-        first_outcome = trials[0].outcome
+        first_outcome = next((t.outcome for t in trials if t.why == "the shortest path over the reachable windows"),
+                             trials[0].outcome)
         for i, force, why in _changes(sig, first.plan, None):
             if best is not None or len(trials) >= MAX_TRIALS:
                 break
@@ -168,10 +176,15 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
             if isinstance(choice, Choice) and choice.plan.describe(sig) not in tried:
                 best = attempt(choice, free, why)
                 plan = choice.plan if best is not None else plan
+        if best is None and not timetabled.ok:  # the cause is the timetable, not the windows
+            timetabled.notes.append(
+                f"no choice of the signals' windows solved ({first_outcome}); the route without its signals, on the "
+                f"same timetable, ends {timetabled.status} too: the cause lies there, not in the windows")
+            return timetabled
         if best is None:
             raise ScheduleError(f"the signals' green windows chosen as a whole ({first.plan.describe(sig)}) cannot all "
                                 f"be met ({first_outcome}), nor with any one signal's choice changed", [])
-    improved = True
+    improved = not keep_reused
     while improved and len(trials) < MAX_TRIALS:
         improved = False
         passing = passing_times_s(best.grid, best.speed_mps)

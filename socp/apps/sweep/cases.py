@@ -148,10 +148,7 @@ def _load(spec: RouteSpec):
 def prepare(spec: RouteSpec, ds: float):
     """Grid and (for cycles) the initial reference, as :func:`filter_cycles` does."""
     route, cr = _load(spec)
-    if route.signals is not None:
-        raise InputError(f"route '{spec.label}': sweeps and sizing do not choose traffic-signal windows (socp run "
-                         f"and socp filter do); leave out its [[signals]] tables")
-    grid = make_grid(route, ds)
+    grid = make_grid(route, ds)  # a route with signals: each case plans it (apps/signals/cases.py)
     return grid, (None if cr is None else cr.reference_on(grid))
 
 

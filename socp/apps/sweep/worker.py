@@ -30,6 +30,7 @@ from ...core.conic import keeping_solvers
 from ...core.result import Result
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
 from ...errors import InfeasibleError, SolverError
+from ..signals.cases import solve_signal_case
 from .cases import RESULT_COLUMNS, RouteSpec, Task, case_vehicle, prepare
 
 WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
@@ -46,10 +47,11 @@ class _Entry:
     the observed first SCP delta per relative change of it (m/s), and the solver of the
     exact re-drive (the fixed-speed problem has one pattern per grid)."""
 
-    __slots__ = ("grid", "v_ref", "solver", "optima", "moves", "kept")
+    __slots__ = ("grid", "v_ref", "solver", "optima", "moves", "kept", "plan")
 
     def __init__(self, grid, v_ref):
         self.grid, self.v_ref, self.solver = grid, v_ref, None
+        self.plan = None  # a route with signals: the last working choice of windows (apps/signals/cases.py)
         self.kept: dict = {}  # the exact re-drive's Clarabel solver (conic.keeping_solvers)
         self.optima: deque[tuple[dict, np.ndarray]] = deque(maxlen=_OPTIMA_PER_ROUTE)
         self.moves: dict[str, deque[float]] = {}
@@ -172,6 +174,8 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
     with ``set_vehicle``), from ``v_start`` (m/s per node; e.g. the optimum of a nearby
     size) or else the route's automatic reference. Raises what the solve raises."""
     entry = _route_entry(route, ds)
+    if entry.grid.route.signals is not None:
+        return solve_signal_case(entry, vehicle, ds, eps_mps=eps_mps, max_iterations=max_iterations)
     try:
         solver, _ = _solver(entry, vehicle, True, v_start)
         return solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
@@ -191,6 +195,9 @@ def run_case(task: Task, warm: bool = True) -> dict:
         params = dict(task.params)
         vehicle = case_vehicle(task.vehicle, params)
         entry = _entry(task)
+        if entry.grid.route.signals is not None:  # each case chooses its windows (or reuses its neighbour's)
+            return _solved_row(row, solve_signal_case(entry, vehicle, task.ds, eps_mps=task.eps_mps,
+                                                      max_iterations=task.max_iterations), cpu)
         near = _nearest(entry, params) if warm else None
         v_start = None if near is None else near[1]
         solver, reused = _solver(entry, vehicle, task.reuse, v_start)
@@ -207,16 +214,7 @@ def run_case(task: Task, warm: bool = True) -> dict:
             entry.optima.append((params, result.speed_mps.copy()))
         if near is not None and result.history and RESTART_NOTE not in result.notes:
             entry.observe(near[0], params, result.history[0].delta_mps)
-        s = result.summary(reference=False)  # the row holds the optimum only
-        row.update(
-            status=result.status, converged=bool(result.converged), verified=bool(result.verified),
-            fuel_mj=s.get("fuel_mj"), fuel_l_per_100km=s.get("fuel_l_per_100km"),
-            driving_time_s=s.get("driving_time_s"), iterations=result.iterations, solve_time_s=result.solve_time_s,
-        )
-        if not result.ok:
-            row["error"] = "; ".join([f"result {result.status}"] + list(result.notes))
-        row["cpu_time_s"] = time.process_time() - cpu
-        return row
+        return _solved_row(row, result, cpu)
     except Exception as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
         if entry is not None and not isinstance(exc, InfeasibleError):
             entry.solver = None  # do not reuse a solver that just failed in an unexpected way
@@ -225,6 +223,20 @@ def run_case(task: Task, warm: bool = True) -> dict:
         row.update(status=status, converged=False, verified=False, solve_time_s=time.perf_counter() - start,
                    cpu_time_s=time.process_time() - cpu, error=f"{type(exc).__name__}: {exc}")
         return row
+
+
+def _solved_row(row: dict, result, cpu: float) -> dict:
+    """``row`` with a solved case's figures (the optimum only)."""
+    s = result.summary(reference=False)
+    row.update(
+        status=result.status, converged=bool(result.converged), verified=bool(result.verified),
+        fuel_mj=s.get("fuel_mj"), fuel_l_per_100km=s.get("fuel_l_per_100km"),
+        driving_time_s=s.get("driving_time_s"), iterations=result.iterations, solve_time_s=result.solve_time_s,
+    )
+    if not result.ok:
+        row["error"] = "; ".join([f"result {result.status}"] + list(result.notes))
+    row["cpu_time_s"] = time.process_time() - cpu
+    return row
 
 
 def failed_row(task: Task, message: str) -> dict:
