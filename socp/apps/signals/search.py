@@ -9,7 +9,8 @@
 3. The choice is improved only where the optimum presses on an edge: a pass at its green
    start tries the window before and a halt, a pass at its green end the window after, a
    halt a pass; each change is re-planned as a whole (the other signals follow), solved
-   from the best profile so far and kept when the objective falls.
+   from the best profile so far and kept when the objective falls. A kind of change that
+   lost ``KIND_LOSSES`` times in a row is not tried again in that round.
 
 Where no plan is feasible on the grid, the refusal is checked on a finer grid first (the
 grid's fastest profile is slower than the road's), and names the signal that binds.
@@ -37,6 +38,10 @@ from .reach import reach
 EDGE_S = 0.05
 # At most this many trial solves (each a full SCP solve), the first choice included.
 MAX_TRIALS = 40
+# A kind of change (a halt passed, a pass halted, a neighbouring window) that lost this many
+# times in a row is not tried again in that round: whether halting pays is mostly the
+# vehicle's (idle fuel against a stop's kinetic energy), alike at every signal.
+KIND_LOSSES = 3
 # A refusal on the grid is checked on one this many times finer (at least FINE_DS_M)
 FINE_FACTOR = 4
 FINE_DS_M = 1.0
@@ -188,16 +193,19 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
     while improved and len(trials) < MAX_TRIALS:
         improved = False
         passing = passing_times_s(best.grid, best.speed_mps)
+        losses = dict.fromkeys(("pass", "halt", "window"), 0)  # straight losses of each kind of change
         for i, force, why in _changes(sig, plan, passing):
+            kind = force if isinstance(force, str) else "window"
             if len(trials) >= MAX_TRIALS:
                 break
             choice = plan_for({i: force})
-            if isinstance(choice, Unreachable) or choice.plan.describe(sig) in tried:
+            if losses[kind] >= KIND_LOSSES or isinstance(choice, Unreachable) or choice.plan.describe(sig) in tried:
                 continue
             result = attempt(choice, best, why)
             if result is not None and objective_mj(result) < objective_mj(best) - 1e-9 * abs(objective_mj(best)):
                 best, plan, improved = result, choice.plan, True
                 break
+            losses[kind] += 1
 
     best.signal_report = SignalReport(
         signals=signal_table(best.grid, best.speed_mps), objective_without_mj=objective_mj(free),
