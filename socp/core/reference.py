@@ -66,6 +66,24 @@ def _decel_cap(grid: Grid, decel: float, z_max: np.ndarray) -> np.ndarray:
     return np.minimum.accumulate(cap[::-1])[::-1] - 2 * decel * grid.s_m
 
 
+def fastest_times_s(grid: Grid, vehicle: Vehicle, standing: np.ndarray) -> np.ndarray:
+    """Time from the grid's start to every node along the fastest profile that stands at the
+    stops and at the nodes ``standing`` too, braking into each at the deceleration limit (inf
+    past a node it cannot move off): no profile that stands there is faster at any point."""
+    import dataclasses
+
+    still = grid.is_stop.copy()
+    still[standing] = True
+    g = dataclasses.replace(grid, is_stop=still)
+    cap = grid.v_max_mps ** 2
+    cap[still] = 0.0
+    z = fastest_z(g, vehicle, _decel_cap(g, vehicle.decel_max_mps2, cap))
+    v, stalled = _speeds(z)
+    dt = segment_times_s(g, v)
+    dt[stalled[:-1] | stalled[1:] | ~np.isfinite(dt)] = np.inf
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
 def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
     """Raise :class:`ScheduleError` naming every interval whose budget is too short.
 

@@ -2,8 +2,8 @@
 between two consecutive marks of an interval (its stops and the signals inside), for each
 way of meeting the piece's ends (passing a signal, or standing at it in a halt).
 
-The bounds come from the vehicle's fastest profile (``core.reference.fastest_z``: traction
-and deceleration limits, speed limits) with standstills at the piece's halted ends only;
+The bounds come from the vehicle's fastest profile (``core.reference.fastest_times_s``:
+traction and deceleration limits, speed limits) with standstills at the piece's halted ends only;
 any profile that stands there (and perhaps elsewhere) is no faster at any point, so each
 piece's time is a true lower bound for the grid it is computed on. The slowest profile is
 not bounded below (a bus may crawl): the latest passing times come from the deadlines.
@@ -11,14 +11,12 @@ not bounded below (a bus may crawl): the latest passing times come from the dead
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
-from ...core.reference import _decel_cap, fastest_z
-from ...model import Grid, Route, Vehicle, make_grid
-from ...model.physics import segment_times_s
+from ...core.reference import fastest_times_s
+from ...model import Route, Vehicle, make_grid
 
 
 @dataclass(frozen=True, eq=False)
@@ -41,21 +39,6 @@ class Reach:
     after_s: np.ndarray  # (n, 2)
 
 
-def _cumulative_times(grid: Grid, vehicle: Vehicle, standing: np.ndarray) -> np.ndarray:
-    """Time from the grid's start to every node along the fastest profile that stands at the
-    stops and at the nodes ``standing`` (inf past a node it cannot move off)."""
-    still = grid.is_stop.copy()
-    still[standing] = True
-    g = dataclasses.replace(grid, is_stop=still)
-    cap = grid.v_max_mps ** 2
-    cap[still] = 0.0
-    z = fastest_z(g, vehicle, _decel_cap(g, vehicle.decel_max_mps2, cap))
-    v = np.sqrt(np.maximum(z, 0.0))
-    dt = segment_times_s(g, v)
-    dt[(z[:-1] < 0) | (z[1:] < 0) | ~np.isfinite(dt)] = np.inf
-    return np.concatenate([[0.0], np.cumsum(dt)])
-
-
 def reach(route: Route, vehicle: Vehicle, ds: float) -> Reach:
     """The piece times of ``route`` (plan-free, with signals) on the grid of spacing ``ds``."""
     grid = make_grid(route, ds)
@@ -69,8 +52,8 @@ def reach(route: Route, vehicle: Vehicle, ds: float) -> Reach:
     start, end = grid.stop_nodes[j_of], grid.stop_nodes[j_of + 1]
     prev = np.where(first, start, np.concatenate([[0], n[:-1]]))
 
-    passing = _cumulative_times(grid, vehicle, np.zeros(0, np.int64))
-    everywhere = _cumulative_times(grid, vehicle, n)
+    passing = fastest_times_s(grid, vehicle, np.zeros(0, np.int64))
+    everywhere = fastest_times_s(grid, vehicle, n)
     before = np.empty((m, 2, 2))
     after = np.empty((m, 2))
     # standing at neither end, both ends (a standstill at either end cuts the profile
@@ -80,7 +63,7 @@ def reach(route: Route, vehicle: Vehicle, ds: float) -> Reach:
     after[:, 0] = passing[end] - passing[n]
     after[:, 1] = everywhere[end] - everywhere[n]
     for i in range(m):  # standing at signal i alone: the pieces on either side of it
-        alone = _cumulative_times(grid, vehicle, n[i:i + 1])
+        alone = fastest_times_s(grid, vehicle, n[i:i + 1])
         before[i, 0, 1] = alone[n[i]] - alone[prev[i]]
         if not last[i]:
             before[i + 1, 1, 0] = alone[n[i + 1]] - alone[n[i]]
