@@ -189,3 +189,18 @@ def test_route91_three_times_over_39_signals_every_one_on_green(tmp_path):
     # the price as on one run (+7.9 %: the copies are alike)
     rep = fr.result.signal_report
     assert rep.objective_mj / rep.objective_without_mj - 1 < 0.085
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("folder", ["hybrid_signal_not_converged", "fuel_cell_not_converged"])
+def test_the_campaigns_signal_reproducers_solve_every_signal_on_green(folder):
+    """Random routes of the reliability campaign (tests/data/, from ../shared/reproducers),
+    at ds 5. The hybrid's first plan (window 4) ends not verified as the same route without
+    its signal does on its timetable at ds 5 (the core's, not the search's): a halt solves."""
+    from conftest import DATA
+
+    route = socp.load_route(DATA / folder / "route.toml")
+    res = socp.solve(route, socp.load_vehicle(DATA / folder / "vehicle.toml"), ds=5.0)
+    assert res.ok, res.status
+    check = {c.name: c for c in res.optimum.verification.checks}["signals passed on green"]
+    assert check.ok and all(r.outside_green_s == 0.0 for r in res.signal_report.signals)

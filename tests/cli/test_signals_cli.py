@@ -45,3 +45,25 @@ def test_a_bad_signals_file_is_one_line_naming_the_line(tmp_path):
     r = socp("filter", "manhattan", "--signals", bad, "--out", "out", cwd=tmp_path)
     assert r.returncode == 1
     assert r.stderr == f"socp: error: {bad}: line 3: green_s must be > 0 s, got -30\n"
+
+
+def test_a_green_out_of_reach_on_the_coarse_grid_only_is_refused_with_the_grid_named(tmp_path):
+    """The refusal says the grid is the cause, and the command line adds the option."""
+    import socp as lib
+    from signal_lines import signal_line_toml  # bench/, on the tests' path (conftest)
+    from socp.apps.signals.reach import reach
+
+    def mapping(green_s):
+        return {"name": "tight green", "stops": [{"position_m": 0.0}, {"position_m": 900.0, "max_time_s": 200.0}],
+                "speed_limit": {"position_m": [0.0], "kmh": [50.0]},
+                "signals": [{"position_m": 450.0, "t_first_green_s": 0.0, "green_s": green_s, "red_s": 1000.0}]}
+
+    earliest = [reach(lib.model.route_from_mapping(mapping(100.0)), lib.Vehicle(), ds).before_s[0, 1, 0]
+                for ds in (30.0, 7.5)]
+    path = tmp_path / "tight.toml"
+    path.write_text(signal_line_toml(mapping(0.5 * sum(earliest) + 1.0)))  # aimed end between the two
+    r = socp("run", path, "--ds", "30", "--out", "out", cwd=tmp_path)
+    assert r.returncode == 1
+    assert r.stderr.startswith("socp: error: signal 1 at 450 m: no green window can be reached")
+    assert "on a grid of ds 7.5 m one can" in r.stderr and "try a smaller --ds than 30 m" in r.stderr
+    assert "\n" not in r.stderr.rstrip("\n")
