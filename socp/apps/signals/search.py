@@ -8,8 +8,9 @@
    trip's own windows (``hints``) are solved too, and the better result kept.
 3. The choice is improved only where the optimum presses on an edge: a pass at its green
    start tries the window before and a halt, a pass at its green end the window after, a
-   halt a pass; each change is re-planned as a whole (the other signals follow), solved
-   from the best profile so far and kept when the objective falls. A kind of change that
+   halt a pass; the other signals keep their choice where it still fits around the change
+   (else the rest is re-planned), each change is solved from the best profile so far and
+   kept when the objective falls. A kind of change that
    lost ``KIND_LOSSES`` times in a row is not tried again in that round.
 
 Where no plan is feasible on the grid, the refusal is checked on a finer grid first (the
@@ -120,6 +121,13 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
         choosing[0] += time.perf_counter() - tic
         return found
 
+    def changed(plan: SignalPlan, i: int, force) -> Choice | Unreachable:
+        """``plan`` with signal ``i`` changed as ``force`` says, the others kept where they
+        still fit around it, else re-planned."""
+        kept = {k: (plan.window[k], plan.halt[k]) for k in range(sig.n) if k != i}
+        found = plan_for({**kept, i: force})
+        return found if isinstance(found, Choice) else plan_for({i: force})
+
     first = plan_for()
     choosing[0] = time.perf_counter() - tic  # the reachability is part of the first choice
     if isinstance(first, Unreachable):
@@ -171,13 +179,13 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
             best, plan = result, choice.plan
     if best is None:
         # the plan cannot be met as a whole (the reachable spans are bounds, not a proof):
-        # each signal's choice changed in turn, the rest re-planned
+        # each signal's choice changed in turn, the others kept where they fit
         first_outcome = next((t.outcome for t in trials if t.why == "the shortest path over the reachable windows"),
                              trials[0].outcome)
         for i, force, why in _changes(sig, first.plan, None):
             if best is not None or len(trials) >= MAX_TRIALS:
                 break
-            choice = plan_for({i: force})
+            choice = changed(first.plan, i, force)
             if isinstance(choice, Choice) and choice.plan.describe(sig) not in tried:
                 best = attempt(choice, free, why)
                 plan = choice.plan if best is not None else plan
@@ -198,7 +206,7 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
             kind = force if isinstance(force, str) else "window"
             if len(trials) >= MAX_TRIALS:
                 break
-            choice = plan_for({i: force})
+            choice = changed(plan, i, force)
             if losses[kind] >= KIND_LOSSES or isinstance(choice, Unreachable) or choice.plan.describe(sig) in tried:
                 continue
             result = attempt(choice, best, why)
