@@ -206,8 +206,10 @@ def solve_with_signals(route: Route, vehicle: Vehicle, ds: float, solve, progres
             kind = force if isinstance(force, str) else "window"
             if len(trials) >= MAX_TRIALS:
                 break
+            if losses[kind] >= KIND_LOSSES:
+                continue
             choice = changed(plan, i, force)
-            if losses[kind] >= KIND_LOSSES or isinstance(choice, Unreachable) or choice.plan.describe(sig) in tried:
+            if isinstance(choice, Unreachable) or choice.plan.describe(sig) in tried:
                 continue
             result = attempt(choice, best, why)
             if result is not None and objective_mj(result) < objective_mj(best) - 1e-9 * abs(objective_mj(best)):
