@@ -13,13 +13,8 @@ LAYERS = ("model", "assemble", "core", "io", "apps", "cli")
 # (every layer may use them); ``python -m socp`` is the command line.
 TOP_LEVEL = {"socp.errors": "model", "socp.defaults": "model", "socp._version": "model", "socp.__main__": "cli"}
 
-# Edges that stand until the signals branch (issue 26) moves the traffic-signal window
-# search into apps and unties result <-> signals; that branch empties this list.
-KNOWN_EDGES = {
-    ("socp.core.api", "socp.core.signals"),  # solve() dispatches to the window search, still in core
-    ("socp.core.result", "socp.core.signals"),  # type-only, the other half of the knot below
-    ("socp.core.signals", "socp.core.result"),
-}
+# Edges allowed against the order (none: the window search lives in apps since issue 26).
+KNOWN_EDGES: set[tuple[str, str]] = set()
 
 
 def _sources() -> dict[str, Path]:
@@ -61,9 +56,9 @@ def _root_export(name: str) -> str | None:
     return None if target is None else "socp" + target
 
 
-def imports_of(module: str) -> set[str]:
+def imports_of(module: str, source: str | None = None) -> set[str]:
     """The package's modules that ``module`` imports anywhere in its source."""
-    tree = ast.parse(SOURCES[module].read_text(encoding="utf-8"))
+    tree = ast.parse(SOURCES[module].read_text(encoding="utf-8") if source is None else source)
     found = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
@@ -100,10 +95,11 @@ def test_every_module_has_a_layer():
 
 
 def test_the_walk_sees_function_level_and_type_checking_imports():
-    # socp/cli/__init__.py imports the errors inside a function; core/result.py imports
-    # core/signals.py under TYPE_CHECKING only
+    # socp/cli/__init__.py imports the errors inside a function; no module of the package
+    # imports under TYPE_CHECKING today, so the walk reads a source written for the test
     assert "socp.errors" in GRAPH["socp.cli"]
-    assert "socp.core.signals" in GRAPH["socp.core.result"]
+    typed = "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .signals import passing_times_s\n"
+    assert "socp.core.signals" in imports_of("socp.core.result", typed)
 
 
 def test_no_upward_import():
@@ -163,7 +159,6 @@ def test_known_edges_are_still_there():
 # Messages below the command line that still name a flag, until their branches land: the
 # signals helper (issue 26) and the sizing one (issue 27) each empty their line.
 KNOWN_FLAGS = {
-    ("socp.core.signals", "--stretch"),
     ("socp.apps.sizing_routes", "--workers"),
 }
 FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]*|\bvalidate-dp\b")

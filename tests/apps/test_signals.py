@@ -70,12 +70,12 @@ def test_route91_every_signal_is_passed_on_green_in_the_filtered_1hz_cycle(route
     # the recorded trip stands at red signals: the filter halts at some, passes others
     rows = res.signal_report.signals
     assert len(rows) == table.shape[0]
-    halted = [r for r in rows if r["stopped"]]
+    halted = [r for r in rows if r.stopped]
     assert 0 < len(halted) < len(rows)
     for r in halted:  # the 1 Hz cycle stands within its drift of the line for the wait
         s = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))])
-        standing = (v == 0) & (np.abs(s - r["position_m"]) < DRIFT_M)
-        assert np.sum(standing) >= int(r["wait_s"]) - 1
+        standing = (v == 0) & (np.abs(s - r.position_m) < DRIFT_M)
+        assert np.sum(standing) >= int(r.wait_s) - 1
 
 
 @need_r91
@@ -114,7 +114,7 @@ def test_a_route_file_signal_is_passed_on_green():
     res = socp.solve(route, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert 50.0 <= row["passing_time_s"] <= 60.0
+    assert 50.0 <= row.passing_time_s <= 60.0
     free = res.signal_report.summary()["without_signals"]
     assert res.summary(reference=False)["fuel_mj"] >= free["fuel_mj"] * (1 - 1e-9)
 
@@ -127,11 +127,10 @@ def test_a_halt_at_red_when_the_window_is_late():
     res = socp.solve(route, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert row["stopped"] and row["wait_s"] > 30
-    assert 150.0 <= row["passing_time_s"] <= 160.0
+    assert row.stopped and row.wait_s > 30
+    assert 150.0 <= row.passing_time_s <= 160.0
     assert res.grid.route.signal_stop.sum() == 1
-    outcomes = {t["why"]: t["outcome"] for t in res.signal_report.trials}
-    passing = float(outcomes["signal 1: pass instead of halting"].split()[1])
+    passing = {t.why: t.objective_mj for t in res.signal_report.trials}["signal 1: pass instead of halting"]
     assert passing > res.signal_report.objective_mj
 
 
@@ -141,7 +140,7 @@ def test_passing_wins_where_halting_costs_a_hard_start():
     res = socp.solve(route, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert not row["stopped"] and 70.0 <= row["passing_time_s"] <= 78.0 and row["speed_kmh"] > 20
+    assert not row.stopped and 70.0 <= row.passing_time_s <= 78.0 and row.speed_kmh > 20
 
 
 def test_no_reachable_green_window_names_the_signal():
@@ -284,7 +283,7 @@ def test_the_wait_at_a_halt_drains_the_battery_with_the_auxiliary_load():
     res = socp.solve(route, hybrid, ds=10.0)
     assert res.ok
     row = res.signal_report.signals[0]
-    assert row["stopped"] and row["wait_s"] > 30
+    assert row.stopped and row.wait_s > 30
     s = res.summary(reference=False)
     assert objective_mj(res) == pytest.approx(s["fuel_mj"], rel=1e-5)
     # on its timetable the bus stands at the halt and, for what is left, at the last stop:
@@ -293,8 +292,8 @@ def test_the_wait_at_a_halt_drains_the_battery_with_the_auxiliary_load():
     assert s["auxiliary_energy_kwh"] == pytest.approx(10.0 * 220.0 / 3600, rel=1e-9)
     # the same halt without auxiliaries: the wait's drain is what the fuel pays for
     quiet = socp.solve(route, socp.Vehicle(), ds=10.0)
-    assert quiet.signal_report.signals[0]["stopped"]
-    assert s["fuel_mj"] > quiet.summary(reference=False)["fuel_mj"] + 10e3 * row["wait_s"] / 1e6
+    assert quiet.signal_report.signals[0].stopped
+    assert s["fuel_mj"] > quiet.summary(reference=False)["fuel_mj"] + 10e3 * row.wait_s / 1e6
 
 
 def test_a_battery_bus_with_auxiliaries_crawls_rather_than_waits():
@@ -304,9 +303,9 @@ def test_a_battery_bus_with_auxiliaries_crawls_rather_than_waits():
 
     bev = socp.vehicle(powertrain="battery-electric", auxiliary_power_kw=10.0)
     chosen = socp.solve(_line_with_signal(150.0, 10.0, 190.0, budget=220.0), bev, ds=10.0)
-    assert chosen.ok and not chosen.signal_report.signals[0]["stopped"]
-    halts = [t for t in chosen.signal_report.trials if t["plan"].startswith("1:halt") and "objective" in t["outcome"]]
-    assert halts and all(float(t["outcome"].split()[1]) > objective_mj(chosen) for t in halts)
+    assert chosen.ok and not chosen.signal_report.signals[0].stopped
+    halts = [t for t in chosen.signal_report.trials if t.plan.startswith("1:halt") and t.objective_mj is not None]
+    assert halts and all(t.objective_mj > objective_mj(chosen) for t in halts)
 
 
 @pytest.mark.parametrize("powertrain, halt", [("series-hybrid", True), ("battery-electric", False),
@@ -336,12 +335,27 @@ def test_same_convex_problem_as_the_cvxpy_peer_with_signals(powertrain, halt):
     # tolerance, so a wait drain left out on either side would be seen)
 
 
-def test_sweeps_and_the_dp_check_refuse_a_route_with_signals():
+def test_a_sweep_solves_a_route_with_signals_each_case_on_green():
+    """Sweeps and sizing take routes with signals (issue 26): each case chooses its windows,
+    or reuses its neighbour's when they still solve; the DP check still refuses them."""
     from socp.apps.dp import solve_dp
-    from socp.apps.sweep.cases import prepare, route_spec
+    from socp.apps.sweep import sweep
+    from socp.apps.sweep.cases import route_spec
+    from socp.apps.sweep.worker import clear_cache, solve_on_route
 
     line = Path(__file__).resolve().parents[2] / "examples" / "signal_line.toml"
-    with pytest.raises(InputError, match=r"sweeps and sizing do not choose traffic-signal windows"):
-        prepare(route_spec(str(line)), 10.0)
+    rows = sweep({"mass_kg": [14000, 16000]}, [str(line)], ds=10.0, workers=0, frame=False)
+    assert [r["status"] for r in rows] == ["optimal", "optimal"]
+    assert rows[1]["fuel_mj"] > rows[0]["fuel_mj"]  # heavier, same windows or not: more fuel
+    clear_cache()  # the sizing's path: two sizes one after the other on one worker
+    spec = route_spec(str(line))
+    first = solve_on_route(spec, 10.0, socp.vehicle(mass_kg=14000))
+    second = solve_on_route(spec, 10.0, socp.vehicle(mass_kg=14500))
+    assert first.ok and second.ok
+    assert second.signal_report.trials[0].why == "the neighbouring case's windows"
+    for res in (first, second):
+        check = {c.name: c for c in res.optimum.verification.checks}["signals passed on green"]
+        assert check.ok and all(r.outside_green_s == 0.0 for r in res.signal_report.signals)
+    assert second.summary(reference=False)["fuel_mj"] == pytest.approx(rows[0]["fuel_mj"], rel=0.05)
     with pytest.raises(InputError, match=r"the DP check does not model traffic signals"):
         solve_dp(socp.load_route(line), ds=10.0)

@@ -3,7 +3,7 @@ one, compared on the powertrain's own objective (``socp validate-dp`` prints it)
 
 from __future__ import annotations
 
-from ...core.api import solve
+from ..solve import solve
 from ...model import Route, Vehicle
 from .grid import DEFAULT_N_BATTERY, DEFAULT_N_SPEED
 from .solve import solve_dp, warm_up
