@@ -12,7 +12,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Grid, Vehicle
-from ..model.physics import distance_mean_speed, em_force_bounds_n, segment_times_s, traction_force_n
+from ..model.physics import (
+    distance_mean_speed, em_force_bounds_n, segment_times_s, source_force_max_n, traction_force_n,
+)
 from ..model.units import KN
 
 from . import powertrains
@@ -50,9 +52,9 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     sources_rows(ctx, "zero_rows", "sources_zero")
     n_zero = t.n_rows
     rows["force_balance"] = slice(t.n_rows, t.n_rows + n)
-    # where F_t exceeds hi by round-off only (the caller rejects real excess), F_M = hi and
-    # the verification reports the (tiny) missing brake force
-    r = t.rows(-np.minimum(np.maximum(f_t, lo), hi) / KN)
+    # where F_t exceeds hi or what the sources feed by round-off only (the caller rejects
+    # real excess), F_M is that limit and the verification reports the (tiny) missing brake force
+    r = t.rows(-np.minimum(np.minimum(np.maximum(f_t, lo), hi), source_force_max_n(vehicle, grid, v)) / KN)
     t.add(r + k, lay.FM, -1.0)
     rows["em_limit"] = slice(t.n_rows, t.n_rows + n)
     r = t.rows(hi / KN)

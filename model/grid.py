@@ -91,20 +91,27 @@ def _segment_extreme(edges: np.ndarray, positions: np.ndarray, values: np.ndarra
     return reduce.reduceat(piece_values, starts)
 
 
-def make_grid(route: Route, ds_m: float) -> Grid:
-    """Resample ``route`` onto nodes about ``ds_m`` apart, every stop on a node."""
+def make_grid(route: Route, ds_m: float, interval_ds_m=None) -> Grid:
+    """Resample ``route`` onto nodes about ``ds_m`` apart, every stop on a node;
+    ``interval_ds_m`` (one per interval, NaN: ``ds_m``) refines some intervals further."""
     if not np.isfinite(ds_m) or ds_m <= 0:
         raise InputError(f"ds must be a positive distance in metres, got {ds_m!r}")
     stops = route.stop_positions_m - route.stop_positions_m[0]
     lengths = np.diff(stops)
-    n_seg = np.maximum(2, np.ceil(lengths / ds_m - 1e-9).astype(np.int64))
+    step = np.full(lengths.size, float(ds_m))
+    if interval_ds_m is not None:
+        own = np.asarray(interval_ds_m, dtype=float)
+        if own.shape != step.shape or np.any(own[np.isfinite(own)] <= 0):
+            raise InputError(f"interval_ds_m must hold one positive spacing (or NaN) per interval ({step.size})")
+        step = np.where(np.isfinite(own), own, step)
+    n_seg = np.maximum(2, np.ceil(lengths / step - 1e-9).astype(np.int64))
     if n_seg.sum() + 1 > MAX_NODES:
         raise InputError(f"route '{route.name}': ds {ds_m:g} m gives {int(n_seg.sum()) + 1} nodes; at most {MAX_NODES} "
                          f"(about 19 KiB of solver memory each); use a larger ds")
     signals = np.zeros(0) if route.signals is None else route.signals.position_m - route.stop_positions_m[0]
     inner = signals[~np.isin(signals, stops)]  # a halted signal is a stop already
     if inner.size:
-        s, interval, n_seg = _pieces(stops, inner, ds_m)
+        s, interval, n_seg = _pieces(stops, inner, step)
     else:
         interval = np.repeat(np.arange(lengths.size), n_seg)
         first = np.concatenate(([0], np.cumsum(n_seg)))  # first segment of each interval
@@ -153,12 +160,13 @@ def make_grid(route: Route, ds_m: float) -> Grid:
     )
 
 
-def _pieces(stops: np.ndarray, signals: np.ndarray, ds_m: float):
-    """Node positions with every stop and signal a node: (s, interval of each segment,
-    segments per interval)."""
+def _pieces(stops: np.ndarray, signals: np.ndarray, step_m: np.ndarray):
+    """Node positions with every stop and signal a node (``step_m`` the spacing of each
+    interval): (s, interval of each segment, segments per interval)."""
     breaks = np.union1d(stops, signals)
     whole = np.isin(breaks[:-1], stops) & np.isin(breaks[1:], stops)  # an interval without a signal
-    per = np.maximum(np.where(whole, 2, 1), np.ceil(np.diff(breaks) / ds_m - 1e-9).astype(np.int64))
+    piece_ds = step_m[np.searchsorted(stops, breaks[:-1], side="right") - 1]
+    per = np.maximum(np.where(whole, 2, 1), np.ceil(np.diff(breaks) / piece_ds - 1e-9).astype(np.int64))
     s = np.concatenate([np.linspace(a, b, n, endpoint=False) for a, b, n in zip(breaks[:-1], breaks[1:], per)]
                        + [stops[-1:]])
     interval = np.searchsorted(stops, s[:-1], side="right") - 1

@@ -129,6 +129,25 @@ def em_force_bounds_n(vehicle: Vehicle, grid: Grid, v: np.ndarray) -> tuple[np.n
     return lo, hi
 
 
+def source_force_max_n(vehicle: Vehicle, grid: Grid, v: np.ndarray) -> np.ndarray:
+    """Largest mean EM wheel force (motoring) the sources can feed on each segment for node
+    speeds ``v``: the generator at its limit and the battery at its best discharge power
+    ``P_b`` less its loss, both at the faster node (where forces constant on the segment
+    reach their largest power and the loss ``R v F_B^2 / V^2`` its largest share), less the
+    auxiliary load's share ``P_aux dt / ds``, through the EM's efficiency:
+    ``eta ((P_G + P_b - R P_b^2 / V^2) / v_fast - P_aux dt / ds)``. The fixed-speed problem's
+    rows allow exactly this much; the drivability check refuses beyond it."""
+    v = np.asarray(v, float)
+    veh = vehicle
+    pb = veh.battery_power_best_w
+    electric_w = veh.kind.supply_max_w(veh) + pb - veh.battery_resistance_ohm * pb**2 / veh.battery_voltage_v**2
+    v_fast = np.maximum(v[:-1], v[1:])
+    with np.errstate(divide="ignore"):
+        per_m = np.where(v_fast > 0, electric_w / v_fast, np.inf)
+    aux = veh.auxiliary_power_w * segment_times_s(grid, v) / grid.ds_m if veh.auxiliary_power_w else 0.0
+    return veh.em_efficiency * (per_m - aux)
+
+
 def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
     """Driving time of each interval along node speeds ``v`` (exact segment times summed)."""
     return grid.interval_sums(segment_times_s(grid, v))

@@ -57,6 +57,7 @@ class Powertrain:
     has_generator: bool = False
     charge_sustaining: bool = False
     fuel: Fuel | None = None  # what the generator burns (None: no generator)
+    generator_name: str = ""  # how messages name the generator ("EGU", "fuel-cell system"; "" without one)
     # vehicle fields (SI) that differ from the ``Vehicle`` dataclass's (the paper's hybrid)
     defaults: Mapping[str, float] = MappingProxyType({})
 
@@ -77,6 +78,11 @@ class Powertrain:
         """Largest electric power the sources other than the battery give (the generator's
         limit; 0 without one)."""
         return vehicle.egu_power_max_w
+
+    @property
+    def sources_name(self) -> str:
+        """How messages name what feeds the electric bus: "battery", "EGU + battery", ..."""
+        return f"{self.generator_name or 'generator'} + battery" if self.has_generator else "battery"
 
     def check(self, vehicle: "Vehicle") -> None:
         """Raise ``InputError`` (a ``FieldError`` naming the field) where the vehicle's

@@ -16,6 +16,7 @@ class FuelCell(Powertrain):
     has_generator = True
     charge_sustaining = True
     fuel = HYDROGEN
+    generator_name = "fuel-cell system"
     defaults = MappingProxyType({
         "mass_kg": 14500.0, "egu_power_max_w": 85e3, "fuel_a0_w": 2e3, "fuel_a1": 1.8, "fuel_a2_per_w": 3e-6,
         "battery_energy_min_j": 6 * KWH_J, "battery_energy_max_j": 24 * KWH_J, "battery_power_min_w": -100e3,

@@ -16,6 +16,7 @@ class PlugInSeries(Powertrain):
     has_generator = True
     charge_sustaining = False
     fuel = DIESEL
+    generator_name = "EGU"
     defaults = MappingProxyType({
         "battery_energy_min_j": 4 * KWH_J, "battery_energy_max_j": 16 * KWH_J, "battery_power_min_w": -150e3,
         "battery_power_max_w": 150e3, "battery_voltage_v": 600.0, "battery_resistance_ohm": 0.12,

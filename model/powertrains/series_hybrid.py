@@ -12,6 +12,7 @@ class SeriesHybrid(Powertrain):
     has_generator = True
     charge_sustaining = True
     fuel = DIESEL
+    generator_name = "EGU"
 
 
 SERIES_HYBRID = register(SeriesHybrid())

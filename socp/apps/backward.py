@@ -90,7 +90,7 @@ def backward_simulate(cycle: Cycle, vehicle: Vehicle, grade_percent: np.ndarray 
     checks = [  # (name, demanded, limit) with the step unfollowable when demanded > limit
         ("EM torque", force, np.full(n, veh.em_force_max_n)),
         ("EM power", power, np.full(n, veh.em_power_max_w)),
-        ("EGU + battery power", power, np.full(n, veh.wheel_power_max_w)),
+        (f"{veh.kind.sources_name} power", power, np.full(n, veh.wheel_power_max_w)),
         ("service braking", -a, np.full(n, veh.decel_max_mps2)),
     ]
     shortfall = np.zeros(n)

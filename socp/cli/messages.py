@@ -16,7 +16,10 @@ FEW_SEGMENTS = 5
 def _grid_hint(exc, ds: float, route) -> str | None:
     lengths = np.diff(route.stop_positions_m)
     segments = np.maximum(2, np.ceil(lengths / ds - 1e-9)).astype(int)  # as make_grid splits them
-    named = [d["interval"] for d in getattr(exc, "intervals", None) or []]
+    info = getattr(exc, "intervals", None) or []
+    if info and all("road_min_time_s" in d and d["road_min_time_s"] > d["budget_s"] for d in info):
+        return None  # the road itself refuses these budgets (core/road_time.py): no grid is the cause
+    named = [d["interval"] for d in info]
     j = min(named or range(lengths.size), key=lambda i: segments[i])
     if ds <= COARSE_DS_M and segments[j] >= FEW_SEGMENTS:
         return None

@@ -7,6 +7,7 @@ import numpy as np
 from ..errors import SocpError
 from ..model import Route, Vehicle, make_grid
 from .continuation import coarse_start, wants_continuation
+from .grid_budgets import grid_for_budgets
 from .reference import initial_reference
 from .result import Result
 from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
@@ -60,7 +61,16 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
 
 def _solve_route(route: Route, vehicle: Vehicle, ds: float, *, v_ref, eps_mps, max_iterations, continuation,
                  progress, **clarabel_settings) -> Result:
-    grid = make_grid(route, ds)
+    # a given reference fixes the grid (one speed per node of make_grid(route, ds))
+    grid, refined = (make_grid(route, ds), []) if v_ref is not None else grid_for_budgets(route, vehicle, ds)
+    result = _solve_grid(route, vehicle, grid, v_ref=v_ref, eps_mps=eps_mps, max_iterations=max_iterations,
+                         continuation=continuation, progress=progress, **clarabel_settings)
+    result.notes[:0] = refined
+    return result
+
+
+def _solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref, eps_mps, max_iterations, continuation,
+                progress, **clarabel_settings) -> Result:
     if v_ref is not None or not continuation or not wants_continuation(grid):
         solver = ScpSolver(grid, vehicle, v_ref=v_ref, **clarabel_settings)
         return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress)

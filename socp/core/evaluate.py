@@ -14,14 +14,17 @@ import numpy as np
 
 from ..assemble import build_fixed_speed_problem
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, em_node_forces_n, segment_times_s, traction_force_n
+from ..model.physics import (
+    drag_coefficient_n_per_m2s2, em_force_bounds_n, em_node_forces_n, segment_times_s, source_force_max_n,
+    traction_force_n,
+)
 from ..model.stops import stop_events
 from ..model.units import KWH_J
 
 from ..errors import SolverError
 from . import stops
 from .conic import solve_once
-from .verify import REL_TOL, Verification, verify
+from .verify import REL_TOL, Verification, rated_power_w, verify
 
 
 @dataclass
@@ -100,26 +103,29 @@ def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
         k = bad_speed[0]
         return f"speed {v[k] * 3.6:.1f} km/h above the limit {grid.v_max_mps[k] * 3.6:.1f} km/h at {s[k]:.0f} m"
     decel = (v[:-1] ** 2 - v[1:] ** 2) / (2 * grid.ds_m)
-    hard = np.flatnonzero(decel > vehicle.decel_max_mps2 * (1 + 1e-9))
+    hard = np.flatnonzero(decel > vehicle.decel_max_mps2 * (1 + REL_TOL))
     if hard.size:
         k = hard[0]
         return f"deceleration {decel[k]:.2f} m/s^2 above the limit {vehicle.decel_max_mps2:g} m/s^2 at {s[k]:.0f} m"
-    lay = problem.layout
-    f_t, hi = lay.traction_n, lay.em_max_n
+    # the limits at the exact node speeds, each excess in the unit and within the tolerance of
+    # the verification's check of that limit (an excess within it is solver round-off)
+    f_t = problem.layout.traction_n
+    tol_n, tol_w = REL_TOL * vehicle.em_force_max_n, REL_TOL * rated_power_w(vehicle)
+    hi0, hi1, _, _ = em_node_forces_n(vehicle, grid, v, f_t)  # the EM force at each end node
+    torque = np.maximum(hi0, hi1) - vehicle.em_force_max_n
+    power = np.maximum(hi0 * v[:-1], hi1 * v[1:]) - vehicle.em_power_max_w
     v_fast = np.maximum(v[:-1], v[1:])
-    supply = vehicle.wheel_power_max_w / np.where(v_fast > 0, v_fast, np.inf)
-    # an excess within the verification tolerance is solver round-off, not a limit
-    slack = REL_TOL * vehicle.em_force_max_n
-    over = np.flatnonzero(f_t > np.minimum(hi, np.where(v_fast > 0, supply, np.inf)) + slack)
-    if over.size:
-        k = over[0]
-        if f_t[k] > hi[k]:
-            hi0, hi1, _, _ = em_node_forces_n(vehicle, grid, v, np.zeros(grid.n_segments))  # node force minus mean
-            what = "EM torque" if f_t[k] > vehicle.em_force_max_n - max(hi0[k], hi1[k]) + slack else "EM power"
+    src_max = source_force_max_n(vehicle, grid, v)
+    sources = (f_t - src_max) * v_fast / vehicle.em_efficiency  # the power balance's shortfall at the faster node
+    over = (torque > tol_n) | (power > tol_w) | (sources > tol_w)
+    if over.any():
+        k = int(np.flatnonzero(over)[0])
+        if torque[k] > tol_n or power[k] > tol_w:
+            what, can = "EM torque" if torque[k] > tol_n else "EM power", em_force_bounds_n(vehicle, grid, v)[1][k]
         else:
-            what = "EGU + battery power"
-        return (f"{what} limit: the profile demands {f_t[k] / 1e3:.1f} kN at the wheels at {s[k]:.0f} m, "
-                f"the vehicle can give {min(hi[k], supply[k]) / 1e3:.1f} kN")
+            what, can = f"{vehicle.kind.sources_name} power", src_max[k]
+        return (f"{what} limit: the profile demands {f_t[k] / 1e3:.2f} kN at the wheels at {s[k]:.0f} m, "
+                f"the vehicle can give {can / 1e3:.2f} kN there")
     return ""
 
 

@@ -82,10 +82,14 @@ def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
              "budget_s": float(grid.budget_s[j]), "min_time_s": float(t_min[j])}
             for j in bad
         ]
+        from .grid_budgets import refusal_words  # it builds grids with this module's minimum times
+
         parts = []
         for d in info[:5]:
-            what = ("the vehicle cannot climb it (grade too steep for its traction)" if not np.isfinite(d["min_time_s"])
-                    else f"the minimum achievable time is {d['min_time_s']:.2f} s")
+            if np.isfinite(d["min_time_s"]):
+                what, d["road_min_time_s"] = refusal_words(grid, vehicle, d["interval"], d["min_time_s"])
+            else:
+                what = "the vehicle cannot climb it (grade too steep for its traction)"
             parts.append(f"{grid.route.interval_name(d['interval'])}: budget {d['budget_s']:.2f} s, {what}")
         more = f" (and {len(info) - 5} more)" if len(info) > 5 else ""
         raise ScheduleError("time budget infeasible: " + "; ".join(parts) + more, info)

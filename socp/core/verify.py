@@ -30,6 +30,11 @@ from ..model.physics import (
 REL_TOL = 1e-5
 
 
+def rated_power_w(vehicle: Vehicle) -> float:
+    """The power rating the tolerance of every power check is relative to."""
+    return max(vehicle.egu_power_max_w, vehicle.battery_power_max_w, vehicle.em_power_max_w)
+
+
 @dataclass
 class Check:
     name: str
@@ -194,8 +199,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     s_node = grid.positions_m
     s_seg = s_node[:-1] + 0.5 * grid.ds_m
     checks: list[Check] = []
-    c = Checks(checks, veh, grid, v, segment_times_s(grid, v), veh.em_force_max_n,
-               max(veh.egu_power_max_w, veh.battery_power_max_w, veh.em_power_max_w), s_seg)
+    c = Checks(checks, veh, grid, v, segment_times_s(grid, v), veh.em_force_max_n, rated_power_w(veh), s_seg)
     add = c.add
 
     z = v * v

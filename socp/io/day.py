@@ -18,7 +18,7 @@ from ..core.result import node_times_s
 from ..model.units import KWH_J
 from .atomic import save_figure, write_text
 from .outputs import RUN_FILES, _holds_a_run
-from .report import csv_text, summary_json
+from .report import csv_text, recheck_words, summary_json
 
 DAY_COLUMNS = ("trip", "route", "distance_km", "battery_energy_start_kwh", "battery_energy_end_kwh",
                "battery_energy_used_kwh", "stop_charged_energy_kwh", "layover_s", "layover_grid_energy_kwh",
@@ -50,7 +50,7 @@ def day_text(dr, summary: dict | None = None) -> str:
                      f"{s['charger_kw']:.2f} kW")
     elif "charger_kw" in s:
         lines.append(f"Every charger at {s['charger_kw']:.2f} kW")
-    ver = "clean" if s["verified"] else "FAILED: " + dr.result.optimum.verification.describe()
+    ver = recheck_words(dr.result.optimum)
     lines.append(f"Status: {s['status']} (converged {s['converged']}, {s['iterations']} SCP iterations); exact re-check: "
                  f"{ver}; largest relative violation {s['max_violation']:.1e}")
     time_line = f"Time: {s['solve_time_s']:.2f} s"

@@ -66,14 +66,28 @@ def summary_text(result: Result) -> str:
         lines.append(f"{it['iteration']:>3}{it['delta_mps']:>12.2e}{value:>{wo}.4f}"
                      f"{it['ipm_iterations']:>9}{it['solve_time_s']:>9.3f}{it['rows']:>9}  {it['status']}"
                      + ("" if it.get("step", "plain") == "plain" else f" ({it['step']})"))
-    ver = "clean" if s["verified"] else "FAILED: " + result.optimum.verification.describe() if result.optimum.verification else "not run"
+    ver = recheck_words(result.optimum)
     lines += ["", f"Status: {s['status']} (converged {s['converged']}, eps {s['eps_mps']:g} m/s); "
               f"exact re-check: {ver}; largest relative violation {s['max_violation'] or 0:.1e}",
               f"Time: {s['solve_time_s']:.2f} s total (assembly {s['assembly_time_s']:.2f} s, "
               f"Clarabel {s['clarabel_time_s']:.2f} s, updates {s['update_time_s']:.3f} s)"]
     if not result.optimum.drivable:
         lines.append(f"Optimum not drivable: {result.optimum.reason}")
+    lines += [f"Note: {note}" for note in s["notes"]]
     return "\n".join(lines)
+
+
+def recheck_words(optimum) -> str:
+    """The status line's word on the exact re-check: what failed, never "FAILED" over a
+    passing list (a profile the drivability check refuses says so instead)."""
+    check = optimum.verification
+    if optimum.verified:
+        return "clean"
+    if check is not None and not check.ok:
+        return "FAILED: " + check.describe()
+    if not optimum.drivable:
+        return "not run on a drivable split (the profile is not drivable, below)"
+    return "not run"
 
 
 def _json_default(value):

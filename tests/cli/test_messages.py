@@ -18,16 +18,21 @@ def test_infeasible_cycle_suggests_stretch(tmp_path):
     assert "grid may be" not in r.stderr  # 10 m is fine enough
 
 
-def test_coarse_grid_is_named_as_a_possible_cause(tmp_path):
-    r = socp("run", SHORT, "--ds", "300", "--out", "o", cwd=tmp_path)
-    assert r.returncode == 1 and len(r.stderr.splitlines()) == 1
-    assert r.stderr.rstrip().endswith("; the grid may be the cause: at --ds 300 m interval 1 (0 m -> 640 m) has "
-                                      "3 segments, over which speed limits are taken at their lowest; try a smaller --ds")
-    assert "--stretch" not in r.stderr  # socp run has no such option
+def test_a_coarse_grid_is_refined_where_the_road_allows_the_budget(tmp_path):
+    # at ds 300 m both intervals' grid minimum times miss their budgets, the road's do not
+    # (issue 25, item 4): socp run refines those intervals and says so
+    r = socp("run", SHORT, "--ds", "300", "--no-plot", "--out", "o", cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert ("Note: interval 1 (0 m -> 640 m) solved at ds 37.5 m: its budget 80.00 s is below the ds 300 m grid's "
+            "minimum time") in r.stdout
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["verified"]
+    # a budget the road itself refuses is a fact of the road: no grid is named as the cause
     tight = tmp_path / "tight.toml"
     tight.write_text(SHORT.read_text().replace("max_time_s = 95.0", "max_time_s = 20.0"))
-    r = socp("run", tight, "--out", "o", cwd=tmp_path)
-    assert r.returncode == 1 and "interval 2 (640 m -> 1400 m)" in r.stderr and "grid may be" not in r.stderr
+    for ds in ("10", "300"):
+        r = socp("run", tight, "--ds", ds, "--out", "o", cwd=tmp_path)
+        assert r.returncode == 1 and "interval 2 (640 m -> 1400 m)" in r.stderr and "grid may be" not in r.stderr
+        assert "on the road" in r.stderr
 
 
 def test_cycles_and_filter_count_stops_alike(tmp_path):

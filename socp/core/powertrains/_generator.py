@@ -14,8 +14,9 @@ from . import Source
 
 class Generator(Source):
     def checks(self, c, f_g, own) -> None:
-        c.add("EGU force >= 0", -f_g, "N", c.f_scale, c.s_seg)
-        c.power("EGU power", f_g, 0.0, c.vehicle.egu_power_max_w)
+        name = c.vehicle.kind.generator_name or "generator"  # in the bus's words: EGU, fuel-cell system
+        c.add(f"{name} force >= 0", -f_g, "N", c.f_scale, c.s_seg)
+        c.power(f"{name} power", f_g, 0.0, c.vehicle.egu_power_max_w)
 
     def fuel_j(self, c, f_g):
         veh, grid = c.vehicle, c.grid
