@@ -48,27 +48,52 @@ class RoadProfile:
 
 @njit(cache=True, nogil=True)
 def _forward(z_cap, h, road_n, m_eff, drag, f_max, p_max):
-    """Full traction under ``z_cap`` (z = v^2 on points ``h`` apart), Heun's method on
-    dz/ds = 2 (F(v) - road - drag z) / m_eff, F(v) = min(f_max, p_max / v). Returns z, and
-    -1 from the first point the bus cannot reach."""
+    """Full traction under ``z_cap`` on points ``h`` apart: (z = v^2, the time of each step),
+    z = -1 from the first point the bus cannot reach. Below the speed ``p_max / f_max`` the
+    force is ``f_max`` and z is smooth in s (Heun's method on dz/ds = 2 (F - road - D z) / m);
+    above it the power is ``p_max`` and u = v^3 is (du/ds = 3 (P - (road + D v^2) v) / m,
+    no singularity at low speed); a step that crosses is split where it does."""
     n = z_cap.size
     z = np.empty(n)
+    dt = np.empty(n - 1)
     z[0] = 0.0
+    v_c = p_max / f_max
     for i in range(n - 1):
-        z0 = z[i]
+        z0, r0, r1 = z[i], road_n[i], road_n[i + 1]
         v0 = math.sqrt(z0)
-        f0 = f_max if v0 * f_max <= p_max else p_max / v0
-        k1 = 2.0 * (f0 - road_n[i] - drag * z0) / m_eff
-        zp = max(z0 + h * k1, 0.0)
-        vp = math.sqrt(zp)
-        f1 = f_max if vp * f_max <= p_max else p_max / vp
-        k2 = 2.0 * (f1 - road_n[i + 1] - drag * zp) / m_eff
-        z1 = min(z0 + 0.5 * h * (k1 + k2), z_cap[i + 1])
+        u0 = v0 * z0
+        rest, r_at = h, r0  # what is left of the step in the power regime, and the road force where it starts
+        t_torque = 0.0
+        if v0 < v_c:  # torque regime: constant acceleration, exact time 2 ds / (v0 + v1)
+            k1 = 2.0 * (f_max - r0 - drag * z0) / m_eff
+            k2 = 2.0 * (f_max - r1 - drag * (z0 + h * k1)) / m_eff
+            z1 = z0 + 0.5 * h * (k1 + k2)
+            rest = 0.0
+            if z1 > v_c * v_c:  # into the power regime inside the step
+                theta = (v_c * v_c - z0) / (z1 - z0)
+                t_torque = 2.0 * theta * h / (v0 + v_c)
+                rest, r_at, u0, z0 = (1.0 - theta) * h, r0 + theta * (r1 - r0), v_c * v_c * v_c, v_c * v_c
+        if rest > 0.0:
+            va = u0 ** (1.0 / 3.0)
+            k1 = 3.0 * (p_max - (r_at + drag * va * va) * va) / m_eff
+            vp = max(u0 + rest * k1, 0.0) ** (1.0 / 3.0)
+            k2 = 3.0 * (p_max - (r1 + drag * vp * vp) * vp) / m_eff
+            z1 = max(u0 + 0.5 * rest * (k1 + k2), 0.0) ** (2.0 / 3.0)
+        capped = z1 > z_cap[i + 1]
+        z1 = min(z1, z_cap[i + 1])
         if z1 <= 0.0 and i + 1 < n - 1:  # stalled short of the stop: it cannot climb on
             z[i + 1:] = -1.0
-            return z
-        z[i + 1] = max(z1, 0.0)
-    return z
+            dt[i:] = np.inf
+            return z, dt
+        z1 = max(z1, 0.0)
+        z[i + 1] = z1
+        v1 = math.sqrt(z1)
+        u1 = v1 * z1
+        if rest > 0.0 and not capped and abs(u1 - u0) > 1e-9 * u1:
+            dt[i] = t_torque + 1.5 * rest * (z1 - z0) / (u1 - u0)  # u linear in s: exact in the power regime
+        else:
+            dt[i] = 2.0 * h / (math.sqrt(z[i]) + v1)  # constant acceleration (or braking, or a cap)
+    return z, dt
 
 
 def _speed_limit_at(route: Route, s: np.ndarray) -> np.ndarray:
@@ -95,13 +120,10 @@ def fastest_on_road(route: Route, vehicle: Vehicle, interval: int, step_m: float
     if np.isfinite(veh.decel_max_mps2):  # braking into every later cap at the service limit
         ahead = z_cap + 2.0 * veh.decel_max_mps2 * s
         z_cap = np.minimum.accumulate(ahead[::-1])[::-1] - 2.0 * veh.decel_max_mps2 * s
-    z = _forward(z_cap, h, road, veh.effective_mass_kg + payload, drag, veh.em_force_max_n, veh.wheel_power_max_w)
-    stalled = z < 0
+    z, dt = _forward(z_cap, h, road, veh.effective_mass_kg + payload, drag, veh.em_force_max_n, veh.wheel_power_max_w)
     v = np.sqrt(np.maximum(z, 0.0))
-    with np.errstate(divide="ignore"):
-        dt = 2.0 * h / (v[:-1] + v[1:])
     t = np.concatenate([[0.0], np.cumsum(dt)])
-    t[stalled] = np.inf
+    t[z < 0] = np.inf
     return RoadProfile(s_m=s, v_mps=v, t_s=t)
 
 
