@@ -31,10 +31,13 @@ from socp.model import InputError, route_from_mapping
 from socp.errors import SocpError
 
 POWERTRAINS = ("series-hybrid", "fuel-cell", "plug-in-series", "battery-electric")
-# Measured on this branch (2 cores shared): default run (6 examples, derandomized) 6 of 6 ok;
-# -m slow, 120 examples: see _SHARE_BAR. The bar is what a regression in convergence or in
-# the checks' agreement would break, with room for the rare truly hard case.
-_SHARE_BAR = {"default": (0.6, 1.0), "slow": (0.8, 0.95)}  # (of all examples, of those solved)
+# (of all examples, of those solved) converged and verified. Measured on converge2 (derandomized,
+# so the same examples every run): default, 6 examples: 0.833 of all (one signal window the
+# timetable cannot reach, a true refusal), 1.000 of the solved; -m slow, 120 examples: 0.967
+# of all (2 such signal refusals, 2 fuel-cell buses refused as infeasible at their first
+# reference), 1.000 of the solved. Before item 2, 4 of 300 battery-electric results at a limit
+# were refused "not verified" (1.3 %): the bar on the solved breaks at a regression that size.
+_SHARE_BAR = {"default": (0.66, 1.0), "slow": (0.93, 0.99)}
 
 
 @st.composite
