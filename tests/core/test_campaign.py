@@ -33,9 +33,10 @@ from socp.errors import SocpError
 POWERTRAINS = ("series-hybrid", "fuel-cell", "plug-in-series", "battery-electric")
 # (of all examples, of those solved) converged and verified. Measured on converge2 (derandomized,
 # so the same examples every run): default, 6 examples: 0.833 of all (one signal window the
-# timetable cannot reach, a true refusal), 1.000 of the solved; -m slow, 120 examples: 0.967
-# of all (2 such signal refusals, 2 fuel-cell buses refused as infeasible at their first
-# reference), 1.000 of the solved. Before item 2, 4 of 300 battery-electric results at a limit
+# timetable cannot reach, a true refusal), 1.000 of the solved; -m slow, 200 examples (3 min):
+# 0.975 of all (3 such signal refusals; 2 fuel-cell buses refused as infeasible, whose budgets,
+# 1.17-1.5x the battery-blind road minimum, a charge-sustaining 85 kW fuel cell cannot hold:
+# 1.2x those budgets solve), 1.000 of the solved. Before item 2, 4 of 300 battery-electric results at a limit
 # were refused "not verified" (1.3 %): the bar on the solved breaks at a regression that size.
 _SHARE_BAR = {"default": (0.66, 1.0), "slow": (0.93, 0.99)}
 
