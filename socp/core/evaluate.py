@@ -24,7 +24,7 @@ from ..model.units import KWH_J
 from ..errors import SolverError
 from . import stops
 from .conic import solve_once
-from .verify import REL_TOL, Verification, rated_power_w, verify
+from .verify import REL_TOL, Verification, limit_around, rated_power_w, verify
 
 
 @dataclass
@@ -97,11 +97,14 @@ def figures(grid: Grid, vehicle: Vehicle, ev: Evaluation) -> dict:
 def _local_reason(grid: Grid, vehicle: Vehicle, v: np.ndarray, problem) -> str:
     """Name the first place where the demanded force cannot be delivered at all."""
     s = grid.s_m + grid.route.stop_positions_m[0]
-    # excesses within the verification tolerance are round-off of a solver, not a violation
-    bad_speed = np.flatnonzero(v > grid.v_max_mps + REL_TOL * float(np.max(grid.v_max_mps)))
+    # excesses within the verification tolerance are round-off of a solver, not a violation; the
+    # route's own limit at each node (the lower where it steps there), as the verification has it
+    route = grid.route
+    limit = np.where(grid.is_stop, 0.0, limit_around(route.speed_limit_positions_m, route.speed_limit_mps, s, np.minimum))
+    bad_speed = np.flatnonzero(v > limit + REL_TOL * float(np.max(route.speed_limit_mps)))
     if bad_speed.size:
         k = bad_speed[0]
-        return f"speed {v[k] * 3.6:.1f} km/h above the limit {grid.v_max_mps[k] * 3.6:.1f} km/h at {s[k]:.0f} m"
+        return f"speed {v[k] * 3.6:.1f} km/h above the limit {limit[k] * 3.6:.1f} km/h at {s[k]:.0f} m"
     decel = (v[:-1] ** 2 - v[1:] ** 2) / (2 * grid.ds_m)
     hard = np.flatnonzero(decel > vehicle.decel_max_mps2 * (1 + REL_TOL))
     if hard.size:

@@ -86,7 +86,7 @@ def _worst(values: np.ndarray, s: np.ndarray) -> tuple[float, float | None]:
     return max(float(values[i]), 0.0), float(s[i])
 
 
-def _around(positions: np.ndarray, values: np.ndarray, s: np.ndarray, tightest) -> np.ndarray:
+def limit_around(positions: np.ndarray, values: np.ndarray, s: np.ndarray, tightest) -> np.ndarray:
     """A right-continuous step function's values just before and at ``s``, the tighter."""
     right = values[np.clip(np.searchsorted(positions, s, side="right") - 1, 0, None)]
     left = values[np.clip(np.searchsorted(positions, s, side="left") - 1, 0, None)]
@@ -207,7 +207,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     z_pt = z[seg] + frac * (z[seg + 1] - z[seg])
     v_pt = np.sqrt(np.maximum(z_pt, 0.0))
     moving_seg = ~grid.is_stop[:-1] & ~grid.is_stop[1:]
-    vmax_pt = _around(route.speed_limit_positions_m, route.speed_limit_mps, pos, np.minimum)
+    vmax_pt = limit_around(route.speed_limit_positions_m, route.speed_limit_mps, pos, np.minimum)
     vmax_scale = float(np.max(route.speed_limit_mps))
     add("stops (speed at a stop)", np.abs(v[grid.is_stop]), "m/s", vmax_scale, s_node[grid.is_stop])
     add("speed limit", v_pt - vmax_pt, "m/s", vmax_scale, pos)
@@ -216,7 +216,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
         # segment that ends at a stop the speed must fall to 0)
         node_moving = np.concatenate([~grid.is_stop[:-1], ~grid.is_stop[1:]])
         check = np.concatenate([node_moving, moving_seg[seg[2 * grid.n_segments:]]])
-        vmin_pt = _around(route.speed_min_positions_m, route.speed_min_mps, pos, np.maximum)
+        vmin_pt = limit_around(route.speed_min_positions_m, route.speed_min_mps, pos, np.maximum)
         add("minimum speed", np.where(check, vmin_pt - v_pt, 0.0), "m/s", vmax_scale, pos)
 
     if np.isfinite(veh.decel_max_mps2):
