@@ -108,10 +108,11 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
 def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, drag, f_max, p_max, accel_max):
     """Fastest kinetic-energy profile under the traction limit, capped by ``z_cap``.
 
-    Units are SI (N, W, m); ``mass_half`` per segment. Per segment, the largest z_k+1 whose EM force at the faster node
-    j, ``mass_half (z_k+1 - z_k)/ds + drag z_j + road_j`` (the node force the SCP limits:
+    Units are SI (N, W, m); ``mass_half`` per segment. Per segment, the largest z_k+1 whose EM force at
+    both nodes j, ``mass_half (z_k+1 - z_k)/ds + drag z_j + road_j`` (the node force the SCP limits:
     ``road_start``/``road_end`` the largest road force at the segment's start/end node),
-    stays within ``min(f_max, p_max / v_j)``. Brakes are
+    stays within ``min(f_max, p_max / v_j)`` (the start node binds an acceleration where the road
+    force falls along the segment by more than the drag rises). Brakes are
     unlimited, so z may drop to the cap at once; it accelerates at most at ``accel_max``
     (m/s^2, inf for none). Stops restart from rest. Returns -1 at a node the vehicle cannot
     reach (it cannot move off, e.g. a grade too steep), and everything after it in the
@@ -137,6 +138,7 @@ def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, d
         z1 = z0 + (cap0 - drag * z0 - road_start[k]) / m
         a = m + drag  # accelerating: m (z1 - z0) + drag z1 + road <= cap(v1), i.e. a z1 - c
         c = m * z0 - road_end[k]
+        z_start = z1  # the cap at the start node bounds an acceleration too
         if z1 > z0:
             # accelerating: the cap holds at the new node. Torque-limited if f_max fits there;
             # otherwise power-limited: a u^3 - c u - p = 0 with u = v1, solved by Newton from
@@ -153,6 +155,7 @@ def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, d
                     if abs(step) <= 1e-13 * u:
                         break
                 z1 = u * u
+            z1 = min(z1, z_start)
         if z1 > z0 + 2.0 * accel_max * ds[k]:
             z1 = z0 + 2.0 * accel_max * ds[k]
         if z1 > z_cap[k + 1]:

@@ -2,7 +2,7 @@
 
 The grid's minimum time of an interval (``reference.minimum_time_profile``: node forces
 widened over each segment, constant acceleration per segment, each segment's lowest speed
-limit) is conservative against the road's own (``road_time``), by up to ~1.5 % at ds 5 m.
+limit) is conservative against the road's own (``road_time``), by up to ~2 % at ds 5 m.
 A budget between the two is met on a finer grid: :func:`grid_for_budgets` refines exactly
 those intervals (halving their spacing until the grid's minimum leaves a quarter of the gap
 to the road's free) and says so; :func:`finer_ds` names the spacing for a refusal.

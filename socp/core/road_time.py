@@ -8,7 +8,7 @@ payload on board, drag at the point's speed, the route's speed limit at the poin
 a grid segment's lowest), and braking at the service-braking limit into the next stop and
 every limit drop. Nothing of the node grid is used. The grid's own minimum
 (``core/reference.py``) is conservative against this: it widens node forces and holds each
-segment's acceleration constant (up to ~1.5 % slower at ds 5 m). So a budget below the
+segment's acceleration constant (up to ~2 % slower at ds 5 m). So a budget below the
 road's minimum is infeasible on any grid; one between the two is a grid's limitation.
 
 API: :func:`fastest_on_road` (the profile of one interval: where, how fast, how soon),

@@ -55,6 +55,9 @@ def test_an_optimum_on_its_em_power_limit_is_verified(name, ds):
     res, route, vehicle = _solve(name, ds)
     assert res.ok, (res.status, res.optimum.reason)
     assert "FAILED" not in recheck_words(res.optimum)
+    # the reference column too: the minimum-time kernel holds the traction limit at both nodes
+    # of a segment (on _2 it exceeded the EM torque at the start node off a stop by 0.2 %)
+    assert res.reference.drivable, res.reference.reason
     # it does lie on the limit: the EM power at some node, recomputed here, is the rating
     power = _node_em_power_w(route, vehicle, res.grid, res.speed_mps)
     assert np.max(power) == pytest.approx(vehicle.em_power_max_w, rel=1e-4)

@@ -3,7 +3,8 @@ between it and a grid's minimum (core/grid_budgets.py; issue 25, item 4).
 
 Data: tests/data/hybrid_budget_refused_at_ds5/ is the reproducer of that name: at ds 5 m
 interval 2 was refused ("budget 75.20 s, the minimum achievable time is 75.25 s") although
-the road allows 74.2 s and ds 2, 1 and 0.5 m solve it.
+the road allows 74.2 s and ds 2, 1 and 0.5 m solve it. (Its grid minimum is 75.66 s since the
+minimum-time kernel holds the traction limit at a segment's start node too.)
 """
 
 import math
@@ -85,7 +86,7 @@ def test_the_refused_budget_is_solved_on_a_refined_grid_and_said_so():
     res = socp.solve(route, bus, 5.0)
     assert res.ok, res.status
     assert any(n.startswith("interval 2 (441.2 m -> 1139.1 m) solved at ds 2.5 m: its budget 75.20 s is below the ds 5 m "
-                            "grid's minimum time 75.25 s") for n in res.notes)
+                            "grid's minimum time 75.66 s") for n in res.notes)
     fine = res.grid.ds_m[res.grid.interval == 1]
     assert np.all(fine < 2.6) and np.all(res.grid.ds_m[res.grid.interval != 1] > 4.9)  # only interval 2 refined
     assert res.summary()["interval_times_s"][1] <= 75.2 * (1 + 1e-5)
@@ -95,7 +96,7 @@ def test_a_refusal_states_the_road_or_names_the_grid_and_its_ds():
     route, bus = load_route(REFUSED / "route.toml"), load_vehicle(REFUSED / "vehicle.toml")
     from socp.core.reference import check_schedule
 
-    with pytest.raises(socp.ScheduleError, match=r"budget 75.20 s, the minimum time on this grid \(ds 4.99 m\) is 75.25 s, "
+    with pytest.raises(socp.ScheduleError, match=r"budget 75.20 s, the minimum time on this grid \(ds 4.99 m\) is 75.66 s, "
                                                r"a grid's conservatism: the road allows 74.20 s .* a ds of 2.49 m there meets it"):
         check_schedule(make_grid(route, 5.0), bus)
     budgets = route.budget_s.copy()
