@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import ScheduleError
 from ..model import Grid, Route, Vehicle, make_grid
-from .reference import minimum_time_profile
+from .minimum_time import minimum_time_profile
 from .result import Result
 from .scp import ScpSolver
 from .start import Start

@@ -1,6 +1,6 @@
 """Budgets the road allows but a grid does not: refine the grid there, or say which ds would.
 
-The grid's minimum time of an interval (``reference.minimum_time_profile``: node forces
+The grid's minimum time of an interval (``minimum_time.minimum_time_profile``: node forces
 widened over each segment, constant acceleration per segment, each segment's lowest speed
 limit) is conservative against the road's own (``road_time``), by up to ~2 % at ds 5 m.
 A budget between the two is met on a finer grid: :func:`grid_for_budgets` refines exactly
@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import Grid, Route, Vehicle, make_grid
+from .minimum_time import minimum_time_profile
 from .road_time import ROAD_STEP_M, road_minimum_times_s
 
 # Finest spacing a refinement goes to (a budget the road allows only by less than what
@@ -24,8 +25,6 @@ GAP_SHARE_FREE = 0.25
 
 
 def _grid_minimum_s(route: Route, vehicle: Vehicle, ds: float, interval_ds: np.ndarray) -> np.ndarray:
-    from .reference import minimum_time_profile  # reference's check_schedule imports this module
-
     return minimum_time_profile(make_grid(route, ds, interval_ds), vehicle)[1]
 
 
@@ -58,8 +57,6 @@ def grid_for_budgets(route: Route, vehicle: Vehicle, ds: float) -> tuple[Grid, l
     """The grid at ``ds``, refined in every interval whose budget its minimum time misses
     but the road's meets; with a note for each refined interval. Intervals the road itself
     cannot drive in their budget are left for ``check_schedule`` to refuse."""
-    from .reference import minimum_time_profile
-
     grid = make_grid(route, ds)
     _, t_min = minimum_time_profile(grid, vehicle)
     short = _own_budgets_short(grid, t_min)

@@ -1,87 +1,23 @@
-"""Minimum-time profiles and the automatic initial reference speed.
-
-The minimum time of an interval uses the vehicle's exact traction limit (EM torque, EM
-power, EGU plus the best battery power, less its loss) and its deceleration limit; it
-ignores the battery energy window, so it is a lower bound on what any profile can do.
-"""
+"""The schedule check and the automatic initial reference speed, on the fastest profiles
+of ``minimum_time.py``."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..assemble.kernels import max_acceleration_pass
 from ..model import Grid, Vehicle
-from ..model.physics import drag_coefficient_n_per_m2s2, effective_mass_kg, road_deviation_n, road_force_n, segment_times_s
+from ..model.physics import segment_times_s
 
 from ..errors import ScheduleError
+from .grid_budgets import refusal_words
+# the fastest profiles live in minimum_time.py; imported here for the solver's callers too
+from .minimum_time import (decel_cap, fastest_times_s, fastest_z, interval_times_s, minimum_time_profile,
+                           speeds_and_stalled)
 
 # Driving styles tried for the reference, (acceleration, deceleration) in m/s^2, gentlest
 # first; the first that still meets an interval's budget is used there. A gentle driver,
 # like the recorded runs of the paper, gives tangents near the optimum.
 REFERENCE_STYLES_MPS2 = ((0.7, 0.8), (1.0, 1.2), (np.inf, np.inf))
-
-
-def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
-    """Driving time of each interval along node speeds ``v`` (inf where it cannot move)."""
-    dt = segment_times_s(grid, v)
-    return grid.interval_sums(np.where(np.isfinite(dt) & (dt >= 0), dt, np.inf))
-
-
-def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float = np.inf) -> np.ndarray:
-    """Max-acceleration kinetic energy profile under ``z_cap``; -1 where it cannot move."""
-    # the road force the limits see at each node: its own where it lies above the segment
-    # mean, else the mean, because the supply side (EGU + battery) pays for the mean force
-    # (a node force below the mean does not lower the power drawn on the segment)
-    mean = road_force_n(vehicle, grid)
-    up_start, up_end, _, _ = road_deviation_n(vehicle, grid)
-    return max_acceleration_pass(
-        np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, mean + np.maximum(up_start, 0.0),
-        mean + np.maximum(up_end, 0.0), grid.is_stop,
-        0.5 * effective_mass_kg(vehicle, grid), drag_coefficient_n_per_m2s2(vehicle),
-        vehicle.em_force_max_n, vehicle.wheel_power_max_w, float(accel_max),
-    )
-
-
-def _speeds(z: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.maximum(z, 0.0)), z < 0
-
-
-def minimum_time_profile(grid: Grid, vehicle: Vehicle) -> tuple[np.ndarray, np.ndarray]:
-    """(node speeds of the fastest profile, minimum time per interval; inf if impossible)."""
-    z = fastest_z(grid, vehicle, _decel_cap(grid, vehicle.decel_max_mps2, grid.v_max_mps**2))
-    v, stalled = _speeds(z)
-    times = interval_times_s(grid, v)
-    stalled_seg = stalled[1:] | stalled[:-1]
-    for j in np.unique(grid.interval[stalled_seg]):
-        times[j] = np.inf
-    return v, times
-
-
-def _decel_cap(grid: Grid, decel: float, z_max: np.ndarray) -> np.ndarray:
-    """Largest z_k from which every later cap z_max_j is reached braking at ``decel``:
-    min over j >= k of z_max_j + 2 a (s_j - s_k)."""
-    if not np.isfinite(decel):
-        return z_max.copy()
-    cap = z_max + 2 * decel * grid.s_m
-    return np.minimum.accumulate(cap[::-1])[::-1] - 2 * decel * grid.s_m
-
-
-def fastest_times_s(grid: Grid, vehicle: Vehicle, standing: np.ndarray) -> np.ndarray:
-    """Time from the grid's start to every node along the fastest profile that stands at the
-    stops and at the nodes ``standing`` too, braking into each at the deceleration limit (inf
-    past a node it cannot move off): no profile that stands there is faster at any point."""
-    import dataclasses
-
-    still = grid.is_stop.copy()
-    still[standing] = True
-    g = dataclasses.replace(grid, is_stop=still)
-    cap = grid.v_max_mps ** 2
-    cap[still] = 0.0
-    z = fastest_z(g, vehicle, _decel_cap(g, vehicle.decel_max_mps2, cap))
-    v, stalled = _speeds(z)
-    dt = segment_times_s(g, v)
-    dt[stalled[:-1] | stalled[1:] | ~np.isfinite(dt)] = np.inf
-    return np.concatenate([[0.0], np.cumsum(dt)])
 
 
 def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
@@ -100,8 +36,6 @@ def check_schedule(grid: Grid, vehicle: Vehicle) -> np.ndarray:
              "budget_s": float(grid.budget_s[j]), "min_time_s": float(t_min[j])}
             for j in bad
         ]
-        from .grid_budgets import refusal_words  # it builds grids with this module's minimum times
-
         parts = []
         for d in info[:5]:
             if np.isfinite(d["min_time_s"]):
@@ -197,8 +131,8 @@ def drivable_under(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> np.ndarray:
     accelerating at its traction limit, braking at its deceleration limit where ``v`` falls
     faster. A profile shaped by hand (scaled piece by piece to given times) jumps where two
     pieces meet; the reference column and the first tangents need one the bus can drive."""
-    z_cap = _decel_cap(grid, vehicle.decel_max_mps2, np.minimum(v, grid.v_max_mps) ** 2)
-    u, stalled = _speeds(fastest_z(grid, vehicle, z_cap))
+    z_cap = decel_cap(grid, vehicle.decel_max_mps2, np.minimum(v, grid.v_max_mps) ** 2)
+    u, stalled = speeds_and_stalled(fastest_z(grid, vehicle, z_cap))
     return np.where(stalled, np.minimum(v, grid.v_max_mps), u)  # where it cannot move, check_schedule has said so
 
 
@@ -236,10 +170,10 @@ def initial_reference(grid: Grid, vehicle: Vehicle, min_time_s: np.ndarray | Non
     j_node = np.concatenate([grid.interval, [grid.n_intervals - 1]])
     vmax2 = grid.v_max_mps**2
     styles = [(a, min(d, vehicle.decel_max_mps2)) for a, d in REFERENCE_STYLES_MPS2]
-    caps = np.stack([_decel_cap(grid, d, vmax2) for _, d in styles])
+    caps = np.stack([decel_cap(grid, d, vmax2) for _, d in styles])
     chosen = np.full(grid.n_intervals, -1)
     for i, (accel, _) in enumerate(styles):
-        v_fast, _ = _speeds(fastest_z(grid, vehicle, caps[i], accel))
+        v_fast, _ = speeds_and_stalled(fastest_z(grid, vehicle, caps[i], accel))
         ok = (interval_times_s(grid, v_fast) <= grid.budget_s) & (chosen < 0)
         chosen[ok] = i
     chosen[chosen < 0] = len(styles) - 1  # the vehicle's own limits: t_min <= budget was checked
@@ -248,7 +182,7 @@ def initial_reference(grid: Grid, vehicle: Vehicle, min_time_s: np.ndarray | Non
     def drive(cruise):
         v = np.zeros(grid.n_nodes)
         for i in np.unique(node_style):  # one pass per style in use, each kept on its intervals
-            vi, _ = _speeds(fastest_z(grid, vehicle, np.minimum(base_cap, cruise[j_node] ** 2), styles[i][0]))
+            vi, _ = speeds_and_stalled(fastest_z(grid, vehicle, np.minimum(base_cap, cruise[j_node] ** 2), styles[i][0]))
             v = np.where(node_style == i, vi, v)
         return v
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ...core.reference import fastest_times_s
+from ...core.minimum_time import fastest_times_s
 from ...model import Route, Vehicle, make_grid
 
 
