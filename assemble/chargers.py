@@ -5,7 +5,8 @@ time ``t_c``, the dwell or layover less the connection time) two columns, in kJ:
 
 - ``G_i``, the grid energy drawn: ``0 <= G_i <= P_c t_c``; with a common power (``socp day
   --min-charger``) ``G_i <= P t_c`` for one more column ``P >= 0`` (kW), which the objective
-  makes as small as the route allows;
+  makes as small as the route allows; sized (``socp size``'s ``charger_kw``,
+  ``model.chargers.ChargerSizing``) ``P`` stays within its bounds and costs its price;
 - ``X_i``, what the charge changes in the battery energy standing there costs: the battery
   gains ``Q_i = X_i - P_s t_c`` chemically over the charging time, where ``P_s t_c`` is what
   standing for that time would have drained (``P_s``, the auxiliary load's chemical power at
@@ -33,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.stops import StopEvents
-from ..model.units import KJ
+from ..model.units import KJ, KWH_J
 from .powertrains import Source
 
 # Energy drawn at a charger counts this much dearer than the same energy charged at the
@@ -42,6 +43,7 @@ CHARGE_PREMIUM = 1e-3
 # The common power's weight in the objective (kJ per kW): far above what a kW more could
 # save of energy, so the objective finds the smallest power first, then the least energy.
 COMMON_POWER_WEIGHT_KJ_PER_KW = 1e4
+KWH_KJ = KWH_J / KJ
 
 
 class StopChargers(Source):
@@ -52,6 +54,7 @@ class StopChargers(Source):
         self.charging_s = events.charging_s[self.stops]
         self.power_kw = events.charger_w[self.stops] / 1e3
         self.common = bool(events.charger_common)
+        self.sizing = events.charger_sizing if self.common else None
         self.standing_kw = events.standing_power_w / 1e3
 
     @property
@@ -72,15 +75,19 @@ class StopChargers(Source):
         return self.stops
 
     def store_rows(self, ctx, cols) -> None:
-        """G <= P_c t_c (or P t_c), G >= 0, the charging limit on X, P >= 0."""
+        """G <= P_c t_c (or P t_c), G >= 0, the charging limit on X, P >= 0 (sized: within its bounds)."""
         t, m, tc = ctx.t, self.n, self.charging_s
         g, x = cols["charger_grid"], cols["charger_gain"]
         if self.common:
             r = t.rows(np.zeros(m)) + np.arange(m)
             t.add(r, g, 1.0)
             t.add(r, np.full(m, cols["charger_power"][0]), -tc)
-            r = t.rows(np.zeros(1))
+            sized = self.sizing
+            r = t.rows(np.zeros(1) if sized is None else np.array([-sized.lower_w / 1e3]))
             t.add(r, cols["charger_power"], -1.0)
+            if sized is not None:
+                r = t.rows(np.array([sized.upper_w / 1e3]))
+                t.add(r, cols["charger_power"], 1.0)
         else:
             r = t.rows(self.power_kw * tc) + np.arange(m)
             t.add(r, g, 1.0)
@@ -117,8 +124,9 @@ class StopChargers(Source):
         veh = ctx.vehicle
         value = ctx.lay.powertrain.battery_value(veh)  # of a kJ of battery energy
         q[cols["charger_grid"]] += value * veh.charger_efficiency * (1.0 + CHARGE_PREMIUM)
-        if self.common:
-            q[cols["charger_power"]] += COMMON_POWER_WEIGHT_KJ_PER_KW
+        if self.common:  # the smallest power first; a sized one at its price, in battery energy
+            q[cols["charger_power"]] += (COMMON_POWER_WEIGHT_KJ_PER_KW if self.sizing is None
+                                         else value * self.sizing.battery_kwh_per_kw * KWH_KJ)
         return np.zeros(0, dtype=np.int64), np.zeros(0), 0.0
 
     def values(self, cols, x) -> dict[str, np.ndarray]:

@@ -43,10 +43,10 @@ REPO = Path(__file__).resolve().parents[1]
 from bench_sweep import Phase, other_load, wait_idle  # noqa: E402
 
 from socp.apps.sizing import load_size_file, size  # noqa: E402
-from socp.apps.sizing_costs import component_costs, energy_cost_eur  # noqa: E402
-from socp.apps.sizing_spec import sizing_problem  # noqa: E402
+from socp.apps.sizing.costs import component_costs, energy_cost_eur  # noqa: E402
+from socp.apps.sizing.spec import sizing_problem  # noqa: E402
 from socp.apps.sweep import prepare, run_case, sweep  # noqa: E402
-from socp.apps.sweep.backends import cores  # noqa: E402
+from socp.apps.pool import cores  # noqa: E402
 
 GRID_POINTS = {"battery_scale": 7, "generator_scale": 5}
 COLD = functools.partial(run_case, warm=False)

@@ -5,6 +5,7 @@ from .cycle import (
     read_stops, resolve_cycle,
 )
 from .chargers import Chargers
+from ._toml import check_keys, did_you_mean, read_toml, unknown_key_error  # the file readers of apps use them too
 from .errors import InputError
 from .grid import Grid, make_grid
 from .resources import bundled_cycles, bundled_lines, line_path
@@ -14,6 +15,6 @@ from .vehicle import VEHICLE_FILE_KEYS, Vehicle, load_vehicle, vehicle, vehicle_
 
 __all__ = [
     "Chargers", "Cycle", "CycleOptions", "CycleRoute", "Grid", "InputError", "Route", "VEHICLE_FILE_KEYS", "Vehicle",
-    "builtin_route", "bundled_cycles", "bundled_lines", "line_path", "cycle_from_arrays", "cycles_to_route", "load_route", "load_vehicle",
+    "builtin_route", "bundled_cycles", "check_keys", "did_you_mean", "read_toml", "unknown_key_error", "bundled_lines", "line_path", "cycle_from_arrays", "cycles_to_route", "load_route", "load_vehicle",
     "make_grid", "read_cycle", "read_signals", "read_stops", "SignalPlan", "Signals", "resolve_cycle", "route_from_mapping", "vehicle", "vehicle_from_mapping",
 ]

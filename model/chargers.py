@@ -11,7 +11,8 @@ A route holds its chargers by stop position, so that a stop inserted by the solv
 at a red signal, which stands at no stop of the line) leaves them where they are. With
 ``common`` (``socp day --min-charger``) every charger has one grid power in common, a
 variable of the problem to be made as small as the route allows; ``power_w`` is then only
-where a charger is.
+where a charger is. With a :class:`ChargerSizing` as well (``socp size``'s ``charger_kw``) that
+power is sized instead: within bounds, each kW of it priced in the objective like energy.
 """
 
 from __future__ import annotations
@@ -23,6 +24,26 @@ import numpy as np
 from .errors import InputError
 
 
+@dataclass(frozen=True)
+class ChargerSizing:
+    """The common power as a size: within ``[lower_w, upper_w]``, each kW of it costing as much
+    as ``battery_kwh_per_kw`` kWh of battery energy (its annualised price over the route, in the
+    energy the objective values)."""
+
+    lower_w: float
+    upper_w: float
+    battery_kwh_per_kw: float
+
+    def __post_init__(self) -> None:
+        for name in ("lower_w", "upper_w", "battery_kwh_per_kw"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+                raise InputError(f"charger sizing: {name} must be a finite number >= 0, got {value!r}")
+        if self.lower_w > self.upper_w:
+            raise InputError(f"charger sizing: lower bound {self.lower_w / 1e3:g} kW above the upper "
+                             f"{self.upper_w / 1e3:g} kW")
+
+
 @dataclass(frozen=True, eq=False)
 class Chargers:
     """Chargers by stop position (m, on the route's axis) with their grid-side power (W)."""
@@ -30,6 +51,7 @@ class Chargers:
     position_m: np.ndarray
     power_w: np.ndarray
     common: bool = False  # one power in common, to be minimised (``power_w`` then only marks where)
+    sizing: ChargerSizing | None = None  # with common: the power sized at a price instead of minimised
 
     def __post_init__(self) -> None:
         pos = np.asarray(self.position_m, dtype=float).reshape(-1)
@@ -39,6 +61,8 @@ class Chargers:
         if np.any(~np.isfinite(power)) or np.any(power < 0):
             i = int(np.flatnonzero(~np.isfinite(power) | (power < 0))[0])
             raise InputError(f"charger at {pos[i]:g} m: charger_kw must be a finite number >= 0, got {power[i] / 1e3:g}")
+        if self.sizing is not None and not self.common:
+            raise InputError("chargers: a sized charger power is a common one (common = True)")
         keep = power > 0  # a charger of 0 kW is none
         object.__setattr__(self, "position_m", pos[keep])
         object.__setattr__(self, "power_w", power[keep])
@@ -63,10 +87,13 @@ class Chargers:
             if not np.any(np.abs(stops - p) <= 1e-6):
                 raise InputError(f"{where}: a charger at {p:g} m stands at no stop of the route")
 
-    def with_power(self, power_w: float | None = None, common: bool | None = None) -> "Chargers":
-        """The same chargers, each of ``power_w`` (default: as they are), ``common`` or not."""
+    def with_power(self, power_w: float | None = None, common: bool | None = None,
+                   sizing: ChargerSizing | None = None) -> "Chargers":
+        """The same chargers, each of ``power_w`` (default: as they are), ``common`` or not,
+        their common power sized by ``sizing``."""
         power = self.power_w if power_w is None else np.full(self.n, float(power_w))
-        return Chargers(self.position_m, power, self.common if common is None else bool(common))
+        common = self.common if common is None else bool(common)
+        return Chargers(self.position_m, power, common or sizing is not None, sizing)
 
 
 def charging_time_s(dwell_s: np.ndarray, charger_w: np.ndarray, delay_s: float) -> np.ndarray:
@@ -75,4 +102,4 @@ def charging_time_s(dwell_s: np.ndarray, charger_w: np.ndarray, delay_s: float) 
     return np.where(np.asarray(charger_w) > 0, np.maximum(np.asarray(dwell_s, float) - float(delay_s), 0.0), 0.0)
 
 
-__all__ = ["Chargers", "charging_time_s"]
+__all__ = ["ChargerSizing", "Chargers", "charging_time_s"]

@@ -127,11 +127,12 @@ class Day:
     def n_trips(self) -> int:
         return len(self.trips)
 
-    def joined(self, charger_w: float | None = None, common: bool = False) -> JoinedDay:
+    def joined(self, charger_w: float | None = None, common: bool = False, sizing=None) -> JoinedDay:
         """The day as one route. ``charger_w``: every charger of the day (a layover's or a
         stop's with a power > 0) at this power instead of its own; ``common``: they share
-        one power to be found (``model/chargers.py``)."""
-        return _join(self, charger_w, common)
+        one power to be found; ``sizing`` (a ``ChargerSizing``): that power sized at a price
+        (``model/chargers.py``)."""
+        return _join(self, charger_w, common, sizing)
 
     def charger_count(self) -> int:
         """The chargers of the day (a layover's or a stop's with a power > 0)."""
@@ -139,7 +140,7 @@ class Day:
         return 0 if chargers is None else chargers.n
 
 
-def _join(day: Day, charger_w: float | None, common: bool) -> JoinedDay:
+def _join(day: Day, charger_w: float | None, common: bool, sizing=None) -> JoinedDay:
     trips = day.trips
     stops, budget, dwell, payload = [], [], [], []
     lim_pos, lim_val, min_pos, min_val, g_pos, g_val = [], [], [], [], [], []
@@ -215,7 +216,7 @@ def _join(day: Day, charger_w: float | None, common: bool) -> JoinedDay:
     power = np.concatenate(charger_p)
     if charger_w is not None:
         power = np.where(power > 0, float(charger_w), 0.0)
-    chargers = Chargers(pos, power, common=common) if np.any(power > 0) else None
+    chargers = Chargers(pos, power, common=common or sizing is not None, sizing=sizing) if np.any(power > 0) else None
     route = Route(
         stop_positions_m=pos, budget_s=np.concatenate(budget), dwell_s=np.concatenate(dwell),
         payload_kg=np.concatenate(payload),

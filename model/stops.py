@@ -56,6 +56,7 @@ class StopEvents:
     charger_w: np.ndarray | None = None
     charging_s: np.ndarray | None = None
     charger_common: bool = False
+    charger_sizing: object = None  # model.chargers.ChargerSizing of the common power, if it is sized
 
     @property
     def charger_stops(self) -> np.ndarray:
@@ -109,6 +110,7 @@ def stop_events(grid: Grid, vehicle: Vehicle | None = None, timetable: bool | No
         standing_power_w=0.0 if vehicle is None else vehicle.dwell_battery_power_w,
         charger_w=charger_w, charging_s=charging,
         charger_common=bool(route.chargers is not None and route.chargers.common),
+        charger_sizing=None if route.chargers is None else route.chargers.sizing,
     )
 
 

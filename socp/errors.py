@@ -29,4 +29,8 @@ class SolverError(SocpError):
         self.status = status
 
 
-__all__ = ["InfeasibleError", "InputError", "ScheduleError", "SocpError", "SolverError"]
+class WorkerLost(SocpError):
+    """A worker process of a parallel run died (the command line says how to run in-process)."""
+
+
+__all__ = ["InfeasibleError", "InputError", "ScheduleError", "SocpError", "SolverError", "WorkerLost"]

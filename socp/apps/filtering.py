@@ -12,9 +12,8 @@ import numpy as np
 
 from ..model import (
     Cycle, CycleOptions, CycleRoute, InputError, Vehicle, cycle_from_arrays, cycles_to_route, load_vehicle, make_grid,
-    Signals, read_signals, read_stops, resolve_cycle, vehicle_from_mapping,
+    Signals, read_signals, read_stops, resolve_cycle, unknown_key_error, vehicle_from_mapping,
 )
-from ..model._toml import unknown_key_error
 
 from .backward import BackwardReport, backward_simulate
 from ..errors import ScheduleError

@@ -51,13 +51,15 @@ def add_parser(subparsers):
 
 def size_text(result) -> str:
     """The chosen sizes, the cost breakdown, each route's solve, the search."""
+    from ..apps.sizing import COMPONENTS
+
     d = result.to_dict()
     routes = ", ".join(r["route"] for r in d["routes"])
     lines = [f"Sizing a {d['vehicle_powertrain']} bus on {routes}, ds {result.problem.ds:g} m", ""]
     lines.append(f"{'size':<18}{'chosen':>9}   {'bounds':<12}size")
     for key, value in d["sizes"].items():
         lo, hi = d["bounds"][key]
-        comp = d["components"][key.removesuffix("_scale")]
+        comp = d["components"][COMPONENTS[key][0]]
         amount = f"{comp['size_kwh']:.3g} kWh" if "size_kwh" in comp else f"{comp['size_kw']:.3g} kW"
         lines.append(f"{key:<18}{value:>9.3f}   {f'{lo:g} - {hi:g}':<12}{amount}")
     lines += ["", "Cost (EUR per 100 km)"]

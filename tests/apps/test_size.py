@@ -8,9 +8,9 @@ import pytest
 from conftest import DATA, rel
 
 import socp
-from socp.apps.sizing import _Evaluations, size
-from socp.apps.sizing_routes import InlineRoutes
-from socp.apps.sizing_spec import load_size_file, sizing_problem
+from socp.apps.sizing.search import _Evaluations, size
+from socp.apps.sizing.routes import InlineRoutes
+from socp.apps.sizing.spec import load_size_file, sizing_problem
 from socp.apps.sweep import sweep
 from socp.apps.sweep.worker import clear_cache
 from socp.cli import main

@@ -8,12 +8,9 @@ outside its case or whose worker dies is tried once more, then recorded as a
 
 from __future__ import annotations
 
-import os
-import threading
-import time
 from collections import deque
 
-from ...errors import SocpError
+from ..pool import DaskClient, cores, mp_context, process_pool, say_started, stop_pool
 from .cases import Task
 from .worker import failed_row
 
@@ -32,62 +29,9 @@ def run_inline(tasks: list[Task], record, runner) -> None:
         record(row)
 
 
-_started_queue = None  # in a pool worker: where it says which case it starts
-
-
-def _watch_parent(pid: int, interval_s: float = 1.0) -> None:
-    """Exit when the sweep's process is gone (e.g. SIGKILL): a pool worker would otherwise
-    wait for work forever (its parent is the forkserver, so no parent-death signal)."""
-    while True:
-        time.sleep(interval_s)
-        try:
-            os.kill(pid, 0)
-        except (ProcessLookupError, PermissionError):  # gone, or its pid now belongs to another user
-            os._exit(1)
-
-
-def _worker_init(queue, parent_pid: int) -> None:
-    import signal
-
-    global _started_queue
-    _started_queue = queue
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl+C is the parent's to handle
-    threading.Thread(target=_watch_parent, args=(parent_pid,), daemon=True, name="socp-parent-watch").start()
-
-
 def _pool_call(runner, task: Task):
-    if _started_queue is not None:
-        _started_queue.put(task.case_id)  # synchronous write: survives an abrupt death
+    say_started(task.case_id)
     return runner(task)
-
-
-def _mp_context():
-    import multiprocessing as mp
-
-    methods = mp.get_all_start_methods()
-    if "forkserver" in methods:
-        ctx = mp.get_context("forkserver")
-        try:
-            # workers fork from a server with the imports done and numba's kernels loaded
-            ctx.set_forkserver_preload([__package__ + "._preload"])
-        except Exception:  # noqa: BLE001 - only an optimisation
-            pass
-        return ctx
-    return mp.get_context("spawn")
-
-
-def _stop(executor) -> None:
-    """Cancel the cases not started and end the workers now (Ctrl+C, SIGTERM): the
-    executor's own shutdown would wait for the running ones."""
-    procs = list((getattr(executor, "_processes", None) or {}).values())  # shutdown forgets them
-    executor.shutdown(wait=False, cancel_futures=True)
-    for proc in procs:
-        try:
-            proc.terminate()
-        except Exception:  # noqa: BLE001 - already gone
-            pass
-    for proc in procs:
-        proc.join(timeout=5)
 
 
 def _lanes(tasks: list[Task], n: int) -> list[deque]:
@@ -114,7 +58,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
     worker that just finished (the only one idle) takes it, and its warm starts come from
     the neighbours it solved itself. A worker whose lane is done takes cases from the end
     of the longest one."""
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
     queue = ctx.SimpleQueue()
@@ -129,8 +73,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
 
     n = max(1, min(workers, len(tasks)))
     lanes = _lanes(tasks, n)
-    executor = ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_init,
-                                   initargs=(queue, os.getpid()))
+    executor = process_pool(n, queue)
     futures: dict = {}
     pending: set = set()
 
@@ -167,7 +110,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
                     record(row)
                 submit(lane)
     except BaseException:
-        _stop(executor)
+        stop_pool(executor)
         raise
     executor.shutdown(wait=True)
     drain()
@@ -184,7 +127,7 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
 
 
 def run_processes(tasks: list[Task], record, runner, workers: int) -> None:
-    ctx = _mp_context()
+    ctx = mp_context()
     todo = list(tasks)
     retry: list[tuple[Task, str]] = []
     by_id = {t.case_id: t for t in tasks}
@@ -200,26 +143,10 @@ def run_processes(tasks: list[Task], record, runner, workers: int) -> None:
 
 
 def run_dask(tasks: list[Task], record, runner, scheduler, workers: int | None) -> None:
-    try:
-        from dask.distributed import Client, LocalCluster, as_completed
-    except ImportError as exc:
-        raise SocpError("the Dask backend needs dask.distributed, which is not installed: "
-                        "pip install \".[distributed]\" (or pip install 'dask[distributed]')") from exc
-    cluster = None
-    if isinstance(scheduler, Client):
-        client, own = scheduler, False
-    else:
-        own = True
-        if scheduler == "local-cluster":
-            n = workers or cores()
-            cluster = LocalCluster(n_workers=max(1, min(n, len(tasks))), threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-            client = Client(cluster)
-        else:
-            try:
-                client = Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError) as exc:
-                raise SocpError(f"cannot reach the Dask scheduler at '{scheduler}': {exc}") from exc
+    dask = DaskClient(scheduler, min(workers or cores(), len(tasks)))
+    from dask.distributed import as_completed
+
+    client = dask.client
     try:
         import uuid
 
@@ -246,17 +173,7 @@ def run_dask(tasks: list[Task], record, runner, scheduler, workers: int | None) 
                 record(row)
             f.release()
     finally:
-        if own:
-            client.close()
-            if cluster is not None:
-                cluster.close()
-
-
-def cores() -> int:
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
+        dask.close()
 
 
 __all__ = ["cores", "run_dask", "run_inline", "run_processes"]

@@ -13,17 +13,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...model import (
-    VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, bundled_lines, cycles_to_route, load_route, load_vehicle,
-    make_grid, resolve_cycle, vehicle_from_mapping,
+    VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, bundled_lines, check_keys, cycles_to_route,
+    did_you_mean, load_route, load_vehicle, make_grid, read_toml, resolve_cycle, unknown_key_error, vehicle_from_mapping,
 )
-from ...model._toml import check_keys, did_you_mean, read_toml, unknown_key_error
 
 # The columns of a case's row after case_id, route and its parameters.
 RESULT_COLUMNS = [
     "status", "converged", "verified", "fuel_mj", "fuel_l_per_100km", "driving_time_s", "iterations",
     "solve_time_s", "assembly_time_s", "cpu_time_s", "reused", "error",
 ]
-SWEEP_FILE_KEYS = ("routes", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations")
+SWEEP_FILE_KEYS = ("routes", "days", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations",
+                   "min_charger")
 
 
 @dataclass(frozen=True)
@@ -34,6 +34,7 @@ class RouteSpec:
     kind: str  # "cycle" (bundled name or CSV path), "route" (TOML path) or "object"
     source: object  # absolute path string, bundled cycle name, or a Route
     key: str  # identifies the source for a worker's cache (path, name, or digest of a Route)
+    chargers: object = None  # a day's: model.chargers.ChargerSizing when a sizing sizes its chargers
 
 
 @dataclass(frozen=True)
@@ -135,10 +136,61 @@ def route_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
     raise InputError(f"route '{label}': expected a .toml route or a .csv cycle file")
 
 
+def day_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
+    """A day file (``model/day.py``) as a route of a sweep or a sizing: its trips joined."""
+    if isinstance(item, RouteSpec):
+        return item
+    if not isinstance(item, (str, Path)):
+        raise InputError(f"day {item!r}: expected a day file's path")
+    path = Path(item).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    if not path.is_file():
+        raise InputError(f"day '{item}': file {path} not found")
+    return RouteSpec(str(item), "day", str(path.resolve()), str(path.resolve()))
+
+
+def route_specs(routes, days=(), base_dir: str | Path | None = None, where: str = "sweep",
+                twice: str = "") -> tuple[RouteSpec, ...]:
+    """The routes and days of a sweep or a sizing as specs, at least one, none twice."""
+    if isinstance(routes, (str, Path, Route, RouteSpec)):
+        routes = [routes]
+    if isinstance(days, (str, Path)):
+        days = [days]
+    specs = tuple(route_spec(r, base_dir) for r in routes or ()) + tuple(day_spec(d, base_dir) for d in days or ())
+    if not specs:
+        raise InputError(f"{where}: no route given")
+    labels = [s.label for s in specs]
+    dup = next((lab for lab in labels if labels.count(lab) > 1), None)
+    if dup is not None:
+        raise InputError(f"{where}: route '{dup}' is listed twice" + (f" ({twice})" if twice else ""))
+    return specs
+
+
+def days_vehicle(specs, where: str):
+    """The vehicle the days name when no other is given: theirs if they agree, else None
+    (the default bus); days that name different vehicles need one given."""
+    named = [d.vehicle for d in (load_day_of(s) for s in specs if s.kind == "day") if d.vehicle is not None]
+    if not named:
+        return None
+    if any(v != named[0] for v in named[1:]):
+        raise InputError(f"{where}: the days name different vehicles; give the vehicle to use (vehicle = ...)")
+    return named[0]
+
+
+def load_day_of(spec: RouteSpec):
+    """The day of a day spec (``model.day.Day``)."""
+    from ...model.day import load_day
+
+    return load_day(spec.source)
+
+
 def _load(spec: RouteSpec):
     """(route, reference speed source or None): cycles use their mean speed as reference."""
     if spec.kind == "object":
         return spec.source, None
+    if spec.kind == "day":
+        return load_day_of(spec).joined(sizing=spec.chargers).route, None
     if spec.kind == "route":
         return load_route(spec.source), None
     cr = cycles_to_route([resolve_cycle(spec.source)])
@@ -183,17 +235,11 @@ def base_vehicle(vehicle) -> Vehicle:
 
 def load_sweep_file(path: str | Path) -> dict:
     """Read and check a sweep TOML; returns keyword arguments for :func:`sweep`."""
+    from ..files import file_vehicle, routes_and_days
+
     path = Path(path)
     data = read_toml(path, "sweep")
     check_keys(data, SWEEP_FILE_KEYS, str(path))
-    base = path.resolve().parent
-    if "routes" not in data:
-        raise InputError(f"{path}: 'routes' is missing (bundled cycle names, cycle CSV or route TOML paths)")
-    routes = data["routes"]
-    if isinstance(routes, str):
-        routes = [routes]
-    if not isinstance(routes, list) or not routes or not all(isinstance(r, str) for r in routes):
-        raise InputError(f"{path}: 'routes' must be a non-empty list of strings, got {data['routes']!r}")
     if "grid" in data and "cases" in data:
         raise InputError(f"{path}: give either [grid] or [[cases]], not both")
     params = data.get("grid", data.get("cases"))
@@ -201,16 +247,12 @@ def load_sweep_file(path: str | Path) -> dict:
         raise InputError(f"{path}: [grid] must be a table of key = [values]")
     if "cases" in data and not isinstance(params, list):
         raise InputError(f"{path}: cases must be an array of tables ([[cases]])")
-    out = {"params": params, "routes": routes, "base_dir": base}
-    out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations") if k in data})
-    vehicle = data.get("vehicle")
-    if isinstance(vehicle, str):
-        vpath = Path(vehicle).expanduser()
-        out["vehicle"] = vpath if vpath.is_absolute() else base / vpath
-    elif isinstance(vehicle, dict):
-        out["vehicle"] = vehicle_from_mapping(vehicle, where=f"{path} [vehicle]")
-    elif vehicle is not None:
-        raise InputError(f"{path}: vehicle must be a file name or a [vehicle] table, got {vehicle!r}")
+    out = routes_and_days(data, path)
+    out["params"] = params
+    out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations", "min_charger") if k in data})
+    vehicle = file_vehicle(data.get("vehicle"), path)
+    if vehicle is not None:
+        out["vehicle"] = vehicle
     if "scheduler" in data:
         if not isinstance(data["scheduler"], str):
             raise InputError(f"{path}: scheduler must be an address or \"local-cluster\", got {data['scheduler']!r}")
@@ -219,4 +261,5 @@ def load_sweep_file(path: str | Path) -> dict:
 
 
 __all__ = ["RESULT_COLUMNS", "SWEEP_FILE_KEYS", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
-           "expand_cases", "file_value", "load_sweep_file", "parameter_keys", "prepare", "route_spec"]
+           "day_spec", "days_vehicle", "expand_cases", "file_value", "load_day_of", "load_sweep_file", "parameter_keys", "prepare",
+           "route_spec", "route_specs"]

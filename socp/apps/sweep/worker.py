@@ -104,7 +104,7 @@ def _route_entry(route: RouteSpec, ds: float) -> _Entry:
     cache = getattr(_local, "routes", None)
     if cache is None:
         cache = _local.routes = OrderedDict()
-    key = (route.label, route.kind, route.key, ds)
+    key = (route.label, route.kind, route.key, ds, route.chargers)
     entry = cache.get(key)
     if entry is None:
         entry = _Entry(*prepare(route, ds))

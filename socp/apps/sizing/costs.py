@@ -13,13 +13,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
-from ..model import InputError, Vehicle
-from . import powertrains
+from ...model import InputError, Vehicle, unknown_key_error
+from .. import powertrains
 
-# size key -> (component, price key, the vehicle file key of its size at scale 1, unit)
+# size key -> (component, price key, the vehicle file key of its size at scale 1 (None: the
+# size is the amount itself), unit)
 COMPONENTS = {
     "battery_scale": ("battery", "battery_eur_per_kwh", "battery_energy_max_kwh", "kwh"),
     "generator_scale": ("generator", "generator_eur_per_kw", "egu_power_max_kw", "kw"),
+    "charger_kw": ("charger", "charger_eur_per_kw", None, "kw"),  # a day's chargers' common power
 }
 
 
@@ -29,6 +31,7 @@ class Prices:
 
     battery_eur_per_kwh: float | None = None  # per kWh of battery_energy_max_kwh x battery_scale
     generator_eur_per_kw: float | None = None  # per kW of egu_power_max_kw x generator_scale
+    charger_eur_per_kw: float | None = None  # per kW of a day's chargers' common power (charger_kw)
     fuel_eur_per_l: float | None = None  # diesel (series hybrid, plug-in)
     hydrogen_eur_per_kg: float | None = None  # fuel cell
     electricity_eur_per_kwh: float | None = None  # grid (battery-electric, plug-in)
@@ -38,8 +41,6 @@ class Prices:
 
     @classmethod
     def from_mapping(cls, data: dict, where: str = "cost") -> "Prices":
-        from ..model._toml import unknown_key_error
-
         known = [f.name for f in fields(cls)]
         values = {}
         for key, value in data.items():
@@ -109,13 +110,26 @@ def component_costs(vehicle: Vehicle, prices: Prices, sizes: dict[str, float]) -
         price = getattr(prices, price_key)
         if price is None or (component == "generator" and not vehicle.has_generator):
             continue
-        scale = sizes.get(key, base[key])
-        amount = base[size_key] * scale
+        if size_key is None:  # the amount itself (the charger's kW), only where it is sized
+            if key not in sizes:
+                continue
+            scale, per_scale = sizes[key], 1.0
+        else:
+            scale, per_scale = sizes.get(key, base[key]), base[size_key]
+        amount = per_scale * scale
         out[component] = {"scale": scale, f"size_{unit}": amount, "price_eur": price * amount,
                           "cost_eur_per_100km": price * amount * prices.spread_per_100km(),
-                          "per_scale_eur_per_100km": price * base[size_key] * prices.spread_per_100km()}
+                          "per_scale_eur_per_100km": price * per_scale * prices.spread_per_100km()}
     return out
 
 
-__all__ = ["COMPONENTS", "Prices", "check_prices", "component_costs", "energy_cost_eur",
+def charger_kwh_per_kw(vehicle: Vehicle, prices: Prices, distance_m: float) -> float:
+    """A kW of a day's common charger power in kWh of battery energy: its annualised price
+    over the day's distance, at the price of a kWh of battery energy bought from the grid
+    through the charger (``model.chargers.ChargerSizing``)."""
+    per_day = prices.charger_eur_per_kw * prices.spread_per_100km() * distance_m / 1e5
+    return per_day / (prices.electricity_eur_per_kwh / vehicle.charger_efficiency)
+
+
+__all__ = ["COMPONENTS", "Prices", "charger_kwh_per_kw", "check_prices", "component_costs", "energy_cost_eur",
            "energy_prices", "eur_per_objective_unit", "priced_vehicle"]

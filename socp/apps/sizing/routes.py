@@ -10,22 +10,21 @@ answer, never an exception: the optimiser treats the size as not feasible.
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import InputError, Vehicle
+from ...model import InputError, Vehicle
 
-from ..errors import InfeasibleError, SocpError, SolverError
-from .sweep.backends import _mp_context, _stop, _worker_init, cores
-from .sweep.cases import RouteSpec
-from .sweep.worker import solve_on_route
+from ...errors import InfeasibleError, SocpError, SolverError, WorkerLost
+from ..pool import DaskClient, cores, process_pool, stop_pool
+from ..sweep.cases import RouteSpec
+from ..sweep.worker import solve_on_route
 
 # the figures of a route's answer (Result.summary keys), where the powertrain has them
 FIGURES = ("distance_m", "fuel_mj", "fuel_l_per_100km", "hydrogen_kg", "battery_energy_used_kwh", "electricity_kwh",
-           "cost_eur", "driving_time_s")
+           "cost_eur", "driving_time_s", "grid_energy_kwh", "charger_power_kw", "energy_kwh_per_km")
 
 
 @dataclass(frozen=True)
@@ -83,11 +82,7 @@ class ProcessRoutes:
     """One single-process pool per worker; route ``i`` always on pool ``i % workers``."""
 
     def __init__(self, n_routes: int, workers: int):
-        from concurrent.futures import ProcessPoolExecutor
-
-        ctx = _mp_context()
-        self.pools = [ProcessPoolExecutor(max_workers=1, mp_context=ctx, initializer=_worker_init,
-                                          initargs=(None, os.getpid())) for _ in range(max(1, min(workers, n_routes)))]
+        self.pools = [process_pool(1) for _ in range(max(1, min(workers, n_routes)))]
 
     def map(self, jobs: list[RouteJob]) -> list[dict]:
         from concurrent.futures.process import BrokenProcessPool
@@ -96,12 +91,12 @@ class ProcessRoutes:
         try:
             return [f.result() for f in futures]
         except BrokenProcessPool as exc:
-            raise SocpError(f"a sizing worker process died ({exc}); run again, or with --workers 0 to see why") from None
+            raise WorkerLost(f"a sizing worker process died ({exc}); run again, or in this process to see why") from None
 
     def close(self, abort: bool = False) -> None:
         for pool in self.pools:
             if abort:
-                _stop(pool)
+                stop_pool(pool)
             else:
                 pool.shutdown(wait=True)
 
@@ -110,23 +105,8 @@ class DaskRoutes:
     """On a Dask cluster: route ``i`` asked of worker ``i % n`` (any other if it is gone)."""
 
     def __init__(self, scheduler, n_routes: int, workers: int | None):
-        try:
-            from dask.distributed import Client, LocalCluster
-        except ImportError as exc:
-            raise SocpError("the Dask backend needs dask.distributed, which is not installed: "
-                            "pip install \".[distributed]\" (or pip install 'dask[distributed]')") from exc
-        self.cluster, self.own = None, not isinstance(scheduler, Client)
-        if not self.own:
-            self.client = scheduler
-        elif scheduler == "local-cluster":
-            n = max(1, min(workers or cores(), n_routes))
-            self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None)
-            self.client = Client(self.cluster)
-        else:
-            try:
-                self.client = Client(scheduler, timeout="20s")
-            except (OSError, TimeoutError) as exc:
-                raise SocpError(f"cannot reach the Dask scheduler at '{scheduler}': {exc}") from exc
+        self.dask = DaskClient(scheduler, min(workers or cores(), n_routes))
+        self.client = self.dask.client
         self.workers = sorted(self.client.scheduler_info()["workers"])
 
     def map(self, jobs: list[RouteJob]) -> list[dict]:
@@ -139,10 +119,7 @@ class DaskRoutes:
             raise SocpError(f"a route solve failed on the Dask cluster: {type(exc).__name__}: {exc}") from exc
 
     def close(self, abort: bool = False) -> None:
-        if self.own:
-            self.client.close()
-            if self.cluster is not None:
-                self.cluster.close()
+        self.dask.close()
 
 
 def route_runner(n_routes: int, workers: int | None, scheduler):

@@ -1,23 +1,5 @@
-"""Component sizing by optimisation: the battery and generator sizes within bounds that
-minimise the total cost per 100 km over one or several routes.
-
-The problem, in the scales ``x`` (``battery_scale``, ``generator_scale``; 1 = the base
-vehicle's component) within ``[lower, upper]``::
-
-    min_x  sum_r w_r E_r(x) / L_r x 100  +  sum_c price_c x size_c(x) x annuity / (years x km) x 100
-
-``E_r(x)`` is the energy cost of route ``r`` (length ``L_r``) driven by the fuel-optimal
-profile and power split of the vehicle at ``x``: one full solve, exactly verified. The
-sizes enter that solve through power limits times speed and through mass, not convexly,
-so the outer problem is solved by L-BFGS-B (``scipy.optimize``) in scales normalised to
-[0, 1], with the gradient from the solve's sensitivities (the duals at convergence,
-mass change included) at the sizing's prices. Each evaluation solves every route once, in
-parallel, each warm-started from that route's last optimum speed. A size at which some
-route cannot be driven is a wall to the optimiser (a value above every feasible one, so
-its line search steps back); the start is the base vehicle's sizes within the bounds, or
-the largest sizes if those cannot drive every route. The answer is the cheapest size
-evaluated, every route's solve there converged and verified.
-"""
+"""The search: L-BFGS-B over the sizes, each evaluation every route solved once (the
+package's docstring says how)."""
 
 from __future__ import annotations
 
@@ -28,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.api import DEFAULT_DS_M
-from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
-from ..errors import InfeasibleError
-from .sizing_costs import COMPONENTS, component_costs, energy_cost_eur, eur_per_objective_unit
-from .sizing_routes import RouteJob, route_runner
-from .sizing_spec import SizingProblem, load_size_file, sizing_problem
+from ...core.api import DEFAULT_DS_M
+from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
+from ...errors import InfeasibleError
+from .costs import COMPONENTS, component_costs, energy_cost_eur, eur_per_objective_unit
+from .routes import RouteJob, route_runner
+from .spec import SizingProblem, sizing_problem
 
 # L-BFGS-B on the cost divided by the start's: stop when an iteration gains less than
 # FTOL of it (the SCP tolerance leaves about 1e-5 of noise in the energy), when the
@@ -139,6 +121,8 @@ class _Evaluations:
         self.solves += len(answers)
         self.scp_iterations += sum(a["iterations"] for a in answers)
         point = Point(dict(sizes), answers, all(a["ok"] for a in answers), speeds=speeds)
+        if point.feasible and "charger_kw" in p.bounds:  # chosen by the day's own solve
+            point.sizes["charger_kw"] = answers[0]["figures"]["charger_power_kw"]
         if point.feasible:
             self._cost(point, vehicle, gradient)
         if keep:
@@ -174,16 +158,17 @@ def _start(problem: SizingProblem, evaluate: _Evaluations) -> Point:
     """The base vehicle's sizes within the bounds, else the largest sizes; else no size in
     the bounds drives every route: an InfeasibleError naming the route and why."""
     base = problem.vehicle.file_keys()
-    first = {k: float(np.clip(base[k], lo, hi)) for k, (lo, hi) in problem.bounds.items()}
+    first = {k: float(np.clip(base[k], *problem.bounds[k])) for k in problem.sized}
     point = evaluate(first)
-    largest = {k: hi for k, (_, hi) in problem.bounds.items()}
+    largest = {k: problem.bounds[k][1] for k in problem.sized}
     if point.feasible:
         return point
     if largest != first:
         point = evaluate(largest)
     if not point.feasible:
         bad = next(r for r in point.routes if not r["ok"])
-        shown = ", ".join(f"{k} = {v:g}" for k, v in largest.items())
+        shown = ", ".join(f"{k} = {v:g}" for k, v in {**largest, **{k: b[1] for k, b in problem.bounds.items()
+                                                                     if k not in largest}}.items())
         raise InfeasibleError(f"no size within the bounds drives every route: even at the largest ({shown}) "
                               f"route '{bad['route']}' fails: {bad['error']}")
     return point
@@ -201,6 +186,8 @@ def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]
     lo = np.array([problem.bounds[k][0] for k in keys])
     width = np.array([problem.bounds[k][1] for k in keys]) - lo
     start = _start(problem, evaluate)
+    if not keys:  # charger_kw alone: the day's solve chose it
+        return 0, "THE DAY'S SOLVE CHOSE THE CHARGER POWER (NOTHING ELSE SIZED)"
     scale = start.total
     seen = {tuple(start.sizes[k] for k in keys): start}
     iterations = 0
@@ -236,7 +223,8 @@ def _profiles(problem: SizingProblem, evaluate: _Evaluations, best: Point, point
     """Total cost along each size through the optimum (the others held there), each side
     walked outwards from the optimum so that every solve starts from its neighbour's."""
     out = {}
-    for key, (lo, hi) in problem.bounds.items():
+    for key in problem.sized:
+        lo, hi = problem.bounds[key]
         x0 = best.sizes[key]
         values = np.linspace(lo, hi, points)
         values = values[np.abs(values - x0) > 1e-6 * (hi - lo)]
@@ -251,7 +239,8 @@ def _profiles(problem: SizingProblem, evaluate: _Evaluations, best: Point, point
     return out
 
 
-def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: float = DEFAULT_DS_M, vehicle=None,
+def size(routes=("braunschweig",), bounds=None, cost=None, *, days=(), weights=None, ds: float = DEFAULT_DS_M,
+         vehicle=None,
          workers: int | None = None, scheduler=None, base_dir: str | Path | None = None,
          profile_points: int = 0, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
          progress: Callable[[str], None] | None = None, where: str = "size") -> SizeResult:
@@ -261,11 +250,16 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: 
     ----------
     routes : str, Path, Route, or a list of them
         Bundled cycle or line names, cycle CSVs, route TOMLs (as :func:`socp.sweep`).
+    days : str, Path or a list of them
+        Day files (``socp day``), each solved as one route, weighted as the routes.
     bounds : dict
-        ``{"battery_scale": [lower, upper], "generator_scale": [lower, upper]}``, either or
-        both: 1 is the base vehicle's component (``Vehicle.resized``).
+        ``{"battery_scale": [lower, upper], "generator_scale": [lower, upper],
+        "charger_kw": [lower, upper]}``, any of them: a scale 1 is the base vehicle's
+        component (``Vehicle.resized``); ``charger_kw`` is the common power of one day's
+        chargers (kW), chosen inside that day's convex problem at its annualised price.
     cost : dict or Prices
         ``battery_eur_per_kwh`` (per kWh of ``battery_energy_max_kwh`` x scale),
+        ``charger_eur_per_kw`` (per kW of the day's common charger power),
         ``generator_eur_per_kw`` (per kW of ``egu_power_max_kw`` x scale), the energy prices
         the powertrain needs (``fuel_eur_per_l``, ``hydrogen_eur_per_kg``,
         ``electricity_eur_per_kwh``: the grid, battery energy through the vehicle's
@@ -292,8 +286,8 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: 
         ``result.sizes``, ``result.best.cost`` (breakdown), ``result.to_dict()`` (the JSON).
         Raises InfeasibleError when no size within the bounds drives every route.
     """
-    problem = sizing_problem(routes, bounds, cost, weights=weights, ds=ds, vehicle=vehicle, base_dir=base_dir,
-                             where=where)
+    problem = sizing_problem(routes if routes is not None else (), bounds, cost, days=days, weights=weights, ds=ds,
+                             vehicle=vehicle, base_dir=base_dir, where=where)
     begin = time.perf_counter()
     runner = route_runner(len(problem.routes), workers, scheduler)
     aborted = True
@@ -310,4 +304,4 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: 
                       time.perf_counter() - begin - wall, evaluate.solves - solves)
 
 
-__all__ = ["PROFILE_POINTS", "Point", "SizeResult", "load_size_file", "size"]
+__all__ = ["PROFILE_POINTS", "Point", "SizeResult", "size"]
