@@ -58,6 +58,24 @@ def builtin_result():
     return socp.solve(socp.builtin_route(), ds=10.0)
 
 
+def day_toml(repeat: int = 3, charger_kw: float = 100.0, name: str = "CLI day") -> str:
+    """A day file's text: ``repeat`` trips of the charger test line on a small battery bus, a
+    charger of ``charger_kw`` at the terminal during each 120 s layover."""
+    return f'''name = "{name}"
+ds = 10.0
+repeat = {repeat}
+[vehicle]
+powertrain = "battery-electric"
+battery_energy_min_kwh = 0.5
+battery_energy_max_kwh = 2.4
+auxiliary_power_kw = 10.0
+[[trips]]
+route = "{DATA / 'charger_line.toml'}"
+layover_s = 120.0
+charger_kw = {charger_kw}
+'''
+
+
 def rel(a, b):
     return abs(a - b) / max(abs(b), 1e-300)
 

@@ -4,6 +4,7 @@ per 100 km over the file's routes, by L-BFGS-B on the solves' sensitivities.
 The file::
 
     routes = ["braunschweig", "example_line"]   # bundled cycles/lines, cycle CSVs, route TOMLs
+    days = []                                    # day files (socp day), each one route
     weights = [1.0, 1.0]                         # optional, default equal
     ds = 10.0
     vehicle = "bus.toml"                         # optional base vehicle (or a [vehicle] table)
@@ -20,8 +21,10 @@ The file::
     annual_km = 70000
 
 Writes ``DIR/size.json`` (sizes, cost breakdown, each route's solve, the optimiser's
-history) and ``DIR/size_cost.png`` (total cost along each size through the optimum: a few
-more solves per size). Exit status 0, or 1 on bad input or when no size within the bounds
+history) and ``DIR/size_cost.png`` (the total cost at every size the search evaluated; with
+``--profiles`` along each size through the optimum, a few more solves per size). A day's
+chargers (``days = ["day.toml"]``, ``charger_kw = [lower, upper]`` in ``[size]``,
+``charger_eur_per_kw`` in ``[cost]``) are sized inside the day's solve, beside the battery. Exit status 0, or 1 on bad input or when no size within the bounds
 drives every route.
 """
 
@@ -44,7 +47,10 @@ def add_parser(subparsers):
                    help="worker processes for the routes (default: every core, at most one per route; 0: this process)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="solve the routes on a Dask cluster: scheduler address, or 'local-cluster'")
-    p.add_argument("--no-plot", action="store_true", help="no figure (and none of its solves)")
+    p.add_argument("--no-plot", action="store_true", help="no figure")
+    p.add_argument("--profiles", action="store_true",
+                   help="draw the total cost along each size through the optimum (a few more solves per size); "
+                        "without it the figure shows the sizes the search evaluated, at no extra solve")
     p.set_defaults(func=run)
     return p
 
@@ -70,7 +76,7 @@ def size_text(result) -> str:
         fuel = r.get("fuel_l_per_100km")
         lines.append(f"{r['route']:<22}{r['weight']:>7.2f}  {r['status']:<9}"
                      f"{'' if fuel is None else f'{fuel:.2f}':>14}{r['energy_cost_eur_per_100km']:>19.3f}")
-    lines += ["", f"L-BFGS-B: {d['iterations']} iterations, {d['evaluations']} evaluations ({d['solves']} route "
+    lines += ["", f"{d['method']}: {d['iterations']} iterations, {d['evaluations']} evaluations ({d['solves']} route "
                   f"solves, {d['scp_iterations']} SCP iterations): {d['optimiser_message']}",
               f"Every route at the chosen sizes converged and verified: {'yes' if d['ok'] else 'NO'}",
               f"Time: {d['wall_time_s']:.1f} s" + (f" (the figure's {d['profile_solves']} solves: "
@@ -89,12 +95,18 @@ def run(args) -> int:
     from .options import check_workers
     from .progress import Progress, wanted
 
+    from ..errors import WorkerLost
+
     check_workers(args.workers)
     out = check_out_dir(args.out, writes="size")
     spec = load_size_file(args.file)
     with Progress(wanted(args), "socp size") as progress:
-        result = size(**spec, workers=args.workers, scheduler=args.scheduler, progress=progress.say,
-                      profile_points=0 if args.no_plot else PROFILE_POINTS)
+        try:
+            result = size(**spec, workers=args.workers, scheduler=args.scheduler, progress=progress.say,
+                          profile_points=PROFILE_POINTS if args.profiles and not args.no_plot else 0)
+        except WorkerLost as exc:
+            exc.args = (f"{exc}: --workers 0 runs the routes in this process",)
+            raise
         progress.say("writing the files")
         record = result.to_dict()
         record.update(vehicle=vehicle_file_values(result.problem.vehicle),

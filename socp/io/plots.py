@@ -306,17 +306,23 @@ def fuel_figure(table, param_keys: list[str]):
 
 
 def plot_sweep(table, param_keys: list[str], out_dir: str | Path) -> list[Path]:
-    """``fuel.png`` (:func:`fuel_figure`) and, for two swept parameters, ``fuel_heatmap.png``.
-    Only optimal, verified cases are plotted; the others are counted."""
+    """``fuel.png`` (:func:`fuel_figure`) and, for two swept parameters, ``fuel_heatmap.png``;
+    with vehicle files swept, ``powertrains.png`` (``powertrain_plots.py``). Only optimal,
+    verified cases are plotted; the others are counted."""
     import matplotlib
     from matplotlib.figure import Figure
 
     rows = as_records(table)
     metric, label = PLOT_METRIC
+    written: list[Path] = []
+    if "vehicle" in _swept_parameters(rows, param_keys):  # vehicle files: powertrains compared
+        from .powertrain_plots import plot_powertrains
+
+        written.append(plot_powertrains(rows, out_dir))
+        param_keys = [k for k in param_keys if k != "vehicle"]
     swept = _swept_parameters(rows, param_keys)
     routes = list(dict.fromkeys(r["route"] for r in rows))
     ok_ids = {id(r) for r in rows if r.get("status") == "optimal" and r.get(metric) is not None}
-    written: list[Path] = []
     fig = fuel_figure(rows, param_keys)
     if fig is None:
         return written

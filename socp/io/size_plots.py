@@ -1,4 +1,6 @@
-"""The figure of ``socp size``: total cost per 100 km along each size through the optimum.
+"""The figure of ``socp size``: the total cost per 100 km at each size the search evaluated,
+along each size through the optimum when asked (``--profiles``), and for a battery sized
+with a day's chargers the trade-off between the two.
 
 Built on a :class:`matplotlib.figure.Figure` and saved (pyplot never imported); matplotlib
 is imported only when the figure is drawn."""
@@ -9,43 +11,97 @@ from pathlib import Path
 
 from .atomic import save_figure
 
-# size key -> (what the axis shows, the vehicle file key of the size at scale 1, its unit)
-_AXES = {"battery_scale": ("battery_energy_max_kwh", "kWh"), "generator_scale": ("egu_power_max_kw", "kW")}
+# size key -> (the vehicle file key of the size at scale 1 (None: the size is in its unit), its unit)
+_AXES = {"battery_scale": ("battery_energy_max_kwh", "kWh"), "generator_scale": ("egu_power_max_kw", "kW"),
+         "charger_kw": (None, "kW")}
+_NO_COST = "cannot drive every route (no cost)"
+
+
+def _mark_infeasible(ax, xs, label: bool) -> None:
+    """Sizes without a cost: a dotted line across the panel and a cross on its bottom edge
+    (x in data, y in axes fraction): a mark on the axis, never a point at some cost."""
+    for i, x in enumerate(xs):
+        ax.axvline(x, color="0.45", ls=":", lw=1.2, label=_NO_COST if label and i == 0 else None)
+    if xs:
+        ax.plot(xs, [0.0] * len(xs), "x", color="0.3", ms=9, mew=2, transform=ax.get_xaxis_transform(),
+                clip_on=False)
+
+
+def _size_panel(ax, result, key: str, base: dict) -> None:
+    rows = result.profiles.get(key)
+    history = getattr(result, "history", None) or []
+    if rows:
+        ok = [r for r in rows if r["feasible"]]
+        ax.plot([r["value"] for r in ok], [r["total_cost_eur_per_100km"] for r in ok], "o-", color="tab:blue",
+                label="total cost (the others at the optimum)")
+        bad = [r["value"] for r in rows if not r["feasible"]]
+        values = [r["value"] for r in rows]
+    else:
+        done = [p for p in history if key in p.sizes]
+        ok = [p for p in done if p.feasible]
+        ax.plot([p.sizes[key] for p in ok], [p.total for p in ok], "o", color="tab:blue", alpha=0.7,
+                label="total cost at each evaluation")
+        bad = [p.sizes[key] for p in done if not p.feasible]
+        values = [p.sizes[key] for p in done]
+    ax.plot([result.sizes[key]], [result.best.total], "*", ms=15, color="tab:red",
+            label=f"optimum {result.sizes[key]:.3g}")
+    _mark_infeasible(ax, bad, True)
+    values = values + [result.sizes[key]]
+    pad = 0.04 * (max(values) - min(values) or 1.0)
+    ax.set_xlim(min(values) - pad, max(values) + pad)
+    size_key, unit = _AXES[key]
+    ax.set_xlabel(f"{key} (1 = {base[size_key]:g} {unit})" if size_key else f"{key} ({unit}, chosen by the day's solve)")
+    ax.set_ylabel("total cost (EUR per 100 km)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    others = ", ".join(f"{k} {v:.3g}" for k, v in result.sizes.items() if k != key)
+    ax.set_title((f"along {key}" if rows else f"{key}, as evaluated") + (f" ({others})" if others else ""),
+                 fontsize=9)
+
+
+def _trade_off_panel(ax, result) -> None:
+    """Battery against charger: every evaluation's pair coloured by its total cost (the
+    charger the day's solve chose for that battery), sizes that cannot drive the day
+    crossed at their battery on the axis, the optimum starred."""
+    history = getattr(result, "history", None) or []
+    ok = [p for p in history if p.feasible and "charger_kw" in p.sizes]
+    if ok:
+        dots = ax.scatter([p.sizes["battery_scale"] for p in ok], [p.sizes["charger_kw"] for p in ok],
+                          c=[p.total for p in ok], cmap="viridis", s=40, zorder=3)
+        ax.figure.colorbar(dots, ax=ax, label="total cost (EUR per 100 km)")
+        chosen = sorted(ok, key=lambda p: p.sizes["battery_scale"])
+        ax.plot([p.sizes["battery_scale"] for p in chosen], [p.sizes["charger_kw"] for p in chosen], "-",
+                color="0.6", lw=1, zorder=2, label="cheapest charger for each battery")
+    _mark_infeasible(ax, [p.sizes["battery_scale"] for p in history if not p.feasible], True)
+    ax.plot([result.sizes["battery_scale"]], [result.sizes["charger_kw"]], "*", ms=15, color="tab:red", zorder=4,
+            label="optimum")
+    lo, hi = result.problem.bounds["charger_kw"]
+    ax.axhspan(lo, hi, color="tab:green", alpha=0.06, label=f"charger bounds {lo:g}-{hi:g} kW")
+    ax.set_xlabel("battery_scale")
+    ax.set_ylabel("charger_kw (kW)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title("battery against charger", fontsize=9)
 
 
 def size_cost_figure(result):
-    """One panel per sized component: total cost at each profile point (``result.profiles``,
-    solved with the other sizes at the optimum), the optimum starred. A size that cannot
-    drive every route has no cost: it is a dotted line across the panel and a cross on its
-    bottom edge, never a point at some cost."""
+    """One panel per size: the total cost at the profile points (``result.profiles``, solved
+    with the other sizes at the optimum) where they were asked for, else at every size the
+    search evaluated; the optimum starred. A size that cannot drive every route has no cost:
+    it is a dotted line across the panel and a cross on its bottom edge, never a point at
+    some cost. A battery sized with a day's chargers adds their trade-off."""
     from matplotlib.figure import Figure
 
-    profiles = result.profiles
+    keys = list(result.sizes)
+    trade = "charger_kw" in keys and "battery_scale" in keys
     base = result.problem.vehicle.file_keys()
-    fig = Figure(figsize=(5.2 * max(1, len(profiles)), 4.3))
-    axes = fig.subplots(1, max(1, len(profiles)), squeeze=False)[0]
-    for ax, (key, rows) in zip(axes, profiles.items()):
-        ok = [r for r in rows if r["feasible"]]
-        ax.plot([r["value"] for r in ok], [r["total_cost_eur_per_100km"] for r in ok], "o-", color="tab:blue",
-                label="total cost")
-        ax.plot([result.sizes[key]], [result.best.total], "*", ms=15, color="tab:red",
-                label=f"optimum {result.sizes[key]:.3g}")
-        bad = [r["value"] for r in rows if not r["feasible"]]
-        for i, x in enumerate(bad):
-            ax.axvline(x, color="0.45", ls=":", lw=1.2, label="cannot drive every route (no cost)" if i == 0 else None)
-        if bad:  # x in data, y on the panel's edge (axes fraction): a mark on the axis, not a cost
-            ax.plot(bad, [0.0] * len(bad), "x", color="0.3", ms=9, mew=2, transform=ax.get_xaxis_transform(),
-                    clip_on=False)
-        values = [r["value"] for r in rows] + [result.sizes[key]]
-        pad = 0.04 * (max(values) - min(values) or 1.0)
-        ax.set_xlim(min(values) - pad, max(values) + pad)
-        size_key, unit = _AXES[key]
-        ax.set_xlabel(f"{key} (1 = {base[size_key]:g} {unit})")
-        ax.set_ylabel("total cost (EUR per 100 km)")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        others = ", ".join(f"{k} {v:.3g}" for k, v in result.sizes.items() if k != key)
-        ax.set_title(f"along {key}" + (f" ({others})" if others else ""), fontsize=9)
+    n = max(1, len(keys) + trade)
+    fig = Figure(figsize=(5.2 * n, 4.3))
+    axes = fig.subplots(1, n, squeeze=False)[0]
+    for ax, key in zip(axes, keys):
+        _size_panel(ax, result, key, base)
+    if trade:
+        _trade_off_panel(axes[-1], result)
     cost = result.best.cost
     parts = ", ".join(f"{k.removesuffix('_cost_eur_per_100km')} {v:.2f}" for k, v in cost.items()
                       if k != "total_cost_eur_per_100km")

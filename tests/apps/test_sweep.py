@@ -32,7 +32,7 @@ def _csv_rows(path):
 
 
 def _by_params(table):
-    return {(r["egu_power_max_kw"], r["battery_power_max_kw"]): r for r in table.to_dict("records")}
+    return {(r["egu_power_max_kw"], r["battery_power_max_kw"]): r for r in table}
 
 
 # ---------------------------------------------------------------------------- API
@@ -42,12 +42,15 @@ def short_sweep():
     return sweep(GRID, [str(SHORT)], ds=20.0, workers=0)
 
 
-def test_without_pandas_the_table_is_a_list_of_records(short_sweep):
-    records = sweep(GRID, [str(SHORT)], ds=20.0, workers=0, frame=False)
-    assert isinstance(records, list) and all(isinstance(r, dict) for r in records)
-    assert sorted(r["case_id"] for r in records) == sorted(short_sweep["case_id"])
-    assert [r["status"] for r in sorted(records, key=lambda r: r["case_id"])] == \
-        short_sweep.sort_values("case_id")["status"].tolist()
+def test_the_table_is_one_type_a_list_of_records_and_a_frame_on_request(short_sweep):
+    from socp.apps.sweep import SweepTable
+
+    assert isinstance(short_sweep, SweepTable) and all(isinstance(r, dict) for r in short_sweep)
+    frame = sweep(GRID, [str(SHORT)], ds=20.0, workers=0, frame=True)
+    assert sorted(r["case_id"] for r in short_sweep) == sorted(frame["case_id"])
+    assert [r["status"] for r in sorted(short_sweep, key=lambda r: r["case_id"])] == \
+        frame.sort_values("case_id")["status"].tolist()
+    assert list(short_sweep.to_frame().columns) == list(frame.columns) == short_sweep.columns
 
 
 def test_api_grid_rows_and_infeasible_case(short_sweep):
@@ -59,7 +62,7 @@ def test_api_grid_rows_and_infeasible_case(short_sweep):
     bad = rows[(60.0, 5.0)]
     assert bad["status"] == "infeasible" and not bad["converged"] and not bad["verified"]
     assert bad["error"].startswith("ScheduleError:") and "interval 1 (0 m -> 640 m)" in bad["error"]
-    assert np.isnan(bad["fuel_mj"])
+    assert bad["fuel_mj"] is None  # a row is the list of dicts: no figure of a case that failed
     for key, r in rows.items():
         if key == (60.0, 5.0):
             continue
@@ -74,14 +77,14 @@ def test_api_grid_rows_and_infeasible_case(short_sweep):
         assert r["iterations"] >= 2 and r["solve_time_s"] > 0
     # a weaker vehicle burns more fuel on the same line
     assert rows[(60.0, 79.2)]["fuel_mj"] > rows[(180.0, 79.2)]["fuel_mj"]
-    assert table["case_id"].tolist() == [case_key(str(SHORT), c) for c in
+    assert [r["case_id"] for r in table] == [case_key(str(SHORT), c) for c in
                                          ({"egu_power_max_kw": e, "battery_power_max_kw": b}
                                           for e in GRID["egu_power_max_kw"] for b in GRID["battery_power_max_kw"])]
 
 
 def test_structure_reuse_matches_fresh_assembly(short_sweep):
-    fresh = sweep(GRID, [str(SHORT)], ds=20.0, workers=0, reuse=False)
-    reused = short_sweep
+    fresh = sweep(GRID, [str(SHORT)], ds=20.0, workers=0, reuse=False, frame=True)
+    reused = short_sweep.to_frame()
     ok = reused["status"] == "optimal"
     # in one process the first case assembles, the next ones move the solver to their vehicle
     assert reused["reused"].tolist()[:3] == [False, True, True]
@@ -159,8 +162,8 @@ def test_out_dir_refuses_other_settings_and_drops_cut_off_row(tmp_path):
     again = sweep({"egu_power_max_kw": [180.0, 150.0]}, [str(SHORT)], ds=20.0, workers=0, out=out, on_row=seen.append)
     assert [r["egu_power_max_kw"] for r in seen] == [150.0]
     rows = _csv_rows(out / "results.csv")
-    assert sorted(r["case_id"] for r in rows) == sorted(first["case_id"])
-    assert np.allclose(again["fuel_mj"], first["fuel_mj"], rtol=1e-9)
+    assert sorted(r["case_id"] for r in rows) == sorted(r["case_id"] for r in first)
+    assert np.allclose([r["fuel_mj"] for r in again], [r["fuel_mj"] for r in first], rtol=1e-9)
 
 
 def test_missing_dask_is_a_clear_error(monkeypatch):
@@ -197,7 +200,7 @@ def raising_runner(task: Task):
 
 
 def _check_retried(table, n):
-    rows = table.to_dict("records")
+    rows = list(table)
     assert len(rows) == n and len({r["case_id"] for r in rows}) == n
     by = {r["egu_power_max_kw"]: r for r in rows}
     assert by[61.0]["status"] == "worker failed" and "twice" in by[61.0]["error"]
@@ -213,7 +216,7 @@ def test_dead_worker_is_retried_once_then_a_row(tmp_path):
     table = sweep({"egu_power_max_kw": egus}, [str(route)], ds=20.0, workers=2, _runner=dying_runner,
                   out=tmp_path / "out")
     _check_retried(table, len(egus))
-    assert "died" in table.set_index("egu_power_max_kw").loc[61.0, "error"]
+    assert "died" in table.to_frame().set_index("egu_power_max_kw").loc[61.0, "error"]
     assert len(_csv_rows(tmp_path / "out" / "results.csv")) == len(egus)
 
 
@@ -222,7 +225,7 @@ def test_task_that_raises_is_retried_once_in_process(tmp_path):
     shutil.copy(SHORT, route)
     table = sweep({"egu_power_max_kw": [61.0, 62.0, 180.0]}, [str(route)], ds=20.0, workers=0, _runner=raising_runner)
     _check_retried(table, 3)
-    assert "always fails" in table.set_index("egu_power_max_kw").loc[61.0, "error"]
+    assert "always fails" in table.to_frame().set_index("egu_power_max_kw").loc[61.0, "error"]
 
 
 def test_one_writer_per_output_folder(tmp_path):
@@ -250,16 +253,17 @@ def test_dask_local_cluster_matches_local_run(short_sweep, tmp_path):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
                                   dashboard_address=None) as cluster:
-        table = sweep(GRID, [str(SHORT)], ds=20.0, scheduler=cluster.scheduler_address)
+        table = sweep(GRID, [str(SHORT)], ds=20.0, scheduler=cluster.scheduler_address, frame=True)
         route = tmp_path / "line.toml"
         shutil.copy(SHORT, route)
         with distributed.Client(cluster) as client:
             retried = sweep({"egu_power_max_kw": [180.0, 61.0, 62.0]}, [str(route)], ds=20.0, scheduler=client,
                             _runner=raising_runner)
-    assert table["status"].tolist() == short_sweep["status"].tolist()
+    short = short_sweep.to_frame()
+    assert table["status"].tolist() == short["status"].tolist()
     ok = table["status"] == "optimal"
     assert ok.sum() == 3
-    assert np.allclose(table["fuel_mj"][ok], short_sweep["fuel_mj"][ok], rtol=1e-6)
+    assert np.allclose(table["fuel_mj"][ok], short["fuel_mj"][ok], rtol=1e-6)
     _check_retried(retried, 3)
 
 

@@ -6,29 +6,16 @@ import csv
 import json
 
 import pytest
-from conftest import DATA
+from conftest import DATA, day_toml
 
 from socp.cli import main
 
 LINE = DATA / "charger_line.toml"
-DAY = f'''name = "CLI day"
-ds = 10.0
-repeat = {{repeat}}
-[vehicle]
-powertrain = "battery-electric"
-battery_energy_min_kwh = 0.5
-battery_energy_max_kwh = 2.4
-auxiliary_power_kw = 10.0
-[[trips]]
-route = "{LINE}"
-layover_s = 120.0
-charger_kw = {{charger_kw}}
-'''
 
 
 def _day_file(tmp_path, repeat=3, charger_kw=100.0):
     f = tmp_path / "day.toml"
-    f.write_text(DAY.format(repeat=repeat, charger_kw=charger_kw))
+    f.write_text(day_toml(repeat, charger_kw))
     return f
 
 

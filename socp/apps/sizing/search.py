@@ -24,6 +24,10 @@ from .spec import SizingProblem, sizing_problem
 # sensitivities' few per cent of error would otherwise keep the line search shrinking its
 # step, one full evaluation per trial, for gains far below the noise.
 FTOL, GTOL, XTOL = 1e-5, 1e-4, 1e-3
+# one size (_cutting_planes): stop when the best cost is within this share of the tangents'
+# lower bound; the sensitivities' few per cent of error make a tighter bound cost solves
+# for gains below them
+FTOL_1D = 1e-3
 MAX_ITERATIONS, MAX_EVALUATIONS = 30, 60
 WALL = 1.1  # an infeasible size costs this times the dearest feasible one seen
 PROFILE_POINTS = 5  # per size in the figure, across its bounds (the optimum added)
@@ -63,14 +67,15 @@ class SizeResult:
     problem: SizingProblem = field(repr=False)
     best: Point
     history: list[Point] = field(repr=False)
-    iterations: int  # L-BFGS-B iterations
-    message: str  # L-BFGS-B's reason to stop
+    iterations: int  # of the optimiser
+    message: str  # the optimiser's reason to stop
     solves: int  # route solves of the optimisation
     scp_iterations: int  # of those solves
     wall_time_s: float  # the optimisation (the figure's solves not included)
     profiles: dict[str, list[dict]] = field(default_factory=dict)  # size -> [{value, total, feasible}]
     profile_time_s: float = 0.0
     profile_solves: int = 0
+    method: str = "L-BFGS-B"  # or "cutting planes" (one size), "none" (charger_kw alone)
 
     @property
     def sizes(self) -> dict[str, float]:
@@ -93,7 +98,8 @@ class SizeResult:
             "vehicle_powertrain": self.problem.vehicle.powertrain,
             "cost": self.best.cost, "components": self.best.components, "gradient_eur_per_100km": self.best.gradient,
             "routes": routes, "ok": self.ok,
-            "iterations": self.iterations, "evaluations": len(self.history), "solves": self.solves,
+            "method": self.method, "iterations": self.iterations, "evaluations": len(self.history),
+            "solves": self.solves,
             "scp_iterations": self.scp_iterations, "optimiser_message": self.message,
             "wall_time_s": self.wall_time_s, "profile_time_s": self.profile_time_s, "profile_solves": self.profile_solves,
             "profiles": self.profiles, "history": [p.record() for p in self.history],
@@ -112,7 +118,7 @@ class _Evaluations:
 
     def __call__(self, sizes: dict[str, float], gradient: bool = True, keep: bool = True) -> Point:
         p = self.problem
-        vehicle = p.vehicle.resized(**sizes)
+        vehicle = p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized})
         jobs = [RouteJob(i, spec, p.ds, vehicle, self.v_start[i], gradient, self.eps_mps, self.max_iterations)
                 for i, spec in enumerate(p.routes)]
         answers = self.runner.map(jobs)
@@ -188,6 +194,8 @@ def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]
     start = _start(problem, evaluate)
     if not keys:  # charger_kw alone: the day's solve chose it
         return 0, "THE DAY'S SOLVE CHOSE THE CHARGER POWER (NOTHING ELSE SIZED)"
+    if len(keys) == 1:
+        return _cutting_planes(problem, evaluate, start)
     scale = start.total
     seen = {tuple(start.sizes[k] for k in keys): start}
     iterations = 0
@@ -217,6 +225,61 @@ def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]
     except _SmallStep:
         return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM THE BEST SIZE"
     return int(res.nit), str(res.message)
+
+
+def _lowest_of_tangents(tangents: list[tuple[float, float, float]], a: float, b: float) -> tuple[float, float]:
+    """(x, value) minimising the largest of the tangents ``f + g (x - x0)`` on [a, b]: at an
+    end or where two of them cross."""
+    model = lambda x: max(f + g * (x - x0) for x0, f, g in tangents)  # noqa: E731
+    candidates = [a, b]
+    for i, (x1, f1, g1) in enumerate(tangents):
+        for x2, f2, g2 in tangents[i + 1:]:
+            if g1 != g2:
+                x = (f2 - f1 + g1 * x1 - g2 * x2) / (g1 - g2)
+                if a < x < b:
+                    candidates.append(x)
+    return min(((x, model(x)) for x in candidates), key=lambda t: t[1])
+
+
+def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point) -> tuple[int, str]:
+    """One size: Kelley's cutting planes. The cost's tangents (value and sensitivity at each
+    size evaluated) bound a convex cost from below; the next size is where their maximum is
+    lowest, and the search stops when the best cost is within FTOL_1D of that bound (or the
+    step is below XTOL of the bounds). Where a sized charger reaches a bound the cost has a
+    kink, often at the optimum (a kWh of battery and a kW of charger trade nearly linearly):
+    two tangents either side find it at once, where a quasi-Newton line search zigzags.
+    A size that cannot drive every route moves the lower end of the search above it (a
+    smaller battery is no more feasible); the next size is then halfway to the nearest
+    feasible one. Returns (iterations, message)."""
+    key = problem.sized[0]
+    lo, hi = problem.bounds[key]
+    width = hi - lo
+    tangents = [(start.sizes[key], start.total, start.gradient[key])]
+    a, b = lo, hi
+    for infeasible in (p for p in evaluate.history if not p.feasible):
+        a = max(a, infeasible.sizes[key])
+    iterations = 0
+    while len(evaluate.history) < MAX_EVALUATIONS:
+        best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
+        x, bound = _lowest_of_tangents(tangents, a, b)
+        if best.total - bound <= FTOL_1D * abs(best.total):
+            return iterations, f"WITHIN {FTOL_1D:g} OF THE TANGENTS' LOWER BOUND"
+        if min(abs(x - t[0]) for t in tangents) < XTOL * width:
+            return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
+        iterations += 1
+        point = evaluate({key: float(x)})
+        if point.feasible:
+            tangents.append((x, point.total, point.gradient[key]))
+            continue
+        a = max(a, x)
+        nearest = min((t[0] for t in tangents if t[0] > a), default=b)
+        x_mid = 0.5 * (a + nearest)
+        point = evaluate({key: float(x_mid)})
+        if point.feasible:
+            tangents.append((x_mid, point.total, point.gradient[key]))
+        else:
+            a = x_mid
+    return iterations, "EVALUATION LIMIT"
 
 
 def _profiles(problem: SizingProblem, evaluate: _Evaluations, best: Point, points: int) -> dict[str, list[dict]]:
@@ -300,8 +363,9 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, days=(), weights=N
         aborted = False
     finally:
         runner.close(abort=aborted)
+    method = {0: "none", 1: "cutting planes"}.get(len(problem.sized), "L-BFGS-B")
     return SizeResult(problem, best, evaluate.history, iterations, message, solves, scp_iterations, wall, profiles,
-                      time.perf_counter() - begin - wall, evaluate.solves - solves)
+                      time.perf_counter() - begin - wall, evaluate.solves - solves, method)
 
 
 __all__ = ["PROFILE_POINTS", "Point", "SizeResult", "size"]

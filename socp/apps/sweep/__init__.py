@@ -47,16 +47,16 @@ import sys
 from collections.abc import Callable
 from pathlib import Path
 
-from ...model import InputError, Route, bundled_cycles
+from ...model import InputError, bundled_cycles, load_vehicle
 
 from ...core.api import DEFAULT_DS_M
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
 from .backends import cores, run_dask, run_inline, run_processes
 from .cases import (
-    RESULT_COLUMNS, RouteSpec, Task, base_vehicle, case_key, case_vehicle, expand_cases, file_value, load_sweep_file,
-    parameter_keys, prepare, route_spec,
+    CHARGER_KW, RESULT_COLUMNS, VEHICLE_FILE, RouteSpec, Task, base_vehicle, case_key, case_vehicle, expand_cases,
+    file_value, load_day_of, load_sweep_file, parameter_keys, prepare, resolve_vehicle_file, route_spec, route_specs,
 )
-from .store import RESULTS_CSV, RESULTS_PARQUET, ResultStore, as_records, as_table, write_parquet
+from .store import RESULTS_CSV, RESULTS_PARQUET, ResultStore, SweepTable, as_records, as_table, write_parquet
 from .worker import run_case
 
 
@@ -87,7 +87,29 @@ def _run_record(specs: list[RouteSpec], base, started_by: dict | None) -> dict:
     return record
 
 
-def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, vehicle=None,
+def _prices(cost):
+    """The sweep's ``cost`` table as prices (None: no energy cost column)."""
+    if cost is None:
+        return None
+    from ..sizing.costs import Prices
+
+    if isinstance(cost, Prices):
+        return cost
+    if not isinstance(cost, dict):
+        raise InputError(f"sweep: cost must be a table of prices, got {cost!r}")
+    return Prices.from_mapping(dict(cost), "sweep [cost]")
+
+
+def check_energy_prices(prices, vehicle, where: str) -> None:
+    """Every energy price this vehicle's powertrain needs is given."""
+    from ..sizing.costs import energy_prices
+
+    for key, why in energy_prices(vehicle):
+        prices.required(key, why, where)
+
+
+def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_charger: bool = False,
+          ds: float = DEFAULT_DS_M, vehicle=None,
           workers: int | None = None, scheduler=None, out: str | Path | None = None, progress: bool = False,
           reuse: bool = True, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
           base_dir: str | Path | None = None, on_row: Callable[[dict], None] | None = None,
@@ -105,6 +127,19 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
         Bundled cycle names (``socp cycles``) or line names (``example_line``), cycle CSV
         files, route TOML files. Cycles
         become routes with :func:`model.cycles_to_route` and start SCP from their mean speed.
+        ``params`` may also hold ``vehicle`` (vehicle files, each with its own parameters:
+        powertrains compared) and, for days, ``charger_kw`` (every charger of the day at it).
+    days : str, Path or a list of them
+        Day files (``socp day``): each case of a day is the day solved as one route
+        (:func:`socp.apps.day.solve_day`); its row has the day's ``grid_energy_kwh``,
+        ``battery_energy_used_kwh``, ``battery_energy_lowest_kwh`` and ``distance_m``. A
+        day's base vehicle is its own, unless ``vehicle`` is given.
+    cost : dict
+        Energy prices (``fuel_eur_per_l``, ``hydrogen_eur_per_kg``,
+        ``electricity_eur_per_kwh``; as ``socp size``'s ``[cost]``): each row's
+        ``energy_cost_eur_per_100km`` at them, comparable across powertrains.
+    min_charger : bool
+        Each day's smallest common charger power too (``min_charger_kw``).
     ds : float
         Node spacing in metres.
     vehicle : Vehicle, mapping of file keys, or TOML path
@@ -127,18 +162,24 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
     on_row : callable
         Called in this process with every new row as it is recorded.
     frame : bool
-        ``None``: a pandas DataFrame if pandas is installed, else a list of dicts.
+        ``True``: a pandas DataFrame (pandas needed); else the :class:`SweepTable`.
     started_by : dict
         Added to this invocation's record in ``out/sweep.json`` (``socp sweep``: its command
         line and the sweep file with its SHA-256).
 
     Returns
     -------
+    SweepTable
+        The same type whatever is installed: a list of dicts that knows its ``columns``
+        (``to_frame()``: a pandas DataFrame).
     One row per case of this sweep (route-major, grid order): ``case_id``, ``route``, the
     parameters (base values where a case leaves one out), ``status`` ("optimal", "not
     converged", "not verified", "infeasible", "invalid", "solver error", "error", "worker
-    failed"), ``converged``, ``verified``, ``fuel_mj``, ``fuel_l_per_100km``,
-    ``driving_time_s``, ``iterations``, ``solve_time_s`` (wall time of the case's assembly or
+    failed"), ``converged``, ``verified``, ``powertrain``, ``distance_m``, the energy
+    columns (``fuel_mj``, ``fuel_l_per_100km``, ``hydrogen_kg``, ``battery_energy_used_kwh``,
+    ``electricity_kwh``, ``grid_energy_kwh``, ``battery_energy_lowest_kwh`` where the
+    powertrain or the day has them), ``energy_kwh_per_km``, ``energy_cost_eur_per_100km``
+    (with ``cost``), ``min_charger_kw`` (with ``min_charger``), ``driving_time_s``, ``iterations``, ``solve_time_s`` (wall time of the case's assembly or
     ``set_vehicle``, SCP and verification), ``assembly_time_s``, ``cpu_time_s`` (CPU time of
     the whole case in its worker: well below ``solve_time_s`` means the cores are shared),
     ``reused`` (the solver came from ``set_vehicle``), ``error``.
@@ -153,18 +194,22 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
         check_out_dir(out, writes="sweep")
     cases = expand_cases(params)
     base = base_vehicle(vehicle)
-    if isinstance(routes, (str, Path, Route, RouteSpec)):
-        routes = [routes]
-    specs = [route_spec(r, base_dir) for r in routes]
-    if not specs:
-        raise InputError("sweep: no route given")
-    labels = [s.label for s in specs]
-    dup = next((lab for lab in labels if labels.count(lab) > 1), None)
-    if dup is not None:
-        raise InputError(f"sweep: route '{dup}' is listed twice")
+    specs = route_specs(routes, days, base_dir, "sweep")
     for spec in specs:  # fail on a bad route before any case runs
         prepare(spec, ds)
     param_keys = parameter_keys(cases)
+    prices = _prices(cost)
+    vehicles: dict = {}  # a grid's vehicle files, each read once
+
+    def task_vehicle(spec: RouteSpec, case: dict):
+        if VEHICLE_FILE in case:
+            name = case[VEHICLE_FILE]
+            if name not in vehicles:
+                vehicles[name] = load_vehicle(resolve_vehicle_file(name, base_dir))
+            return vehicles[name]
+        if spec.kind == "day" and vehicle is None:
+            return load_day_of(spec).vehicle or base
+        return base
 
     tasks: list[Task] = []
     seen: dict[str, dict] = {}
@@ -173,15 +218,25 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
             cid = case_key(spec.label, c)
             if cid in seen:
                 raise InputError(f"sweep: case {c} on route '{spec.label}' is listed twice")
+            if CHARGER_KW in c and spec.kind != "day":
+                raise InputError(f"sweep: charger_kw is the power of a day's chargers; '{spec.label}' is no day "
+                                 f"(days = [...])")
             seen[cid] = c
-            tasks.append(Task(cid, spec, tuple(c.items()), float(ds), base, float(eps_mps), int(max_iterations),
-                              bool(reuse)))
-    fill = {k: file_value(base, k) for k in param_keys}
+            veh = task_vehicle(spec, c)
+            if prices is not None:
+                check_energy_prices(prices, veh, "sweep [cost]")
+            tasks.append(Task(cid, spec, tuple(c.items()), float(ds), veh, float(eps_mps), int(max_iterations),
+                              bool(reuse), prices, bool(min_charger)))
+    task_of = {t.case_id: t for t in tasks}
 
     store = None
     if out is not None:
         settings = {"format": 1, "ds_m": float(ds), "eps_mps": float(eps_mps), "max_iterations": int(max_iterations),
                     "vehicle": dataclasses.asdict(base)}
+        if prices is not None:  # only where given: a folder of a sweep without them resumes as before
+            settings["cost"] = dataclasses.asdict(prices)
+        if min_charger:
+            settings["min_charger"] = True
         store = ResultStore(out, param_keys, settings, run=_run_record(specs, base, started_by))
     columns = store.columns if store else ["case_id", "route"] + param_keys + RESULT_COLUMNS
     done = {t.case_id: store.rows[t.case_id] for t in tasks if store and t.case_id in store.rows}
@@ -194,9 +249,10 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
     runner = _runner or run_case
 
     def filled(row: dict) -> dict:
+        task = task_of.get(row["case_id"])
         for k in param_keys:  # a parameter this case leaves out holds the base value it used
-            if row.get(k) is None:
-                row[k] = fill[k]
+            if row.get(k) is None and task is not None:
+                row[k] = file_value(task.vehicle, k)
         return row
 
     def record(row: dict) -> None:
@@ -231,6 +287,7 @@ def sweep(params=None, routes=("braunschweig",), *, ds: float = DEFAULT_DS_M, ve
 
 
 __all__ = [
-    "RESULTS_CSV", "RESULTS_PARQUET", "RESULT_COLUMNS", "ResultStore", "RouteSpec", "Task", "as_records", "case_key",
+    "RESULTS_CSV", "RESULTS_PARQUET", "RESULT_COLUMNS", "ResultStore", "RouteSpec", "SweepTable", "Task", "as_records",
+    "case_key",
     "case_vehicle", "expand_cases", "load_sweep_file", "parameter_keys", "route_spec", "run_case", "sweep",
 ]

@@ -17,13 +17,23 @@ from ...model import (
     did_you_mean, load_route, load_vehicle, make_grid, read_toml, resolve_cycle, unknown_key_error, vehicle_from_mapping,
 )
 
-# The columns of a case's row after case_id, route and its parameters.
+# The columns of a case's row after case_id, route and its parameters: the energy columns
+# of every powertrain (a powertrain leaves those it has not empty), a day's, and the energy
+# cost at the sweep's prices (``cost``), so that rows of different vehicles compare.
 RESULT_COLUMNS = [
-    "status", "converged", "verified", "fuel_mj", "fuel_l_per_100km", "driving_time_s", "iterations",
+    "status", "converged", "verified", "powertrain", "distance_m", "fuel_mj", "fuel_l_per_100km", "hydrogen_kg",
+    "battery_energy_used_kwh", "electricity_kwh", "grid_energy_kwh", "battery_energy_lowest_kwh", "energy_kwh_per_km",
+    "energy_cost_eur_per_100km", "min_charger_kw", "driving_time_s", "iterations",
     "solve_time_s", "assembly_time_s", "cpu_time_s", "reused", "error",
 ]
+# Grid keys that are not vehicle parameters: a vehicle file (its own parameters: a
+# powertrain compared with another, not one base vehicle with its powertrain switched) and
+# the common power of a day's chargers (kW).
+VEHICLE_FILE = "vehicle"
+CHARGER_KW = "charger_kw"
+CASE_KEYS = (VEHICLE_FILE, CHARGER_KW)
 SWEEP_FILE_KEYS = ("routes", "days", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations",
-                   "min_charger")
+                   "min_charger", "cost")
 
 
 @dataclass(frozen=True)
@@ -49,21 +59,27 @@ class Task:
     eps_mps: float
     max_iterations: int
     reuse: bool
+    prices: object = None  # sizing.costs.Prices: the energy cost of the row, if the sweep has a [cost]
+    min_charger: bool = False  # a day's smallest common charger power too
 
 
 def case_key(route_label: str, params: Mapping[str, float]) -> str:
     """Stable identity of a case: route label plus its parameters (order and int/float free)."""
-    canon = json.dumps({"route": str(route_label), "params": {k: float(params[k]) for k in sorted(params)}},
-                       sort_keys=True)
+    canon = json.dumps({"route": str(route_label), "params": {
+        k: params[k] if isinstance(params[k], str) else float(params[k]) for k in sorted(params)}}, sort_keys=True)
     return hashlib.sha1(canon.encode()).hexdigest()[:16]
 
 
 def _check_key(key: str, where: str) -> None:
-    if key not in VEHICLE_FILE_KEYS:
-        raise unknown_key_error(key, VEHICLE_FILE_KEYS, where)
+    if key not in VEHICLE_FILE_KEYS and key not in CASE_KEYS:
+        raise unknown_key_error(key, [*VEHICLE_FILE_KEYS, *CASE_KEYS], where)
 
 
-def _check_value(key: str, value, where: str) -> float:
+def _check_value(key: str, value, where: str):
+    if key == VEHICLE_FILE:
+        if not isinstance(value, (str, Path)):
+            raise InputError(f"{where}: vehicle values must be vehicle files' names, got {value!r}")
+        return str(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InputError(f"{where}: {key} values must be finite numbers, got {value!r}")
     return float(value)
@@ -209,13 +225,27 @@ def prepare(spec: RouteSpec, ds: float):
 
 def case_vehicle(base: Vehicle, params: Mapping[str, float]) -> Vehicle:
     """The base vehicle with file-style parameters (engineering units) applied; an invalid
-    vehicle is an error naming the case's parameters."""
-    where = "sweep case " + ", ".join(f"{k} = {v:g}" for k, v in params.items())
-    return vehicle_from_mapping(dict(params), where=where, base=base)
+    vehicle is an error naming the case's parameters. The keys that are no vehicle
+    parameter (``CASE_KEYS``) are left to the caller (the base is already the case's file)."""
+    own = {k: v for k, v in params.items() if k not in CASE_KEYS}
+    where = "sweep case " + ", ".join(f"{k} = {v}" if isinstance(v, str) else f"{k} = {v:g}" for k, v in params.items())
+    return vehicle_from_mapping(own, where=where, base=base)
 
 
-def file_value(vehicle: Vehicle, key: str) -> float:
-    """The vehicle's value of a file key, in the file's units."""
+def resolve_vehicle_file(name: str, base_dir: str | Path | None) -> Path:
+    """A grid's vehicle file name as a path (relative to ``base_dir``), which must exist."""
+    path = Path(name).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    if not path.is_file():
+        raise InputError(f"sweep grid: vehicle file '{name}' not found ({path})")
+    return path
+
+
+def file_value(vehicle: Vehicle, key: str) -> float | None:
+    """The vehicle's value of a file key, in the file's units (None for a case key)."""
+    if key in CASE_KEYS:
+        return None
     name, factor = VEHICLE_FILE_KEYS[key]
     return getattr(vehicle, name) / factor
 
@@ -249,7 +279,7 @@ def load_sweep_file(path: str | Path) -> dict:
         raise InputError(f"{path}: cases must be an array of tables ([[cases]])")
     out = routes_and_days(data, path)
     out["params"] = params
-    out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations", "min_charger") if k in data})
+    out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations", "min_charger", "cost") if k in data})
     vehicle = file_vehicle(data.get("vehicle"), path)
     if vehicle is not None:
         out["vehicle"] = vehicle
@@ -260,6 +290,6 @@ def load_sweep_file(path: str | Path) -> dict:
     return out
 
 
-__all__ = ["RESULT_COLUMNS", "SWEEP_FILE_KEYS", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
+__all__ = ["CASE_KEYS", "CHARGER_KW", "RESULT_COLUMNS", "SWEEP_FILE_KEYS", "VEHICLE_FILE", "resolve_vehicle_file", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
            "day_spec", "days_vehicle", "expand_cases", "file_value", "load_day_of", "load_sweep_file", "parameter_keys", "prepare",
            "route_spec", "route_specs"]

@@ -26,7 +26,10 @@ RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 MANIFEST = "sweep.json"
 RUNS = "runs"  # sweep.json: one record per invocation (what produced the rows), not compared
-_FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s", "cpu_time_s"}
+_TEXT_PARAMS = {"vehicle"}  # parameters that are not numbers: a vehicle file's name
+_FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s", "cpu_time_s",
+                  "hydrogen_kg", "battery_energy_used_kwh", "electricity_kwh", "energy_kwh_per_km", "distance_m",
+                  "grid_energy_kwh", "battery_energy_lowest_kwh", "min_charger_kw", "energy_cost_eur_per_100km"}
 _BOOL_COLUMNS = {"converged", "verified", "reused"}
 
 
@@ -39,7 +42,7 @@ def _csv_value(value) -> str:
 
 
 def _parse(column: str, text: str, params: set[str]):
-    if column in ("case_id", "route", "status", "error"):
+    if column in ("case_id", "route", "status", "error", "powertrain") or column in _TEXT_PARAMS:
         return text
     if text == "":
         return None
@@ -191,19 +194,34 @@ def write_parquet(rows: list[dict], columns: list[str], path: Path) -> bool:
     return True
 
 
-def as_table(rows: list[dict], columns: list[str], frame: bool | None = None):
-    """A pandas DataFrame when pandas is installed (or ``frame=True``), else the list of dicts."""
-    if frame is False:
-        return rows
-    try:
+class SweepTable(list):
+    """What :func:`sweep` returns, whatever is installed: a list of rows (dicts, one per
+    case, in the sweep's order) that knows its ``columns``; ``to_frame()`` makes a pandas
+    DataFrame of it (pandas needed then)."""
+
+    def __init__(self, rows, columns: list[str]):
+        super().__init__(rows)
+        self.columns = list(columns)
+
+    def to_frame(self):
         import pandas as pd
-    except ImportError:
-        if frame:
-            raise
-        return rows
-    df = pd.DataFrame([{c: r.get(c) for c in columns} for r in rows], columns=columns)
-    dtypes = {"iterations": "Int64", "reused": "boolean", "converged": "boolean", "verified": "boolean"}
-    return df.astype({c: t for c, t in dtypes.items() if c in df.columns})
+
+        df = pd.DataFrame([{c: r.get(c) for c in self.columns} for r in self], columns=self.columns)
+        dtypes = {"iterations": "Int64", "reused": "boolean", "converged": "boolean", "verified": "boolean"}
+        return df.astype({c: t for c, t in dtypes.items() if c in df.columns})
+
+
+def as_table(rows: list[dict], columns: list[str], frame: bool | None = None):
+    """A :class:`SweepTable`; with ``frame=True`` a pandas DataFrame."""
+    table = SweepTable(rows, columns)
+    if not frame:
+        return table
+    try:
+        return table.to_frame()
+    except ImportError as exc:
+        from ...errors import SocpError
+
+        raise SocpError("sweep(frame=True) needs pandas: pip install \".[tables]\" (or pip install pandas)") from exc
 
 
 def as_records(table) -> list[dict]:
@@ -220,4 +238,5 @@ def _isnan(v) -> bool:
         return True
 
 
-__all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "as_records", "as_table", "write_parquet"]
+__all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "SweepTable", "as_records", "as_table",
+           "write_parquet"]

@@ -70,7 +70,7 @@ class _Entry:
         when exactly one parameter differs."""
         if start.keys() != params.keys() or not math.isfinite(delta_mps):
             return
-        diff = {k: _relative(start[k], params[k]) for k in params}
+        diff = {k: _relative(start[k], params[k]) for k in params if not isinstance(params[k], str)}
         moved = [k for k, d in diff.items() if d > 0]
         if len(moved) == 1:
             k = moved[0]
@@ -122,11 +122,12 @@ def _relative(a: float, b: float) -> float:
 def _distance(a: dict, b: dict, weights: dict | None = None) -> float:
     """Between two cases' parameters: the root sum of squared relative differences (each
     times its weight, when given); inf when they set different parameters."""
-    if a.keys() != b.keys():
-        return math.inf
+    if a.keys() != b.keys() or any(isinstance(a[k], str) and a[k] != b[k] for k in a):
+        return math.inf  # another vehicle file: its own powertrain, no neighbour
+    numbers = [k for k in a if not isinstance(a[k], str)]
     if weights is None:
-        return math.sqrt(sum(_relative(a[k], b[k]) ** 2 for k in a))
-    return math.sqrt(sum((weights[k] * _relative(a[k], b[k])) ** 2 for k in a))
+        return math.sqrt(sum(_relative(a[k], b[k]) ** 2 for k in numbers))
+    return math.sqrt(sum((weights[k] * _relative(a[k], b[k])) ** 2 for k in numbers))
 
 
 def _nearest(entry: _Entry, params: dict) -> tuple[dict, np.ndarray] | None:
@@ -170,15 +171,29 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
                    eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
     """Solve ``vehicle`` on ``route`` with this worker thread's solver of that route (moved
     with ``set_vehicle``), from ``v_start`` (m/s per node; e.g. the optimum of a nearby
-    size) or else the route's automatic reference. Raises what the solve raises."""
+    size) or else the route's automatic reference (a day's: its trips driven alone,
+    ``apps/day.trip_reference``). From a given start the first solve is tight (as a sweep's
+    warm-started case): where that start is the optimum, eq. (25) holds after one solve.
+    Raises what the solve raises."""
     entry = _route_entry(route, ds)
+    if v_start is None and route.kind == "day":
+        v_start = _day_reference(route, ds, vehicle, eps_mps, max_iterations)
     try:
         solver, _ = _solver(entry, vehicle, True, v_start)
-        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations)
+        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, tight_start=v_start is not None)
     except Exception as exc:
         if not isinstance(exc, InfeasibleError):
             entry.solver = None
         raise
+
+
+def _day_reference(route: RouteSpec, ds: float, vehicle: Vehicle, eps_mps: float, max_iterations: int):
+    """A day's first reference: its distinct trips solved alone, joined (None: the automatic one)."""
+    from ..day import trip_reference
+    from .cases import load_day_of
+
+    day = load_day_of(route)
+    return trip_reference(day, day.joined(), vehicle, ds, eps_mps, max_iterations)[0]
 
 
 def run_case(task: Task, warm: bool = True) -> dict:
@@ -190,6 +205,9 @@ def run_case(task: Task, warm: bool = True) -> dict:
     try:
         params = dict(task.params)
         vehicle = case_vehicle(task.vehicle, params)
+        row["powertrain"] = vehicle.powertrain
+        if task.route.kind == "day":
+            return _day_row(task, row, vehicle, params, cpu)
         entry = _entry(task)
         near = _nearest(entry, params) if warm else None
         v_start = None if near is None else near[1]
@@ -208,11 +226,9 @@ def run_case(task: Task, warm: bool = True) -> dict:
         if near is not None and result.history and RESTART_NOTE not in result.notes:
             entry.observe(near[0], params, result.history[0].delta_mps)
         s = result.summary(reference=False)  # the row holds the optimum only
-        row.update(
-            status=result.status, converged=bool(result.converged), verified=bool(result.verified),
-            fuel_mj=s.get("fuel_mj"), fuel_l_per_100km=s.get("fuel_l_per_100km"),
-            driving_time_s=s.get("driving_time_s"), iterations=result.iterations, solve_time_s=result.solve_time_s,
-        )
+        row.update(status=result.status, converged=bool(result.converged), verified=bool(result.verified),
+                   iterations=result.iterations, solve_time_s=result.solve_time_s)
+        _energy(row, s, vehicle, task.prices)
         if not result.ok:
             row["error"] = "; ".join([f"result {result.status}"] + list(result.notes))
         row["cpu_time_s"] = time.process_time() - cpu
@@ -225,6 +241,50 @@ def run_case(task: Task, warm: bool = True) -> dict:
         row.update(status=status, converged=False, verified=False, solve_time_s=time.perf_counter() - start,
                    cpu_time_s=time.process_time() - cpu, error=f"{type(exc).__name__}: {exc}")
         return row
+
+
+# a solve's figures (Result.summary, DayResult.summary) a row takes where they exist
+_ENERGY = ("distance_m", "fuel_mj", "fuel_l_per_100km", "hydrogen_kg", "battery_energy_used_kwh", "electricity_kwh",
+           "grid_energy_kwh", "battery_energy_lowest_kwh", "energy_kwh_per_km", "driving_time_s")
+
+
+def _energy(row: dict, figures: dict, vehicle: Vehicle, prices) -> None:
+    """The energy columns of a row from a solve's figures, and its energy cost at ``prices``."""
+    row.update({k: figures[k] for k in _ENERGY if figures.get(k) is not None})
+    if prices is not None and row.get("distance_m"):
+        from ..sizing.costs import energy_cost_eur
+
+        row["energy_cost_eur_per_100km"] = energy_cost_eur(figures, vehicle, prices) * 1e5 / row["distance_m"]
+
+
+def _day_row(task: Task, row: dict, vehicle: Vehicle, params: dict, cpu: float) -> dict:
+    """A day's case: the day solved as one route (``apps/day.py``), every charger at the
+    case's ``charger_kw`` (else its own), with its smallest common power when asked. A day
+    keeps no solver between cases: its first reference is its trips driven alone."""
+    from ..day import solve_day
+    from .cases import CHARGER_KW, load_day_of
+
+    day = load_day_of(task.route)
+    out = solve_day(day, vehicle, task.ds, charger_kw=params.get(CHARGER_KW), eps_mps=task.eps_mps,
+                    max_iterations=task.max_iterations)
+    s = out.summary()
+    s["distance_m"] = s["distance_km"] * 1e3
+    s["energy_kwh_per_km"] = s["battery_energy_used_kwh"] / s["distance_km"]
+    figures = {**out.result.summary(reference=False, sensitivities=False), **s}
+    row.update(status=out.result.status, converged=bool(out.result.converged), verified=bool(out.result.verified),
+               iterations=out.result.iterations, solve_time_s=out.solve_time_s, reused=False)
+    _energy(row, figures, vehicle, task.prices)
+    if not out.ok:
+        row["error"] = "; ".join([f"result {out.result.status}"] + list(out.result.notes))
+    if task.min_charger and out.ok:
+        try:
+            smallest = solve_day(day, vehicle, task.ds, min_charger=True, eps_mps=task.eps_mps,
+                                 max_iterations=task.max_iterations)
+            row["min_charger_kw"] = None if smallest.min_charger_w is None else smallest.min_charger_w / 1e3
+        except (InfeasibleError, InputError, SolverError) as exc:
+            row["error"] = f"smallest charger: {type(exc).__name__}: {exc}"
+    row["cpu_time_s"] = time.process_time() - cpu
+    return row
 
 
 def failed_row(task: Task, message: str) -> dict:
