@@ -76,7 +76,7 @@ def block_signals(work: Path) -> str:
 
 
 def block_size(work: Path) -> str:
-    out = socp(["size", str(CHECKOUT / "examples" / "size.toml"), "--out", "o"], work)
+    out = socp(["size", str(CHECKOUT / "examples" / "size.toml"), "--out", "o", "--profiles"], work)
     shutil.copy(work / "o" / "size_cost.png", CHECKOUT / "examples" / "size_cost.png")
     return without_written(out)
 

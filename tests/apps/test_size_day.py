@@ -1,0 +1,87 @@
+"""Battery and charger sized together on a day (issue 27, item 1): the charger power chosen
+inside the day's convex problem at its price, the battery by cutting planes. Checked against
+days solved at fixed charger powers (``socp day``'s own solve, no sizing code): the chosen
+charger is no dearer than its neighbours, and the pair no dearer than a grid over both."""
+
+import numpy as np
+import pytest
+from conftest import day_toml, rel
+
+from socp.apps.day import solve_day
+from socp.apps.sizing import size, sizing_problem
+from socp.apps.sizing.costs import component_costs, energy_cost_eur
+from socp.apps.sizing.search import FTOL_1D
+from socp.model import InputError
+from socp.model.day import load_day
+
+BOUNDS = {"battery_scale": [0.8, 2.0], "charger_kw": [5.0, 60.0]}
+COST = {"battery_eur_per_kwh": 400.0, "charger_eur_per_kw": 500.0, "electricity_eur_per_kwh": 0.25,
+        "service_years": 8, "interest_rate": 0.05, "annual_km": 70000}
+
+
+@pytest.fixture(scope="module")
+def day_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("size_day") / "day.toml"
+    path.write_text(day_toml(3, 60.0, "sizing day"))
+    return path
+
+
+@pytest.fixture(scope="module")
+def sized(day_file):
+    return size(None, BOUNDS, COST, days=[str(day_file)], workers=0)
+
+
+def _fixed_cost(problem, day, scale: float, charger_kw: float) -> float | None:
+    """Total cost per 100 km of the day driven at a fixed battery scale and charger power
+    (every charger at it), from ``solve_day``: None where it cannot be driven."""
+    vehicle = problem.vehicle.resized(battery_scale=scale)
+    try:
+        out = solve_day(day, vehicle, problem.ds, charger_kw=charger_kw)
+    except Exception:  # noqa: BLE001 - an infeasible day has no cost
+        return None
+    if not out.ok:
+        return None
+    figures = out.result.summary(reference=False, sensitivities=False)
+    energy = energy_cost_eur(figures, vehicle, problem.prices) * 1e5 / figures["distance_m"]
+    parts = component_costs(problem.vehicle, problem.prices, {"battery_scale": scale, "charger_kw": charger_kw})
+    return energy + sum(c["cost_eur_per_100km"] for c in parts.values())
+
+
+def test_the_pair_is_no_dearer_than_its_neighbours_or_a_grid_of_fixed_days(sized, day_file):
+    assert sized.ok and sized.method == "cutting planes"
+    x, p = sized.sizes["battery_scale"], sized.sizes["charger_kw"]
+    lo, hi = BOUNDS["charger_kw"]
+    assert lo - 1e-6 <= p <= hi + 1e-6
+    problem = sized.problem
+    day = load_day(day_file)
+    here = _fixed_cost(problem, day, x, p * (1 + 1e-4))  # a hair above the power: the fixed day keeps its interior
+    assert here is not None and rel(here, sized.best.total) < 1e-3
+    # the charger chosen inside the solve is the cheapest for this battery: its neighbours cost more
+    for q in (max(lo, 0.8 * p), min(hi, 1.25 * p)):
+        if abs(q - p) > 1e-3 * p:
+            other = _fixed_cost(problem, day, x, q)
+            assert other is None or other >= sized.best.total * (1 - 1e-4), (q, other, sized.best.total)
+    grid = [_fixed_cost(problem, day, a, b) for a in np.linspace(*BOUNDS["battery_scale"], 3)
+            for b in np.linspace(*BOUNDS["charger_kw"], 3)]
+    feasible = [c for c in grid if c is not None]
+    assert feasible, "no grid case drives the day"
+    assert sized.best.total <= min(feasible) * (1 + FTOL_1D)  # the search's own stopping tolerance
+
+
+def test_the_figure_shows_the_battery_against_the_charger(sized):
+    from socp.io.size_plots import size_cost_figure
+
+    fig = size_cost_figure(sized)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert "battery against charger" in titles
+    trade = fig.axes[titles.index("battery against charger")]
+    stars = [line for line in trade.lines if line.get_label() == "optimum"]
+    assert stars and np.allclose(stars[0].get_xydata()[0], [sized.sizes["battery_scale"], sized.sizes["charger_kw"]])
+
+
+def test_charger_kw_needs_one_day_with_chargers(day_file):
+    with pytest.raises(InputError, match="charger_kw: sizes the common power of one day's chargers"):
+        sizing_problem(["example_line"], BOUNDS, COST, days=[str(day_file)])
+    with pytest.raises(InputError, match="charger_eur_per_kw"):
+        sizing_problem(None, BOUNDS, {k: v for k, v in COST.items() if k != "charger_eur_per_kw"},
+                       days=[str(day_file)])
