@@ -4,7 +4,7 @@ Run (not part of the test suite; about 10-20 minutes on 2 shared cores):
 
     python bench/bench_size_day.py
 
-Options: --file (default examples/size_day.toml), --workers (the sweep's, default 2),
+Options: --file (default examples/size_day.toml), --workers (both's, default 2),
 --repeats (default 1), --out (default bench/results/size_day.json).
 
 The sizing file's day, bounds and prices, solved two ways, each as its own ``socp`` process
@@ -15,8 +15,9 @@ started from this script (start-up, imports and worker pools included):
    each row's total cost per 100 km is its energy cost at the file's prices (the sweep's
    ``[cost]``) plus the battery and charger at the sizing's own cost model; the best grid
    case is the cheapest optimal one;
-2. ``socp size --no-plot``: the battery scale by cutting planes on the sensitivities, the
-   charger inside each day's solve (one route: in its own process).
+2. ``socp size --no-plot --workers 2``: the battery scale by cutting planes on the
+   sensitivities (the first two sizes, the base and the largest, solved at once on the two
+   workers), the charger inside each day's solve.
 
 Each repeat runs size then sweep, and the next in the other order, so that a drift of the
 machine's load cancels in the means. The targets: the sizing's total cost at or below the
@@ -105,7 +106,8 @@ def main() -> int:
             for what in (("size", "sweep") if rep % 2 == 0 else ("sweep", "size")):
                 out = tmp / f"{what}-{rep}"
                 if what == "size":
-                    wall = _socp(["size", str(size_file), "--out", str(out), "--no-plot", "--quiet"])
+                    wall = _socp(["size", str(size_file), "--out", str(out), "--no-plot", "--quiet", "--workers",
+                                  str(args.workers)])
                     d = json.loads((out / "size.json").read_text())
                     runs["size"].append({"wall_s": wall, "sizes": d["sizes"], "evaluations": d["evaluations"],
                                          "scp_iterations": d["scp_iterations"], "method": d["method"],

@@ -71,6 +71,8 @@ def solve_job(job: RouteJob) -> dict:
 class InlineRoutes:
     """Every route in this process, one after the other (``workers=0``)."""
 
+    slots = 1  # jobs it runs at once
+
     def map(self, jobs: list[RouteJob]) -> list[dict]:
         return [solve_job(job) for job in jobs]
 
@@ -79,10 +81,12 @@ class InlineRoutes:
 
 
 class ProcessRoutes:
-    """One single-process pool per worker; route ``i`` always on pool ``i % workers``."""
+    """One single-process pool per worker; job ``i`` always on pool ``i % workers`` (route
+    ``i`` of an evaluation; a second size of a batch on the next pools)."""
 
     def __init__(self, n_routes: int, workers: int):
         self.pools = [process_pool(1) for _ in range(max(1, min(workers, n_routes)))]
+        self.slots = len(self.pools)
 
     def map(self, jobs: list[RouteJob]) -> list[dict]:
         from concurrent.futures.process import BrokenProcessPool
@@ -108,6 +112,7 @@ class DaskRoutes:
         self.dask = DaskClient(scheduler, min(workers or cores(), n_routes))
         self.client = self.dask.client
         self.workers = sorted(self.client.scheduler_info()["workers"])
+        self.slots = max(1, len(self.workers))
 
     def map(self, jobs: list[RouteJob]) -> list[dict]:
         futures = [self.client.submit(solve_job, job, pure=False, allow_other_workers=True,
@@ -122,13 +127,15 @@ class DaskRoutes:
         self.dask.close()
 
 
-def route_runner(n_routes: int, workers: int | None, scheduler):
-    """Inline for ``workers=0`` (or one route without a scheduler), else processes or Dask."""
+def route_runner(n_routes: int, workers: int | None, scheduler, jobs: int | None = None):
+    """Inline for ``workers=0`` (or one route without a scheduler or workers given), else
+    processes or Dask, for up to ``jobs`` route solves at once (default: one per route)."""
+    jobs = n_routes if jobs is None else jobs
     if scheduler is not None:
-        return DaskRoutes(scheduler, n_routes, workers)
+        return DaskRoutes(scheduler, jobs, workers)
     if workers == 0 or (workers is None and n_routes == 1):
         return InlineRoutes()
-    return ProcessRoutes(n_routes, workers or cores())
+    return ProcessRoutes(jobs, workers or cores())
 
 
 __all__ = ["DaskRoutes", "InlineRoutes", "ProcessRoutes", "RouteJob", "route_runner", "solve_job"]

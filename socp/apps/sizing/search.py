@@ -117,27 +117,38 @@ class _Evaluations:
         self.solves = self.scp_iterations = 0
 
     def __call__(self, sizes: dict[str, float], gradient: bool = True, keep: bool = True) -> Point:
+        return self.batch([sizes], gradient, keep)[0]
+
+    def batch(self, many: list[dict[str, float]], gradient: bool = True, keep: bool = True) -> list[Point]:
+        """Several sizes at once, every route of each (size ``k`` of route ``i`` is job
+        ``k n + i``: on a worker of its own where the runner has one), each from the route's
+        last optimum."""
         p = self.problem
-        vehicle = p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized})
-        jobs = [RouteJob(i, spec, p.ds, vehicle, self.v_start[i], gradient, self.eps_mps, self.max_iterations)
-                for i, spec in enumerate(p.routes)]
+        n = len(p.routes)
+        vehicles = [p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized}) for sizes in many]
+        jobs = [RouteJob(k * n + i, spec, p.ds, vehicle, self.v_start[i], gradient, self.eps_mps, self.max_iterations)
+                for k, vehicle in enumerate(vehicles) for i, spec in enumerate(p.routes)]
         answers = self.runner.map(jobs)
-        speeds = [a.pop("v_mps", None) for a in answers]
-        self.v_start = [v if v is not None else old for v, old in zip(speeds, self.v_start)]
         self.solves += len(answers)
         self.scp_iterations += sum(a["iterations"] for a in answers)
-        point = Point(dict(sizes), answers, all(a["ok"] for a in answers), speeds=speeds)
-        if point.feasible and "charger_kw" in p.bounds:  # chosen by the day's own solve
-            point.sizes["charger_kw"] = answers[0]["figures"]["charger_power_kw"]
-        if point.feasible:
-            self._cost(point, vehicle, gradient)
-        if keep:
-            self.history.append(point)
-        if self.progress is not None:
-            shown = ", ".join(f"{k} {v:.3f}" for k, v in sizes.items())
-            what = f"{point.total:.3f} EUR/100 km" if point.feasible else "not feasible"
-            self.progress(f"evaluation {len(self.history)}: {shown}: {what}")
-        return point
+        points = []
+        for k, (sizes, vehicle) in enumerate(zip(many, vehicles)):
+            own = answers[k * n:(k + 1) * n]
+            speeds = [a.pop("v_mps", None) for a in own]
+            self.v_start = [v if v is not None else old for v, old in zip(speeds, self.v_start)]
+            point = Point(dict(sizes), own, all(a["ok"] for a in own), speeds=speeds)
+            if point.feasible and "charger_kw" in p.bounds:  # chosen by the day's own solve
+                point.sizes["charger_kw"] = own[0]["figures"]["charger_power_kw"]
+            if point.feasible:
+                self._cost(point, vehicle, gradient)
+            if keep:
+                self.history.append(point)
+            if self.progress is not None:
+                shown = ", ".join(f"{k} {v:.3f}" for k, v in sizes.items())
+                what = f"{point.total:.3f} EUR/100 km" if point.feasible else "not feasible"
+                self.progress(f"evaluation {len(self.history)}: {shown}: {what}")
+            points.append(point)
+        return points
 
     def _cost(self, point: Point, vehicle, gradient: bool) -> None:
         p = self.problem
@@ -160,16 +171,22 @@ class _Evaluations:
             point.gradient = grad
 
 
-def _start(problem: SizingProblem, evaluate: _Evaluations) -> Point:
+def _start(problem: SizingProblem, evaluate: _Evaluations, both: bool = False) -> Point:
     """The base vehicle's sizes within the bounds, else the largest sizes; else no size in
-    the bounds drives every route: an InfeasibleError naming the route and why."""
+    the bounds drives every route: an InfeasibleError naming the route and why. ``both``:
+    the two evaluated at once (one size on two workers: the largest is the cutting planes'
+    second tangent anyway)."""
     base = problem.vehicle.file_keys()
     first = {k: float(np.clip(base[k], *problem.bounds[k])) for k in problem.sized}
-    point = evaluate(first)
     largest = {k: problem.bounds[k][1] for k in problem.sized}
+    if both and largest != first:
+        points = evaluate.batch([first, largest])
+        point = next((q for q in points if q.feasible), points[-1])
+    else:
+        point = evaluate(first)
     if point.feasible:
         return point
-    if largest != first:
+    if largest != first and not both:
         point = evaluate(largest)
     if not point.feasible:
         bad = next(r for r in point.routes if not r["ok"])
@@ -191,7 +208,7 @@ def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]
     keys = problem.sized
     lo = np.array([problem.bounds[k][0] for k in keys])
     width = np.array([problem.bounds[k][1] for k in keys]) - lo
-    start = _start(problem, evaluate)
+    start = _start(problem, evaluate, both=len(keys) == 1 and evaluate.runner.slots >= 2 * len(problem.routes))
     if not keys:  # charger_kw alone: the day's solve chose it
         return 0, "THE DAY'S SOLVE CHOSE THE CHARGER POWER (NOTHING ELSE SIZED)"
     if len(keys) == 1:
@@ -254,7 +271,7 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
     key = problem.sized[0]
     lo, hi = problem.bounds[key]
     width = hi - lo
-    tangents = [(start.sizes[key], start.total, start.gradient[key])]
+    tangents = [(p.sizes[key], p.total, p.gradient[key]) for p in evaluate.history if p.feasible]
     a, b = lo, hi
     for infeasible in (p for p in evaluate.history if not p.feasible):
         a = max(a, infeasible.sizes[key])
@@ -352,7 +369,9 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, days=(), weights=N
     problem = sizing_problem(routes if routes is not None else (), bounds, cost, days=days, weights=weights, ds=ds,
                              vehicle=vehicle, base_dir=base_dir, where=where)
     begin = time.perf_counter()
-    runner = route_runner(len(problem.routes), workers, scheduler)
+    # one size: the first round evaluates two sizes at once, where there are workers for it
+    runner = route_runner(len(problem.routes), workers, scheduler, jobs=len(problem.routes) * (
+        2 if len(problem.sized) == 1 else 1))
     aborted = True
     try:
         evaluate = _Evaluations(problem, runner, eps_mps, max_iterations, progress)
