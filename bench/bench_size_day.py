@@ -50,9 +50,12 @@ POINTS = 4
 
 
 def _socp(args: list[str]) -> float:
-    """Wall time of one ``socp`` process (it must succeed)."""
+    """Wall time of one ``socp`` process: it must finish with 0, or 2 (a sweep with cases
+    that are not optimal: the grid's corner of small batteries and chargers cannot drive the day)."""
     begin = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "socp", *args], check=True, stdout=subprocess.DEVNULL)
+    done = subprocess.run([sys.executable, "-m", "socp", *args], stdout=subprocess.DEVNULL)
+    if done.returncode not in (0, 2):
+        raise SystemExit(f"socp {' '.join(args)} failed with exit status {done.returncode}")
     return time.perf_counter() - begin
 
 

@@ -92,8 +92,8 @@ def size_cost_figure(result):
     some cost. A battery sized with a day's chargers adds their trade-off."""
     from matplotlib.figure import Figure
 
-    keys = list(result.sizes)
-    trade = "charger_kw" in keys and "battery_scale" in keys
+    trade = "charger_kw" in result.sizes and "battery_scale" in result.sizes
+    keys = [k for k in result.sizes if not (trade and k == "charger_kw")]  # the charger: in the trade-off
     base = result.problem.vehicle.file_keys()
     n = max(1, len(keys) + trade)
     fig = Figure(figsize=(5.2 * n, 4.3))

@@ -85,3 +85,11 @@ def test_charger_kw_needs_one_day_with_chargers(day_file):
     with pytest.raises(InputError, match="charger_eur_per_kw"):
         sizing_problem(None, BOUNDS, {k: v for k, v in COST.items() if k != "charger_eur_per_kw"},
                        days=[str(day_file)])
+
+
+def test_two_workers_solve_the_first_two_sizes_at_once_to_the_same_answer(sized, day_file):
+    both = size(None, BOUNDS, COST, days=[str(day_file)], workers=2)
+    first_two = [p.sizes["battery_scale"] for p in both.history[:2]]
+    assert first_two == [1.0, BOUNDS["battery_scale"][1]]  # the base (clipped) and the largest, one batch
+    assert both.ok and rel(both.best.total, sized.best.total) < 1e-6
+    assert both.sizes["battery_scale"] == pytest.approx(sized.sizes["battery_scale"], abs=1e-9)

@@ -85,6 +85,20 @@ class SizeResult:
     def ok(self) -> bool:
         return self.best.feasible
 
+    def marginal(self) -> dict | None:
+        """The total cost per unit of each component the optimiser moves, at the optimum (the
+        gradient per scale over the component's size at scale 1: EUR/100 km per kWh of
+        battery, per kW of generator); near 0 at an optimum inside the bounds. A sized
+        charger has none here: its power is chosen inside the day's solve (envelope)."""
+        if self.best.gradient is None:
+            return None
+        out = {}
+        base = self.problem.vehicle.file_keys()
+        for key, g in self.best.gradient.items():
+            component, _, size_key, unit = COMPONENTS[key]
+            out[f"{component}_per_{unit}"] = g / base[size_key]
+        return out
+
     def to_dict(self) -> dict:
         routes = []
         for r, w in zip(self.best.routes, self.problem.weights):
@@ -97,6 +111,7 @@ class SizeResult:
             "sizes": self.sizes, "bounds": {k: list(v) for k, v in self.problem.bounds.items()},
             "vehicle_powertrain": self.problem.vehicle.powertrain,
             "cost": self.best.cost, "components": self.best.components, "gradient_eur_per_100km": self.best.gradient,
+            "marginal_eur_per_100km": self.marginal(),
             "routes": routes, "ok": self.ok,
             "method": self.method, "iterations": self.iterations, "evaluations": len(self.history),
             "solves": self.solves,
