@@ -93,3 +93,41 @@ def test_two_workers_solve_the_first_two_sizes_at_once_to_the_same_answer(sized,
     assert first_two == [1.0, BOUNDS["battery_scale"][1]]  # the base (clipped) and the largest, one batch
     assert both.ok and rel(both.best.total, sized.best.total) < 1e-6
     assert both.sizes["battery_scale"] == pytest.approx(sized.sizes["battery_scale"], abs=1e-9)
+
+
+class _Cost:
+    """A stand-in for the evaluations: a convex cost of one size with a kink (as a charger
+    reaching its bound makes it) and a wall below which no size drives the route."""
+
+    def __init__(self, f, df, wall=-np.inf):
+        from socp.apps.sizing.search import Point
+
+        self.Point, self.f, self.df, self.wall, self.history = Point, f, df, wall, []
+
+    def __call__(self, sizes, gradient=True, keep=True):
+        x = sizes["battery_scale"]
+        ok = x > self.wall
+        p = self.Point(dict(sizes), [], ok, cost={"total_cost_eur_per_100km": self.f(x)} if ok else None,
+                       gradient={"battery_scale": self.df(x)} if ok else None)
+        self.history.append(p)
+        return p
+
+
+@pytest.mark.parametrize("wall, x0", [(-np.inf, 1.0), (0.9, 1.0), (1.2, 2.0)])
+def test_cutting_planes_find_a_kink_in_few_evaluations_and_step_off_a_wall(wall, x0):
+    from types import SimpleNamespace
+
+    from socp.apps.sizing.search import _cutting_planes
+
+    kink = 1.37  # left: a curved fall; right: a steep linear rise
+    f = lambda x: 30 + (x - 1.6) ** 2 * 4 if x < kink else 30 + (kink - 1.6) ** 2 * 4 + 20 * (x - kink)  # noqa: E731
+    df = lambda x: 8 * (x - 1.6) if x < kink else 20.0  # noqa: E731
+    cost = _Cost(f, df, wall)
+    problem = SimpleNamespace(sized=["battery_scale"], bounds={"battery_scale": (0.5, 3.0)})
+    start = cost({"battery_scale": x0})  # from 2.0 the tangents first point below the wall at 1.2
+    if wall == 0.9:
+        cost({"battery_scale": 0.6})  # a size below the wall, seen before the search
+    _, message = _cutting_planes(problem, cost, start)
+    best = min((p for p in cost.history if p.feasible), key=lambda p: p.total)
+    assert best.total <= f(kink) * (1 + FTOL_1D) and "LOWER BOUND" in message
+    assert len(cost.history) <= 8  # L-BFGS-B's line search took 19 on the example day's kink

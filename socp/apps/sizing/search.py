@@ -288,29 +288,25 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
     width = hi - lo
     tangents = [(p.sizes[key], p.total, p.gradient[key]) for p in evaluate.history if p.feasible]
     a, b = lo, hi
-    for infeasible in (p for p in evaluate.history if not p.feasible):
-        a = max(a, infeasible.sizes[key])
+    walls = [p.sizes[key] for p in evaluate.history if not p.feasible]
+    a = max([a, *walls])
     iterations = 0
     while len(evaluate.history) < MAX_EVALUATIONS:
         best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
         x, bound = _lowest_of_tangents(tangents, a, b)
         if best.total - bound <= FTOL_1D * abs(best.total):
             return iterations, f"WITHIN {FTOL_1D:g} OF THE TANGENTS' LOWER BOUND"
+        if walls and x <= a + XTOL * width:  # the tangents point at the wall: halfway to the nearest feasible size
+            x = 0.5 * (a + min(t[0] for t in tangents if t[0] > a))
         if min(abs(x - t[0]) for t in tangents) < XTOL * width:
             return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
         iterations += 1
         point = evaluate({key: float(x)})
         if point.feasible:
             tangents.append((x, point.total, point.gradient[key]))
-            continue
-        a = max(a, x)
-        nearest = min((t[0] for t in tangents if t[0] > a), default=b)
-        x_mid = 0.5 * (a + nearest)
-        point = evaluate({key: float(x_mid)})
-        if point.feasible:
-            tangents.append((x_mid, point.total, point.gradient[key]))
-        else:
-            a = x_mid
+        else:  # a smaller size is no more feasible: the search continues above it
+            walls.append(x)
+            a = max(a, x)
     return iterations, "EVALUATION LIMIT"
 
 
