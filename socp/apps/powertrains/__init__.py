@@ -1,7 +1,7 @@
 """Each powertrain's part of the applications, registered under its name: its cost terms
 for sizing (which energy prices it needs, what a unit of its objective costs, the energy
 cost of a solve's figures) and its dynamic-programming stage (``socp validate-dp``), if
-the DP models it. ``sizing_costs.py`` and ``dp.py`` ask the :class:`Apps` of a vehicle; a
+the DP models it. ``sizing/costs.py`` and ``dp.py`` ask the :class:`Apps` of a vehicle; a
 module of this folder registers one per powertrain (docs/powertrains.md)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from ...model.powertrains import Powertrain, Registry, import_modules
 
 
 class Costs:
-    """What a powertrain's energy costs, at the prices of a sizing file (``sizing_costs.Prices``).
+    """What a powertrain's energy costs, at the prices of a sizing file (``sizing.costs.Prices``).
 
     The default: the battery energy used is bought from the grid through the charger
     (where the powertrain is grid-charged), and nothing else is bought."""

@@ -38,7 +38,7 @@ class Point:
     """One evaluation: every route solved at ``sizes``."""
 
     sizes: dict[str, float]
-    routes: list[dict]  # each route's answer (sizing_routes.solve_job), speed left out
+    routes: list[dict]  # each route's answer (routes.solve_job), speed left out
     feasible: bool  # every route converged and verified
     cost: dict | None = None  # total_cost_eur_per_100km, energy_cost_eur_per_100km, <component>_cost_eur_per_100km
     components: dict | None = None
