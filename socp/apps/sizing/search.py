@@ -141,7 +141,9 @@ class _Evaluations:
         p = self.problem
         n = len(p.routes)
         vehicles = [p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized}) for sizes in many]
-        jobs = [RouteJob(k * n + i, spec, p.ds, vehicle, self.v_start[i], gradient, self.eps_mps, self.max_iterations)
+        # the profiles (keep=False) walk outwards, each from its neighbour's optimum (v_start)
+        starts = [self._nearest_speeds(sizes) if keep else list(self.v_start) for sizes in many]
+        jobs = [RouteJob(k * n + i, spec, p.ds, vehicle, starts[k][i], gradient, self.eps_mps, self.max_iterations)
                 for k, vehicle in enumerate(vehicles) for i, spec in enumerate(p.routes)]
         answers = self.runner.map(jobs)
         self.solves += len(answers)
@@ -164,6 +166,18 @@ class _Evaluations:
                 self.progress(f"evaluation {len(self.history)}: {shown}: {what}")
             points.append(point)
         return points
+
+    def _nearest_speeds(self, sizes: dict[str, float]) -> list:
+        """Each route's start: the optimum of the feasible size evaluated nearest to ``sizes``
+        (relative to the bounds; the search jumps, so the last size is often far), else the
+        route's last optimum (``v_start``)."""
+        p = self.problem
+        done = [q for q in self.history if q.feasible and q.speeds and all(v is not None for v in q.speeds)]
+        if not done:
+            return list(self.v_start)
+        width = {k: p.bounds[k][1] - p.bounds[k][0] for k in p.sized}
+        near = min(done, key=lambda q: sum(((q.sizes[k] - sizes[k]) / width[k]) ** 2 for k in p.sized))
+        return list(near.speeds)
 
     def _cost(self, point: Point, vehicle, gradient: bool) -> None:
         p = self.problem
