@@ -279,6 +279,10 @@ def load_sweep_file(path: str | Path) -> dict:
         raise InputError(f"{path}: cases must be an array of tables ([[cases]])")
     out = routes_and_days(data, path)
     out["params"] = params
+    if "min_charger" in data and not isinstance(data["min_charger"], bool):
+        raise InputError(f"{path}: min_charger must be true or false, got {data['min_charger']!r}")
+    if "cost" in data and not isinstance(data["cost"], dict):
+        raise InputError(f"{path}: [cost] must be a table of energy prices")
     out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations", "min_charger", "cost") if k in data})
     vehicle = file_vehicle(data.get("vehicle"), path)
     if vehicle is not None:
