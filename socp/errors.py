@@ -32,5 +32,9 @@ class SolverError(SocpError):
         self.status = status
 
 
+class WorkerLost(SocpError):
+    """A worker process of a parallel run died (the command line says how to run in-process)."""
+
+
 __all__ = ["InfeasibleError", "InputError", "InternalError", "PatternError", "ReleasedError", "ScheduleError",
-           "SocpError", "SolverError"]
+           "SocpError", "SolverError", "WorkerLost"]

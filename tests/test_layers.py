@@ -156,11 +156,8 @@ def test_known_edges_are_still_there():
     assert not gone, f"drop from KNOWN_EDGES, they no longer stand: {gone}"
 
 
-# Messages below the command line that still name a flag, until their branches land: the
-# signals helper (issue 26) and the sizing one (issue 27) each empty their line.
-KNOWN_FLAGS = {
-    ("socp.apps.sizing_routes", "--workers"),
-}
+# Messages below the command line allowed to name a flag (none: the CLI adds its hints).
+KNOWN_FLAGS: set[tuple[str, str]] = set()
 FLAG = re.compile(r"(?<![\w-])--[a-z][a-z-]*|\bvalidate-dp\b")
 
 
@@ -182,10 +179,8 @@ def test_lower_layers_name_no_command_line_flag():
     assert not gone, f"drop from KNOWN_FLAGS, they no longer stand: {gone}"
 
 
-# Private names imported from another package, until the sizing branch (issue 27) gives the
-# process pool one public home.
-KNOWN_PRIVATE = {("socp.apps.sizing_routes", "socp.apps.sweep.backends", name)
-                 for name in ("_mp_context", "_stop", "_worker_init")}
+# Private names allowed to be imported from another package (none).
+KNOWN_PRIVATE: set[tuple[str, str, str]] = set()
 
 
 def _package_of(module: str) -> str:

@@ -13,17 +13,27 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ...model import (
-    VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, bundled_lines, cycles_to_route, load_route, load_vehicle,
-    make_grid, resolve_cycle, vehicle_from_mapping,
+    VEHICLE_FILE_KEYS, InputError, Route, Vehicle, bundled_cycles, bundled_lines, check_keys, cycles_to_route,
+    did_you_mean, load_route, load_vehicle, make_grid, read_toml, resolve_cycle, unknown_key_error, vehicle_from_mapping,
 )
-from ...model.toml_keys import check_keys, did_you_mean, read_toml, unknown_key_error
 
-# The columns of a case's row after case_id, route and its parameters.
+# The columns of a case's row after case_id, route and its parameters: the energy columns
+# of every powertrain (a powertrain leaves those it has not empty), a day's, and the energy
+# cost at the sweep's prices (``cost``), so that rows of different vehicles compare.
 RESULT_COLUMNS = [
-    "status", "converged", "verified", "fuel_mj", "fuel_l_per_100km", "driving_time_s", "iterations",
+    "status", "converged", "verified", "powertrain", "distance_m", "fuel_mj", "fuel_l_per_100km", "hydrogen_kg",
+    "battery_energy_used_kwh", "electricity_kwh", "grid_energy_kwh", "battery_energy_lowest_kwh", "energy_kwh_per_km",
+    "energy_cost_eur_per_100km", "min_charger_kw", "driving_time_s", "iterations",
     "solve_time_s", "assembly_time_s", "cpu_time_s", "reused", "error",
 ]
-SWEEP_FILE_KEYS = ("routes", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations")
+# Grid keys that are not vehicle parameters: a vehicle file (its own parameters: a
+# powertrain compared with another, not one base vehicle with its powertrain switched) and
+# the common power of a day's chargers (kW).
+VEHICLE_FILE = "vehicle"
+CHARGER_KW = "charger_kw"
+CASE_KEYS = (VEHICLE_FILE, CHARGER_KW)
+SWEEP_FILE_KEYS = ("routes", "days", "ds", "vehicle", "grid", "cases", "scheduler", "workers", "eps_mps", "max_iterations",
+                   "min_charger", "cost")
 
 
 @dataclass(frozen=True)
@@ -34,6 +44,7 @@ class RouteSpec:
     kind: str  # "cycle" (bundled name or CSV path), "route" (TOML path) or "object"
     source: object  # absolute path string, bundled cycle name, or a Route
     key: str  # identifies the source for a worker's cache (path, name, or digest of a Route)
+    chargers: object = None  # a day's: model.chargers.ChargerSizing when a sizing sizes its chargers
 
 
 @dataclass(frozen=True)
@@ -48,21 +59,27 @@ class Task:
     eps_mps: float
     max_iterations: int
     reuse: bool
+    prices: object = None  # sizing.costs.Prices: the energy cost of the row, if the sweep has a [cost]
+    min_charger: bool = False  # a day's smallest common charger power too
 
 
 def case_key(route_label: str, params: Mapping[str, float]) -> str:
     """Stable identity of a case: route label plus its parameters (order and int/float free)."""
-    canon = json.dumps({"route": str(route_label), "params": {k: float(params[k]) for k in sorted(params)}},
-                       sort_keys=True)
+    canon = json.dumps({"route": str(route_label), "params": {
+        k: params[k] if isinstance(params[k], str) else float(params[k]) for k in sorted(params)}}, sort_keys=True)
     return hashlib.sha1(canon.encode()).hexdigest()[:16]
 
 
 def _check_key(key: str, where: str) -> None:
-    if key not in VEHICLE_FILE_KEYS:
-        raise unknown_key_error(key, VEHICLE_FILE_KEYS, where)
+    if key not in VEHICLE_FILE_KEYS and key not in CASE_KEYS:
+        raise unknown_key_error(key, [*VEHICLE_FILE_KEYS, *CASE_KEYS], where)
 
 
-def _check_value(key: str, value, where: str) -> float:
+def _check_value(key: str, value, where: str):
+    if key == VEHICLE_FILE:
+        if not isinstance(value, (str, Path)):
+            raise InputError(f"{where}: vehicle values must be vehicle files' names, got {value!r}")
+        return str(value)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InputError(f"{where}: {key} values must be finite numbers, got {value!r}")
     return float(value)
@@ -135,10 +152,61 @@ def route_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
     raise InputError(f"route '{label}': expected a .toml route or a .csv cycle file")
 
 
+def day_spec(item, base_dir: str | Path | None = None) -> RouteSpec:
+    """A day file (``model/day.py``) as a route of a sweep or a sizing: its trips joined."""
+    if isinstance(item, RouteSpec):
+        return item
+    if not isinstance(item, (str, Path)):
+        raise InputError(f"day {item!r}: expected a day file's path")
+    path = Path(item).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    if not path.is_file():
+        raise InputError(f"day '{item}': file {path} not found")
+    return RouteSpec(str(item), "day", str(path.resolve()), str(path.resolve()))
+
+
+def route_specs(routes, days=(), base_dir: str | Path | None = None, where: str = "sweep",
+                twice: str = "") -> tuple[RouteSpec, ...]:
+    """The routes and days of a sweep or a sizing as specs, at least one, none twice."""
+    if isinstance(routes, (str, Path, Route, RouteSpec)):
+        routes = [routes]
+    if isinstance(days, (str, Path)):
+        days = [days]
+    specs = tuple(route_spec(r, base_dir) for r in routes or ()) + tuple(day_spec(d, base_dir) for d in days or ())
+    if not specs:
+        raise InputError(f"{where}: no route given")
+    labels = [s.label for s in specs]
+    dup = next((lab for lab in labels if labels.count(lab) > 1), None)
+    if dup is not None:
+        raise InputError(f"{where}: route '{dup}' is listed twice" + (f" ({twice})" if twice else ""))
+    return specs
+
+
+def days_vehicle(specs, where: str):
+    """The vehicle the days name when no other is given: theirs if they agree, else None
+    (the default bus); days that name different vehicles need one given."""
+    named = [d.vehicle for d in (load_day_of(s) for s in specs if s.kind == "day") if d.vehicle is not None]
+    if not named:
+        return None
+    if any(v != named[0] for v in named[1:]):
+        raise InputError(f"{where}: the days name different vehicles; give the vehicle to use (vehicle = ...)")
+    return named[0]
+
+
+def load_day_of(spec: RouteSpec):
+    """The day of a day spec (``model.day.Day``)."""
+    from ...model.day import load_day
+
+    return load_day(spec.source)
+
+
 def _load(spec: RouteSpec):
     """(route, reference speed source or None): cycles use their mean speed as reference."""
     if spec.kind == "object":
         return spec.source, None
+    if spec.kind == "day":
+        return load_day_of(spec).joined(sizing=spec.chargers).route, None
     if spec.kind == "route":
         return load_route(spec.source), None
     cr = cycles_to_route([resolve_cycle(spec.source)])
@@ -154,13 +222,27 @@ def prepare(spec: RouteSpec, ds: float):
 
 def case_vehicle(base: Vehicle, params: Mapping[str, float]) -> Vehicle:
     """The base vehicle with file-style parameters (engineering units) applied; an invalid
-    vehicle is an error naming the case's parameters."""
-    where = "sweep case " + ", ".join(f"{k} = {v:g}" for k, v in params.items())
-    return vehicle_from_mapping(dict(params), where=where, base=base)
+    vehicle is an error naming the case's parameters. The keys that are no vehicle
+    parameter (``CASE_KEYS``) are left to the caller (the base is already the case's file)."""
+    own = {k: v for k, v in params.items() if k not in CASE_KEYS}
+    where = "sweep case " + ", ".join(f"{k} = {v}" if isinstance(v, str) else f"{k} = {v:g}" for k, v in params.items())
+    return vehicle_from_mapping(own, where=where, base=base)
 
 
-def file_value(vehicle: Vehicle, key: str) -> float:
-    """The vehicle's value of a file key, in the file's units."""
+def resolve_vehicle_file(name: str, base_dir: str | Path | None) -> Path:
+    """A grid's vehicle file name as a path (relative to ``base_dir``), which must exist."""
+    path = Path(name).expanduser()
+    if not path.is_absolute() and base_dir is not None:
+        path = Path(base_dir) / path
+    if not path.is_file():
+        raise InputError(f"sweep grid: vehicle file '{name}' not found ({path})")
+    return path
+
+
+def file_value(vehicle: Vehicle, key: str) -> float | None:
+    """The vehicle's value of a file key, in the file's units (None for a case key)."""
+    if key in CASE_KEYS:
+        return None
     name, factor = VEHICLE_FILE_KEYS[key]
     return getattr(vehicle, name) / factor
 
@@ -180,17 +262,11 @@ def base_vehicle(vehicle) -> Vehicle:
 
 def load_sweep_file(path: str | Path) -> dict:
     """Read and check a sweep TOML; returns keyword arguments for :func:`sweep`."""
+    from ..files import file_vehicle, routes_and_days
+
     path = Path(path)
     data = read_toml(path, "sweep")
     check_keys(data, SWEEP_FILE_KEYS, str(path))
-    base = path.resolve().parent
-    if "routes" not in data:
-        raise InputError(f"{path}: 'routes' is missing (bundled cycle names, cycle CSV or route TOML paths)")
-    routes = data["routes"]
-    if isinstance(routes, str):
-        routes = [routes]
-    if not isinstance(routes, list) or not routes or not all(isinstance(r, str) for r in routes):
-        raise InputError(f"{path}: 'routes' must be a non-empty list of strings, got {data['routes']!r}")
     if "grid" in data and "cases" in data:
         raise InputError(f"{path}: give either [grid] or [[cases]], not both")
     params = data.get("grid", data.get("cases"))
@@ -198,16 +274,16 @@ def load_sweep_file(path: str | Path) -> dict:
         raise InputError(f"{path}: [grid] must be a table of key = [values]")
     if "cases" in data and not isinstance(params, list):
         raise InputError(f"{path}: cases must be an array of tables ([[cases]])")
-    out = {"params": params, "routes": routes, "base_dir": base}
-    out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations") if k in data})
-    vehicle = data.get("vehicle")
-    if isinstance(vehicle, str):
-        vpath = Path(vehicle).expanduser()
-        out["vehicle"] = vpath if vpath.is_absolute() else base / vpath
-    elif isinstance(vehicle, dict):
-        out["vehicle"] = vehicle_from_mapping(vehicle, where=f"{path} [vehicle]")
-    elif vehicle is not None:
-        raise InputError(f"{path}: vehicle must be a file name or a [vehicle] table, got {vehicle!r}")
+    out = routes_and_days(data, path)
+    out["params"] = params
+    if "min_charger" in data and not isinstance(data["min_charger"], bool):
+        raise InputError(f"{path}: min_charger must be true or false, got {data['min_charger']!r}")
+    if "cost" in data and not isinstance(data["cost"], dict):
+        raise InputError(f"{path}: [cost] must be a table of energy prices")
+    out.update({k: data[k] for k in ("ds", "workers", "eps_mps", "max_iterations", "min_charger", "cost") if k in data})
+    vehicle = file_vehicle(data.get("vehicle"), path)
+    if vehicle is not None:
+        out["vehicle"] = vehicle
     if "scheduler" in data:
         if not isinstance(data["scheduler"], str):
             raise InputError(f"{path}: scheduler must be an address or \"local-cluster\", got {data['scheduler']!r}")
@@ -215,5 +291,6 @@ def load_sweep_file(path: str | Path) -> dict:
     return out
 
 
-__all__ = ["RESULT_COLUMNS", "SWEEP_FILE_KEYS", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
-           "expand_cases", "file_value", "load_sweep_file", "parameter_keys", "prepare", "route_spec"]
+__all__ = ["CASE_KEYS", "CHARGER_KW", "RESULT_COLUMNS", "SWEEP_FILE_KEYS", "VEHICLE_FILE", "resolve_vehicle_file", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
+           "day_spec", "days_vehicle", "expand_cases", "file_value", "load_day_of", "load_sweep_file", "parameter_keys", "prepare",
+           "route_spec", "route_specs"]

@@ -17,7 +17,7 @@ import math
 import os
 from pathlib import Path
 
-from ...io.tables import as_records, as_table  # re-exported: the sweep's table helpers live in io
+from ...io.tables import SweepTable, as_records, as_table  # re-exported: the sweep's table helpers live in io
 from ...model import InputError
 
 from .cases import RESULT_COLUMNS
@@ -27,7 +27,10 @@ RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
 MANIFEST = "sweep.json"
 RUNS = "runs"  # sweep.json: one record per invocation (what produced the rows), not compared
-_FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s", "cpu_time_s"}
+_TEXT_PARAMS = {"vehicle"}  # parameters that are not numbers: a vehicle file's name
+_FLOAT_COLUMNS = {"fuel_mj", "fuel_l_per_100km", "driving_time_s", "solve_time_s", "assembly_time_s", "cpu_time_s",
+                  "hydrogen_kg", "battery_energy_used_kwh", "electricity_kwh", "energy_kwh_per_km", "distance_m",
+                  "grid_energy_kwh", "battery_energy_lowest_kwh", "min_charger_kw", "energy_cost_eur_per_100km"}
 _BOOL_COLUMNS = {"converged", "verified", "reused"}
 
 
@@ -40,7 +43,7 @@ def _csv_value(value) -> str:
 
 
 def _parse(column: str, text: str, params: set[str]):
-    if column in ("case_id", "route", "status", "error"):
+    if column in ("case_id", "route", "status", "error", "powertrain") or column in _TEXT_PARAMS:
         return text
     if text == "":
         return None
@@ -192,4 +195,4 @@ def write_parquet(rows: list[dict], columns: list[str], path: Path) -> bool:
     return True
 
 
-__all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "as_records", "as_table", "write_parquet"]
+__all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "SweepTable", "as_records", "as_table", "write_parquet"]

@@ -1,23 +1,5 @@
-"""Component sizing by optimisation: the battery and generator sizes within bounds that
-minimise the total cost per 100 km over one or several routes.
-
-The problem, in the scales ``x`` (``battery_scale``, ``generator_scale``; 1 = the base
-vehicle's component) within ``[lower, upper]``::
-
-    min_x  sum_r w_r E_r(x) / L_r x 100  +  sum_c price_c x size_c(x) x annuity / (years x km) x 100
-
-``E_r(x)`` is the energy cost of route ``r`` (length ``L_r``) driven by the fuel-optimal
-profile and power split of the vehicle at ``x``: one full solve, exactly verified. The
-sizes enter that solve through power limits times speed and through mass, not convexly,
-so the outer problem is solved by L-BFGS-B (``scipy.optimize``) in scales normalised to
-[0, 1], with the gradient from the solve's sensitivities (the derivative of the SCP's
-fixed point, ``core/sensitivity.py``; mass change included) at the sizing's prices. Each evaluation solves every route once, in
-parallel, each warm-started from that route's last optimum speed. A size at which some
-route cannot be driven is a wall to the optimiser (a value above every feasible one, so
-its line search steps back); the start is the base vehicle's sizes within the bounds, or
-the largest sizes if those cannot drive every route. The answer is the cheapest size
-evaluated, every route's solve there converged and verified.
-"""
+"""The search: L-BFGS-B over the sizes, each evaluation every route solved once (the
+package's docstring says how)."""
 
 from __future__ import annotations
 
@@ -28,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.api import DEFAULT_DS_M
-from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
-from ..errors import InfeasibleError
-from .sizing_costs import COMPONENTS, component_costs, energy_cost_eur, eur_per_objective_unit
-from .sizing_routes import RouteJob, route_runner
-from .sizing_spec import SizingProblem, load_size_file, sizing_problem
+from ...core.api import DEFAULT_DS_M
+from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
+from ...errors import InfeasibleError
+from .costs import COMPONENTS, component_costs, energy_cost_eur, eur_per_objective_unit
+from .routes import RouteJob, route_runner
+from .spec import SizingProblem, sizing_problem
 
 # L-BFGS-B on the cost divided by the start's: stop when an iteration gains less than
 # FTOL of it (the SCP tolerance leaves about 1e-5 of noise in the energy), when the
@@ -42,6 +24,10 @@ from .sizing_spec import SizingProblem, load_size_file, sizing_problem
 # sensitivities' few per cent of error would otherwise keep the line search shrinking its
 # step, one full evaluation per trial, for gains far below the noise.
 FTOL, GTOL, XTOL = 1e-5, 1e-4, 1e-3
+# one size (_cutting_planes): stop when the best cost is within this share of the tangents'
+# lower bound; the sensitivities' few per cent of error make a tighter bound cost solves
+# for gains below them
+FTOL_1D = 1e-3
 MAX_ITERATIONS, MAX_EVALUATIONS = 30, 60
 WALL = 1.1  # an infeasible size costs this times the dearest feasible one seen
 PROFILE_POINTS = 5  # per size in the figure, across its bounds (the optimum added)
@@ -52,7 +38,7 @@ class Point:
     """One evaluation: every route solved at ``sizes``."""
 
     sizes: dict[str, float]
-    routes: list[dict]  # each route's answer (sizing_routes.solve_job), speed left out
+    routes: list[dict]  # each route's answer (routes.solve_job), speed left out
     feasible: bool  # every route converged and verified
     cost: dict | None = None  # total_cost_eur_per_100km, energy_cost_eur_per_100km, <component>_cost_eur_per_100km
     components: dict | None = None
@@ -81,14 +67,15 @@ class SizeResult:
     problem: SizingProblem = field(repr=False)
     best: Point
     history: list[Point] = field(repr=False)
-    iterations: int  # L-BFGS-B iterations
-    message: str  # L-BFGS-B's reason to stop
+    iterations: int  # of the optimiser
+    message: str  # the optimiser's reason to stop
     solves: int  # route solves of the optimisation
     scp_iterations: int  # of those solves
     wall_time_s: float  # the optimisation (the figure's solves not included)
     profiles: dict[str, list[dict]] = field(default_factory=dict)  # size -> [{value, total, feasible}]
     profile_time_s: float = 0.0
     profile_solves: int = 0
+    method: str = "L-BFGS-B"  # or "cutting planes" (one size), "none" (charger_kw alone)
 
     @property
     def sizes(self) -> dict[str, float]:
@@ -97,6 +84,20 @@ class SizeResult:
     @property
     def ok(self) -> bool:
         return self.best.feasible
+
+    def marginal(self) -> dict | None:
+        """The total cost per unit of each component the optimiser moves, at the optimum (the
+        gradient per scale over the component's size at scale 1: EUR/100 km per kWh of
+        battery, per kW of generator); near 0 at an optimum inside the bounds. A sized
+        charger has none here: its power is chosen inside the day's solve (envelope)."""
+        if self.best.gradient is None:
+            return None
+        out = {}
+        base = self.problem.vehicle.file_keys()
+        for key, g in self.best.gradient.items():
+            component, _, size_key, unit = COMPONENTS[key]
+            out[f"{component}_per_{unit}"] = g / base[size_key]
+        return out
 
     def to_dict(self) -> dict:
         routes = []
@@ -110,8 +111,10 @@ class SizeResult:
             "sizes": self.sizes, "bounds": {k: list(v) for k, v in self.problem.bounds.items()},
             "vehicle_powertrain": self.problem.vehicle.powertrain,
             "cost": self.best.cost, "components": self.best.components, "gradient_eur_per_100km": self.best.gradient,
+            "marginal_eur_per_100km": self.marginal(),
             "routes": routes, "ok": self.ok,
-            "iterations": self.iterations, "evaluations": len(self.history), "solves": self.solves,
+            "method": self.method, "iterations": self.iterations, "evaluations": len(self.history),
+            "solves": self.solves,
             "scp_iterations": self.scp_iterations, "optimiser_message": self.message,
             "wall_time_s": self.wall_time_s, "profile_time_s": self.profile_time_s, "profile_solves": self.profile_solves,
             "profiles": self.profiles, "history": [p.record() for p in self.history],
@@ -129,25 +132,52 @@ class _Evaluations:
         self.solves = self.scp_iterations = 0
 
     def __call__(self, sizes: dict[str, float], gradient: bool = True, keep: bool = True) -> Point:
+        return self.batch([sizes], gradient, keep)[0]
+
+    def batch(self, many: list[dict[str, float]], gradient: bool = True, keep: bool = True) -> list[Point]:
+        """Several sizes at once, every route of each (size ``k`` of route ``i`` is job
+        ``k n + i``: on a worker of its own where the runner has one), each from the route's
+        last optimum."""
         p = self.problem
-        vehicle = p.vehicle.resized(**sizes)
-        jobs = [RouteJob(i, spec, p.ds, vehicle, self.v_start[i], gradient, self.eps_mps, self.max_iterations)
-                for i, spec in enumerate(p.routes)]
+        n = len(p.routes)
+        vehicles = [p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized}) for sizes in many]
+        # the profiles (keep=False) walk outwards, each from its neighbour's optimum (v_start)
+        starts = [self._nearest_speeds(sizes) if keep else list(self.v_start) for sizes in many]
+        jobs = [RouteJob(k * n + i, spec, p.ds, vehicle, starts[k][i], gradient, self.eps_mps, self.max_iterations)
+                for k, vehicle in enumerate(vehicles) for i, spec in enumerate(p.routes)]
         answers = self.runner.map(jobs)
-        speeds = [a.pop("v_mps", None) for a in answers]
-        self.v_start = [v if v is not None else old for v, old in zip(speeds, self.v_start)]
         self.solves += len(answers)
         self.scp_iterations += sum(a["iterations"] for a in answers)
-        point = Point(dict(sizes), answers, all(a["ok"] for a in answers), speeds=speeds)
-        if point.feasible:
-            self._cost(point, vehicle, gradient)
-        if keep:
-            self.history.append(point)
-        if self.progress is not None:
-            shown = ", ".join(f"{k} {v:.3f}" for k, v in sizes.items())
-            what = f"{point.total:.3f} EUR/100 km" if point.feasible else "not feasible"
-            self.progress(f"evaluation {len(self.history)}: {shown}: {what}")
-        return point
+        points = []
+        for k, (sizes, vehicle) in enumerate(zip(many, vehicles)):
+            own = answers[k * n:(k + 1) * n]
+            speeds = [a.pop("v_mps", None) for a in own]
+            self.v_start = [v if v is not None else old for v, old in zip(speeds, self.v_start)]
+            point = Point(dict(sizes), own, all(a["ok"] for a in own), speeds=speeds)
+            if point.feasible and "charger_kw" in p.bounds:  # chosen by the day's own solve
+                point.sizes["charger_kw"] = own[0]["figures"]["charger_power_kw"]
+            if point.feasible:
+                self._cost(point, vehicle, gradient)
+            if keep:
+                self.history.append(point)
+            if self.progress is not None:
+                shown = ", ".join(f"{k} {v:.3f}" for k, v in sizes.items())
+                what = f"{point.total:.3f} EUR/100 km" if point.feasible else "not feasible"
+                self.progress(f"evaluation {len(self.history)}: {shown}: {what}")
+            points.append(point)
+        return points
+
+    def _nearest_speeds(self, sizes: dict[str, float]) -> list:
+        """Each route's start: the optimum of the feasible size evaluated nearest to ``sizes``
+        (relative to the bounds; the search jumps, so the last size is often far), else the
+        route's last optimum (``v_start``)."""
+        p = self.problem
+        done = [q for q in self.history if q.feasible and q.speeds and all(v is not None for v in q.speeds)]
+        if not done:
+            return list(self.v_start)
+        width = {k: p.bounds[k][1] - p.bounds[k][0] for k in p.sized}
+        near = min(done, key=lambda q: sum(((q.sizes[k] - sizes[k]) / width[k]) ** 2 for k in p.sized))
+        return list(near.speeds)
 
     def _cost(self, point: Point, vehicle, gradient: bool) -> None:
         p = self.problem
@@ -170,20 +200,27 @@ class _Evaluations:
             point.gradient = grad
 
 
-def _start(problem: SizingProblem, evaluate: _Evaluations) -> Point:
+def _start(problem: SizingProblem, evaluate: _Evaluations, both: bool = False) -> Point:
     """The base vehicle's sizes within the bounds, else the largest sizes; else no size in
-    the bounds drives every route: an InfeasibleError naming the route and why."""
+    the bounds drives every route: an InfeasibleError naming the route and why. ``both``:
+    the two evaluated at once (one size on two workers: the largest is the cutting planes'
+    second tangent anyway)."""
     base = problem.vehicle.file_keys()
-    first = {k: float(np.clip(base[k], lo, hi)) for k, (lo, hi) in problem.bounds.items()}
-    point = evaluate(first)
-    largest = {k: hi for k, (_, hi) in problem.bounds.items()}
+    first = {k: float(np.clip(base[k], *problem.bounds[k])) for k in problem.sized}
+    largest = {k: problem.bounds[k][1] for k in problem.sized}
+    if both and largest != first:
+        points = evaluate.batch([first, largest])
+        point = next((q for q in points if q.feasible), points[-1])
+    else:
+        point = evaluate(first)
     if point.feasible:
         return point
-    if largest != first:
+    if largest != first and not both:
         point = evaluate(largest)
     if not point.feasible:
         bad = next(r for r in point.routes if not r["ok"])
-        shown = ", ".join(f"{k} = {v:g}" for k, v in largest.items())
+        shown = ", ".join(f"{k} = {v:g}" for k, v in {**largest, **{k: b[1] for k, b in problem.bounds.items()
+                                                                     if k not in largest}}.items())
         raise InfeasibleError(f"no size within the bounds drives every route: even at the largest ({shown}) "
                               f"route '{bad['route']}' fails: {bad['error']}")
     return point
@@ -200,7 +237,11 @@ def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]
     keys = problem.sized
     lo = np.array([problem.bounds[k][0] for k in keys])
     width = np.array([problem.bounds[k][1] for k in keys]) - lo
-    start = _start(problem, evaluate)
+    start = _start(problem, evaluate, both=len(keys) == 1 and evaluate.runner.slots >= 2 * len(problem.routes))
+    if not keys:  # charger_kw alone: the day's solve chose it
+        return 0, "THE DAY'S SOLVE CHOSE THE CHARGER POWER (NOTHING ELSE SIZED)"
+    if len(keys) == 1:
+        return _cutting_planes(problem, evaluate, start)
     scale = start.total
     seen = {tuple(start.sizes[k] for k in keys): start}
     iterations = 0
@@ -232,11 +273,63 @@ def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]
     return int(res.nit), str(res.message)
 
 
+def _lowest_of_tangents(tangents: list[tuple[float, float, float]], a: float, b: float) -> tuple[float, float]:
+    """(x, value) minimising the largest of the tangents ``f + g (x - x0)`` on [a, b]: at an
+    end or where two of them cross."""
+    model = lambda x: max(f + g * (x - x0) for x0, f, g in tangents)  # noqa: E731
+    candidates = [a, b]
+    for i, (x1, f1, g1) in enumerate(tangents):
+        for x2, f2, g2 in tangents[i + 1:]:
+            if g1 != g2:
+                x = (f2 - f1 + g1 * x1 - g2 * x2) / (g1 - g2)
+                if a < x < b:
+                    candidates.append(x)
+    return min(((x, model(x)) for x in candidates), key=lambda t: t[1])
+
+
+def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point) -> tuple[int, str]:
+    """One size: Kelley's cutting planes. The cost's tangents (value and sensitivity at each
+    size evaluated) bound a convex cost from below; the next size is where their maximum is
+    lowest, and the search stops when the best cost is within FTOL_1D of that bound (or the
+    step is below XTOL of the bounds). Where a sized charger reaches a bound the cost has a
+    kink, often at the optimum (a kWh of battery and a kW of charger trade nearly linearly):
+    two tangents either side find it at once, where a quasi-Newton line search zigzags.
+    A size that cannot drive every route moves the lower end of the search above it (a
+    smaller battery is no more feasible); the next size is then halfway to the nearest
+    feasible one. Returns (iterations, message)."""
+    key = problem.sized[0]
+    lo, hi = problem.bounds[key]
+    width = hi - lo
+    tangents = [(p.sizes[key], p.total, p.gradient[key]) for p in evaluate.history if p.feasible]
+    a, b = lo, hi
+    walls = [p.sizes[key] for p in evaluate.history if not p.feasible]
+    a = max([a, *walls])
+    iterations = 0
+    while len(evaluate.history) < MAX_EVALUATIONS:
+        best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
+        x, bound = _lowest_of_tangents(tangents, a, b)
+        if best.total - bound <= FTOL_1D * abs(best.total):
+            return iterations, f"WITHIN {FTOL_1D:g} OF THE TANGENTS' LOWER BOUND"
+        if walls and x <= a + XTOL * width:  # the tangents point at the wall: halfway to the nearest feasible size
+            x = 0.5 * (a + min(t[0] for t in tangents if t[0] > a))
+        if min(abs(x - t[0]) for t in tangents) < XTOL * width:
+            return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
+        iterations += 1
+        point = evaluate({key: float(x)})
+        if point.feasible:
+            tangents.append((x, point.total, point.gradient[key]))
+        else:  # a smaller size is no more feasible: the search continues above it
+            walls.append(x)
+            a = max(a, x)
+    return iterations, "EVALUATION LIMIT"
+
+
 def _profiles(problem: SizingProblem, evaluate: _Evaluations, best: Point, points: int) -> dict[str, list[dict]]:
     """Total cost along each size through the optimum (the others held there), each side
     walked outwards from the optimum so that every solve starts from its neighbour's."""
     out = {}
-    for key, (lo, hi) in problem.bounds.items():
+    for key in problem.sized:
+        lo, hi = problem.bounds[key]
         x0 = best.sizes[key]
         values = np.linspace(lo, hi, points)
         values = values[np.abs(values - x0) > 1e-6 * (hi - lo)]
@@ -251,7 +344,8 @@ def _profiles(problem: SizingProblem, evaluate: _Evaluations, best: Point, point
     return out
 
 
-def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: float = DEFAULT_DS_M, vehicle=None,
+def size(routes=("braunschweig",), bounds=None, cost=None, *, days=(), weights=None, ds: float = DEFAULT_DS_M,
+         vehicle=None,
          workers: int | None = None, scheduler=None, base_dir: str | Path | None = None,
          profile_points: int = 0, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
          progress: Callable[[str], None] | None = None, where: str = "size") -> SizeResult:
@@ -261,11 +355,16 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: 
     ----------
     routes : str, Path, Route, or a list of them
         Bundled cycle or line names, cycle CSVs, route TOMLs (as :func:`socp.sweep`).
+    days : str, Path or a list of them
+        Day files (``socp day``), each solved as one route, weighted as the routes.
     bounds : dict
-        ``{"battery_scale": [lower, upper], "generator_scale": [lower, upper]}``, either or
-        both: 1 is the base vehicle's component (``Vehicle.resized``).
+        ``{"battery_scale": [lower, upper], "generator_scale": [lower, upper],
+        "charger_kw": [lower, upper]}``, any of them: a scale 1 is the base vehicle's
+        component (``Vehicle.resized``); ``charger_kw`` is the common power of one day's
+        chargers (kW), chosen inside that day's convex problem at its annualised price.
     cost : dict or Prices
         ``battery_eur_per_kwh`` (per kWh of ``battery_energy_max_kwh`` x scale),
+        ``charger_eur_per_kw`` (per kW of the day's common charger power),
         ``generator_eur_per_kw`` (per kW of ``egu_power_max_kw`` x scale), the energy prices
         the powertrain needs (``fuel_eur_per_l``, ``hydrogen_eur_per_kg``,
         ``electricity_eur_per_kwh``: the grid, battery energy through the vehicle's
@@ -292,10 +391,12 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: 
         ``result.sizes``, ``result.best.cost`` (breakdown), ``result.to_dict()`` (the JSON).
         Raises InfeasibleError when no size within the bounds drives every route.
     """
-    problem = sizing_problem(routes, bounds, cost, weights=weights, ds=ds, vehicle=vehicle, base_dir=base_dir,
-                             where=where)
+    problem = sizing_problem(routes if routes is not None else (), bounds, cost, days=days, weights=weights, ds=ds,
+                             vehicle=vehicle, base_dir=base_dir, where=where)
     begin = time.perf_counter()
-    runner = route_runner(len(problem.routes), workers, scheduler)
+    # one size: the first round evaluates two sizes at once, where there are workers for it
+    runner = route_runner(len(problem.routes), workers, scheduler, jobs=len(problem.routes) * (
+        2 if len(problem.sized) == 1 else 1))
     aborted = True
     try:
         evaluate = _Evaluations(problem, runner, eps_mps, max_iterations, progress)
@@ -306,8 +407,9 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, weights=None, ds: 
         aborted = False
     finally:
         runner.close(abort=aborted)
+    method = {0: "none", 1: "cutting planes"}.get(len(problem.sized), "L-BFGS-B")
     return SizeResult(problem, best, evaluate.history, iterations, message, solves, scp_iterations, wall, profiles,
-                      time.perf_counter() - begin - wall, evaluate.solves - solves)
+                      time.perf_counter() - begin - wall, evaluate.solves - solves, method)
 
 
-__all__ = ["PROFILE_POINTS", "Point", "SizeResult", "load_size_file", "size"]
+__all__ = ["PROFILE_POINTS", "Point", "SizeResult", "size"]
