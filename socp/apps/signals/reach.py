@@ -39,6 +39,13 @@ class Reach:
     after_s: np.ndarray  # (n, 2)
 
 
+def _piece_s(times_s: np.ndarray, a, b):
+    """Time from node ``a`` to node ``b`` along a fastest profile's arrival times; inf where the
+    profile cannot get to ``b`` (past a node it cannot move off: inf - inf is no time)."""
+    t_b = times_s[b]
+    return np.where(np.isfinite(t_b), t_b - np.where(np.isfinite(t_b), times_s[a], 0.0), np.inf)
+
+
 def reach(route: Route, vehicle: Vehicle, ds: float) -> Reach:
     """The piece times of ``route`` (plan-free, with signals) on the grid of spacing ``ds``."""
     grid = make_grid(route, ds)
@@ -58,15 +65,15 @@ def reach(route: Route, vehicle: Vehicle, ds: float) -> Reach:
     after = np.empty((m, 2))
     # standing at neither end, both ends (a standstill at either end cuts the profile
     # there, so the others' standstills do not reach this piece)
-    before[:, 0, 0] = passing[n] - passing[prev]
-    before[:, 1, 1] = everywhere[n] - everywhere[prev]
-    after[:, 0] = passing[end] - passing[n]
-    after[:, 1] = everywhere[end] - everywhere[n]
+    before[:, 0, 0] = _piece_s(passing, prev, n)
+    before[:, 1, 1] = _piece_s(everywhere, prev, n)
+    after[:, 0] = _piece_s(passing, n, end)
+    after[:, 1] = _piece_s(everywhere, n, end)
     for i in range(m):  # standing at signal i alone: the pieces on either side of it
         alone = fastest_times_s(grid, vehicle, n[i:i + 1])
-        before[i, 0, 1] = alone[n[i]] - alone[prev[i]]
+        before[i, 0, 1] = _piece_s(alone, prev[i], n[i])
         if not last[i]:
-            before[i + 1, 1, 0] = alone[n[i + 1]] - alone[n[i]]
+            before[i + 1, 1, 0] = _piece_s(alone, n[i], n[i + 1])
     before[first, 1, :] = before[first, 0, :]  # a stop is always stood at: both profiles stand there
     depart = route.timetable_departures_s()[:-1]
     return Reach(route=route, ds_m=float(np.mean(grid.ds_m)), interval=j_of, first=first, last=last,
