@@ -21,7 +21,7 @@ import os
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from picks import seeded_cases, strategy
 
 from conftest import TOL
 
@@ -31,46 +31,47 @@ from socp.model import InputError, route_from_mapping
 from socp.errors import SocpError
 
 POWERTRAINS = ("series-hybrid", "fuel-cell", "plug-in-series", "battery-electric")
-# (of all examples, of those solved) converged and verified. Measured on converge2 (derandomized,
-# so the same examples every run): default, 6 examples: 0.833 of all (one signal window the
-# timetable cannot reach, a true refusal), 1.000 of the solved; -m slow, 200 examples (3 min):
+# (of all examples, of those solved) converged and verified. Measured 2026-12-18: default, the
+# 6 seeded examples (the same whatever is installed): 6 of 6 (with hypothesis's derandomized
+# draws, which move between its releases, 0.833: one signal window the timetable cannot
+# reach, a true refusal; the bar allows one such); -m slow, 200 hypothesis examples (3 min):
 # 0.975 of all (3 such signal refusals; 2 fuel-cell buses refused as infeasible, whose budgets,
 # 1.17-1.5x the battery-blind road minimum, a charge-sustaining 85 kW fuel cell cannot hold:
 # 1.2x those budgets solve), 1.000 of the solved. Before item 2, 4 of 300 battery-electric results at a limit
 # were refused "not verified" (1.3 %): the bar on the solved breaks at a regression that size.
-_SHARE_BAR = {"default": (0.66, 1.0), "slow": (0.93, 0.99)}
+SEED = 2026_12_18  # the default run's cases (tests/picks.py)
+_SHARE_BAR = {"default": (5 / 6, 1.0), "slow": (0.93, 0.99)}
 
 
-@st.composite
-def cases(draw):
-    powertrain = draw(st.sampled_from(POWERTRAINS))
-    n = draw(st.integers(1, 3))
-    lengths = draw(st.lists(st.floats(300, 1400), min_size=n, max_size=n))
+def cases(pick):
+    powertrain = pick.sampled_from(POWERTRAINS)
+    n = pick.integers(1, 3)
+    lengths = pick.floats_list(300, 1400, n)
     stops = np.round(np.concatenate([[0.0], np.cumsum(lengths)]), 1)
     end = float(stops[-1])
-    steps = draw(st.integers(1, 4))  # a staircase of speed limits
-    lim_pos = sorted({0.0, *[round(draw(st.floats(0, end)), 1) for _ in range(steps - 1)]})
-    kmh = [draw(st.sampled_from([30, 40, 50, 60, 70])) for _ in lim_pos]
-    n_gr = draw(st.integers(0, 4))
+    steps = pick.integers(1, 4)  # a staircase of speed limits
+    lim_pos = sorted({0.0, *[round(pick.floats(0, end), 1) for _ in range(steps - 1)]})
+    kmh = [pick.sampled_from([30, 40, 50, 60, 70]) for _ in lim_pos]
+    n_gr = pick.integers(0, 4)
     grade = None
     if n_gr:
-        gp = sorted({round(draw(st.floats(0, end)), 1) for _ in range(n_gr)})
-        grade = {"position_m": gp, "percent": [round(draw(st.floats(-7, 7)), 2) for _ in gp]}
+        gp = sorted({round(pick.floats(0, end), 1) for _ in range(n_gr)})
+        grade = {"position_m": gp, "percent": [round(pick.floats(-7, 7), 2) for _ in gp]}
     rows = []
     for k, s in enumerate(stops):
         row = {"position_m": float(s)}
         if k:
-            row.update(dwell_s=round(draw(st.floats(0, 25)), 1), max_time_s=1e4)  # budgets set below
-        if k < n and draw(st.booleans()):  # payload on half the stops
-            row["load_kg"] = round(draw(st.floats(0, 5000)), 0)
+            row.update(dwell_s=round(pick.floats(0, 25), 1), max_time_s=1e4)  # budgets set below
+        if k < n and pick.booleans():  # payload on half the stops
+            row["load_kg"] = round(pick.floats(0, 5000), 0)
         rows.append(row)
     signals = []
-    if draw(st.integers(0, 2)) == 0:  # signals on a third of the routes
-        for _ in range(draw(st.integers(1, 3))):
-            j = draw(st.integers(0, n - 1))
-            pos = round(stops[j] + draw(st.floats(0.2, 0.8)) * (stops[j + 1] - stops[j]), 1)
-            signals.append({"position_m": pos, "t_first_green_s": round(draw(st.floats(0, 60)), 1),
-                            "green_s": round(draw(st.floats(30, 60)), 1), "red_s": round(draw(st.floats(10, 35)), 1)})
+    if pick.integers(0, 2) == 0:  # signals on a third of the routes
+        for _ in range(pick.integers(1, 3)):
+            j = pick.integers(0, n - 1)
+            pos = round(stops[j] + pick.floats(0.2, 0.8) * (stops[j + 1] - stops[j]), 1)
+            signals.append({"position_m": pos, "t_first_green_s": round(pick.floats(0, 60), 1),
+                            "green_s": round(pick.floats(30, 60), 1), "red_s": round(pick.floats(10, 35), 1)})
     data = {"name": "campaign", "stops": rows, "speed_limit": {"position_m": lim_pos, "kmh": kmh}}
     if grade:
         data["grade"] = grade
@@ -78,11 +79,11 @@ def cases(draw):
         by_pos = {s["position_m"]: s for s in signals}  # one signal a position
         data["signals"] = [by_pos[p] for p in sorted(by_pos)]
     # budget over the road's minimum time (with signals more: a timetable that reaches a green)
-    factors = [draw(st.floats(1.2, 1.8) if signals else st.floats(1.05, 1.6)) for _ in range(n)]
+    factors = [pick.floats(*((1.2, 1.8) if signals else (1.05, 1.6))) for _ in range(n)]
     base = socp.vehicle(powertrain=powertrain)
-    vehicle = base.replace(mass_kg=base.mass_kg * draw(st.floats(0.85, 1.2)),
-                           auxiliary_power_w=draw(st.sampled_from([0.0, 5e3, 12e3, 25e3])))
-    ds = draw(st.sampled_from([10.0, 15.0, 20.0]))
+    vehicle = base.replace(mass_kg=base.mass_kg * pick.floats(0.85, 1.2),
+                           auxiliary_power_w=pick.sampled_from([0.0, 5e3, 12e3, 25e3]))
+    ds = pick.sampled_from([10.0, 15.0, 20.0])
     return data, factors, vehicle, ds
 
 
@@ -201,12 +202,18 @@ def _one(case, outcomes):
     outcomes.append(("ok" if result.ok else result.status, vehicle.powertrain, ""))
 
 
-def _campaign(examples: int):
+def _campaign(examples: int, seeded: bool = True):
+    """The outcomes of ``examples`` cases: seeded (the same whatever is installed,
+    ``tests/picks.py``) or drawn by hypothesis (derandomized; it shrinks a failure)."""
     outcomes = []
+    if seeded:
+        for case in seeded_cases(cases, examples, SEED):
+            _one(case, outcomes)
+        return outcomes
 
     @settings(max_examples=examples, deadline=None, derandomize=True, database=None,
               suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-    @given(cases())
+    @given(strategy(cases))
     def run(case):
         _one(case, outcomes)
 
@@ -237,7 +244,7 @@ def test_campaign_few():
 
 @pytest.mark.slow
 def test_campaign_many():
-    outcomes = _campaign(int(os.environ.get("SOCP_CAMPAIGN_EXAMPLES", "200")))
+    outcomes = _campaign(int(os.environ.get("SOCP_CAMPAIGN_EXAMPLES", "200")), seeded=False)
     assert {o[1] for o in outcomes} == set(POWERTRAINS)
     _check_shares(outcomes, _SHARE_BAR["slow"])
 

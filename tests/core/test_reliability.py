@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import DATA
 from hypothesis import HealthCheck, event, given, settings
-from hypothesis import strategies as st
+from picks import seeded_cases, strategy
 
 import socp
 from socp.model import InputError, Route, Vehicle, load_route, make_grid, route_from_mapping
@@ -17,46 +17,45 @@ from socp.core.scp import ScpSolver
 from socp.core.verify import REL_TOL
 
 KMH = 1 / 3.6
+SEED = 2026_12_18  # the default run's cases (tests/picks.py)
 
 
-@st.composite
-def routes(draw):
-    n = draw(st.integers(1, 30))
-    lengths = draw(st.lists(st.floats(50, 5000), min_size=n, max_size=n))
+def routes(pick):
+    n = pick.integers(1, 30)
+    lengths = pick.floats_list(50, 5000, n)
     stops = np.concatenate([[0.0], np.cumsum(lengths)])
-    n_lim = draw(st.integers(1, 8))
-    lim_pos = np.sort(np.concatenate([[0.0], draw(st.lists(st.floats(0, stops[-1]), min_size=n_lim - 1, max_size=n_lim - 1))]))
+    n_lim = pick.integers(1, 8)
+    lim_pos = np.sort(np.concatenate([[0.0], pick.floats_list(0, stops[-1], n_lim - 1)]))
     lim_pos = np.unique(lim_pos)
-    kmh = np.array(draw(st.lists(st.sampled_from(list(range(10, 101, 10))), min_size=lim_pos.size, max_size=lim_pos.size)))
-    n_gr = draw(st.integers(0, 6))
+    kmh = np.array([pick.sampled_from(range(10, 101, 10)) for _ in range(lim_pos.size)])
+    n_gr = pick.integers(0, 6)
     grade = None
     if n_gr:
-        gp = np.unique(np.sort(draw(st.lists(st.floats(0, stops[-1]), min_size=n_gr, max_size=n_gr))))
-        gv = np.array(draw(st.lists(st.floats(-8, 8), min_size=gp.size, max_size=gp.size)))
+        gp = np.unique(np.sort(pick.floats_list(0, stops[-1], n_gr)))
+        gv = np.array(pick.floats_list(-8, 8, gp.size))
         grade = (gp, gv)
     # budgets from impossible to generous: a factor on the minimum time (set in _check_case)
-    factor = np.array(draw(st.lists(st.floats(1.0, 3.0), min_size=n, max_size=n)))
-    if draw(st.booleans()):  # one interval with a budget below its minimum time
-        factor[draw(st.integers(0, n - 1))] = draw(st.floats(0.5, 0.99))
+    factor = np.array(pick.floats_list(1.0, 3.0, n))
+    if pick.booleans():  # one interval with a budget below its minimum time
+        factor[pick.integers(0, n - 1)] = pick.floats(0.5, 0.99)
     budget = factor * 1e3
-    dwell = np.array(draw(st.lists(st.floats(0, 30), min_size=n + 1, max_size=n + 1)))
+    dwell = np.array(pick.floats_list(0, 30, n + 1))
     return Route(stop_positions_m=stops, budget_s=budget, dwell_s=dwell, speed_limit_positions_m=lim_pos,
                  speed_limit_mps=kmh * KMH, grade_positions_m=None if grade is None else grade[0],
                  grade_percent=None if grade is None else grade[1], name="random")
 
 
-@st.composite
-def vehicles(draw):
+def vehicles(pick):
     kwh = 3.6e6
-    e_min = draw(st.floats(0.05, 0.5))
+    e_min = pick.floats(0.05, 0.5)
     return Vehicle(
-        mass_kg=draw(st.floats(10000, 20000)),
-        egu_power_max_w=draw(st.floats(80e3, 250e3)),
-        battery_power_max_w=draw(st.floats(30e3, 150e3)),
-        battery_power_min_w=-draw(st.floats(30e3, 150e3)),
+        mass_kg=pick.floats(10000, 20000),
+        egu_power_max_w=pick.floats(80e3, 250e3),
+        battery_power_max_w=pick.floats(30e3, 150e3),
+        battery_power_min_w=-pick.floats(30e3, 150e3),
         battery_energy_min_j=e_min * kwh,
-        battery_energy_max_j=(e_min + draw(st.floats(0.2, 3.0))) * kwh,
-        em_power_max_w=draw(st.floats(120e3, 250e3)),
+        battery_energy_max_j=(e_min + pick.floats(0.2, 3.0)) * kwh,
+        em_power_max_w=pick.floats(120e3, 250e3),
     )
 
 
@@ -93,13 +92,16 @@ def _property(examples):
                     max_examples=examples, database=None)
 
 
-def _random_cases(examples: int) -> list[str]:
-    """The outcome of each of ``examples`` random routes and vehicles (derandomized: the
-    same examples every run)."""
+def _random_cases(examples: int, seeded: bool = True) -> list[str]:
+    """The outcome of each of ``examples`` random routes and vehicles: seeded (the same cases
+    whatever is installed, ``tests/picks.py``) or drawn by hypothesis (derandomized)."""
+    if seeded:
+        return [_check_case(route, vehicle)
+                for route, vehicle in seeded_cases(lambda pick: (routes(pick), vehicles(pick)), examples, SEED)]
     outcomes = []
 
     @_property(examples)
-    @given(routes(), vehicles())
+    @given(strategy(routes), strategy(vehicles))
     def run(route, vehicle):
         outcomes.append(_check_case(route, vehicle))
         event(outcomes[-1])
@@ -110,9 +112,10 @@ def _random_cases(examples: int) -> list[str]:
 
 # Half the routes carry one budget below its interval's minimum time (a ScheduleError by
 # design), and random vehicles may lack the power or battery for the rest. Measured
-# 2026-12-18 (derandomized: the same examples every run): 6 examples, 3 optimal (3
-# ScheduleError); 300, 167 optimal (81 ScheduleError, 51 InfeasibleError, 1 not verified).
-# A regression that loses one optimum fails.
+# 2026-12-18: the 6 seeded examples (the same whatever is installed), 3 optimal (2
+# ScheduleError, 1 InfeasibleError); 300 hypothesis examples (derandomized, which holds for
+# one hypothesis release only: 6.175 and 6.177 draw other cases), 167 optimal (81
+# ScheduleError, 51 InfeasibleError, 1 not verified). A regression that loses one optimum fails.
 MIN_OPTIMAL_SHARE = 3 / 6
 MANY_MIN_OPTIMAL_SHARE = 167 / 300
 
@@ -124,7 +127,7 @@ def test_random_routes_and_vehicles():
 
 @pytest.mark.slow
 def test_random_routes_and_vehicles_many():
-    outcomes = _random_cases(300)
+    outcomes = _random_cases(300, seeded=False)
     assert outcomes.count("optimal") / len(outcomes) >= MANY_MIN_OPTIMAL_SHARE, outcomes
 
 

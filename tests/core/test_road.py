@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from conftest import DATA, TOL
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
+from picks import seeded_cases, strategy
 
 import socp
 from socp.errors import InfeasibleError, ScheduleError
@@ -97,17 +97,16 @@ def test_verification_reads_the_route_not_the_grid():
     assert "schedule" in failed
 
 
-@st.composite
-def graded_routes(draw):
-    length = draw(st.floats(300, 2500))
-    n_gr = draw(st.integers(1, 6))
-    gp = np.unique(np.round(draw(st.lists(st.floats(0, length), min_size=n_gr, max_size=n_gr)), 2))
-    gv = np.array(draw(st.lists(st.floats(-8, 8), min_size=gp.size, max_size=gp.size)))
-    kmh = draw(st.sampled_from([30.0, 50.0, 70.0]))
+def graded_routes(pick):
+    length = pick.floats(300, 2500)
+    n_gr = pick.integers(1, 6)
+    gp = np.unique(np.round(pick.floats_list(0, length, n_gr), 2))
+    gv = np.array(pick.floats_list(-8, 8, gp.size))
+    kmh = pick.sampled_from([30.0, 50.0, 70.0])
     return Route(stop_positions_m=np.array([0.0, length]), budget_s=np.array([1.0]),
                  speed_limit_positions_m=np.array([0.0]), speed_limit_mps=np.array([kmh * KMH]),
-                 grade_positions_m=gp, grade_percent=gv, name="graded"), draw(st.floats(1.05, 1.6)), \
-        draw(st.sampled_from([5.0, 10.0, 20.0, 40.0]))
+                 grade_positions_m=gp, grade_percent=gv, name="graded"), pick.floats(1.05, 1.6), \
+        pick.sampled_from([5.0, 10.0, 20.0, 40.0])
 
 
 def _grade_case(case) -> str:
@@ -132,12 +131,16 @@ def _grade_case(case) -> str:
     return "optimal"
 
 
-def _random_grades(examples: int) -> list[str]:
+def _random_grades(examples: int, seeded: bool = True) -> list[str]:
+    """Outcomes of ``examples`` graded routes: seeded (the same whatever is installed,
+    ``tests/picks.py``) or drawn by hypothesis (derandomized)."""
+    if seeded:
+        return [_grade_case(case) for case in seeded_cases(graded_routes, examples, SEED)]
     outcomes = []
 
     @settings(max_examples=examples, deadline=None, suppress_health_check=[HealthCheck.too_slow],
               derandomize=True, database=None)
-    @given(graded_routes())
+    @given(strategy(graded_routes))
     def run(case):
         outcomes.append(_grade_case(case))
 
@@ -145,9 +148,13 @@ def _random_grades(examples: int) -> list[str]:
     return outcomes
 
 
+SEED = 2026_12_18  # the default run's cases (tests/picks.py)
+
+
 # The share of the climbable routes (budgets 1.05-1.6 x the minimum time) that end verified
-# optimal, measured 2026-12-18 (derandomized: the same examples every run): 8 of 8, 40 of
-# 40, 149 of 150 (one InfeasibleError); none too steep. A regression that loses one fails.
+# optimal, measured 2026-12-18: the 8 seeded examples (the same whatever is installed), 8 of
+# 8; hypothesis's derandomized draws (one release's), 40 of 40 and 149 of 150 (one
+# InfeasibleError); none too steep. A regression that loses one fails.
 MANY_MIN_SHARE = 149 / 150
 
 
@@ -164,7 +171,7 @@ def test_random_grades_node_forces_within_limits():
 
 @pytest.mark.slow
 def test_random_grades_node_forces_within_limits_many():
-    outcomes = _random_grades(150)
+    outcomes = _random_grades(150, seeded=False)
     assert _optimal_share(outcomes) >= MANY_MIN_SHARE, outcomes
 
 
