@@ -137,9 +137,20 @@ class StopChargers(Source):
         return out
 
 
+def common_power_rows(problem) -> tuple[int, list[tuple[int, float]]]:
+    """The common power's column ``P`` of an assembled problem with sized chargers, and its
+    bound rows (``-P <= -lower``, ``P <= upper``: the rows with ``P`` alone) each with how its
+    right-hand side moves with a bound (-1, +1)."""
+    col = int(problem.layout.own["charger_power"][0])
+    A = problem.A.tocsr()
+    rows = np.flatnonzero(problem.A[:, col].toarray().ravel())
+    alone = [int(r) for r in rows if A.indptr[r + 1] - A.indptr[r] == 1]
+    return col, [(r, float(np.sign(A[r, col]))) for r in alone]
+
+
 def stop_chargers(events: StopEvents) -> tuple[Source, ...]:
     """The chargers' source of a grid's stops, if any charges the battery."""
     return (StopChargers(events),) if events.charger_stops.size else ()
 
 
-__all__ = ["CHARGE_PREMIUM", "COMMON_POWER_WEIGHT_KJ_PER_KW", "StopChargers", "stop_chargers"]
+__all__ = ["CHARGE_PREMIUM", "COMMON_POWER_WEIGHT_KJ_PER_KW", "StopChargers", "common_power_rows", "stop_chargers"]

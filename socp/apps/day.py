@@ -51,6 +51,7 @@ class DayResult:
     notes: list[str] = field(default_factory=list)
     one_trip_time_s: float | None = None  # the first trip solved alone, for comparison
     reference_time_s: float = 0.0  # of solve_time_s: the trips solved alone for the first reference
+    _sensitivities: dict | None = field(default=None, repr=False, init=False)
 
     @property
     def ok(self) -> bool:
@@ -113,8 +114,9 @@ class DayResult:
             })
         return rows
 
-    def summary(self) -> dict:
-        """The day's figures and its trips (``trips``)."""
+    def summary(self, sensitivities: bool = True) -> dict:
+        """The day's figures and its trips (``trips``); ``sensitivities`` (:meth:`sensitivities`,
+        a few seconds on a day of 8 trips) unless told not."""
         res = self.result
         rows = self.trip_rows()
         st = self._stops_j()
@@ -144,9 +146,24 @@ class DayResult:
         if self.one_trip_time_s is not None:
             out["one_trip_solve_time_s"] = self.one_trip_time_s
             out["day_over_one_trip_time"] = self.solve_time_s / self.one_trip_time_s
+        if sensitivities:
+            out["sensitivities"] = self.sensitivities()
         out["notes"] = list(self.notes) + list(res.notes)
         out["trips"] = rows
         return out
+
+    def sensitivities(self) -> dict:
+        """The day's objective (``objective_unit``) per kWh of the battery window's top and
+        per kW more at every charger (``per_common_charger_kw``, the power held: each
+        charger's own, or their sized common one); none for the smallest common power (the
+        day has no interior below it) nor where the SCP did not converge. Each charger's
+        alone (``Result.sensitivities``) costs two re-assemblies of the day each."""
+        if self._sensitivities is None:
+            keys = ("per_battery_energy_max_kwh", "per_common_charger_kw")
+            sens = self.result.sensitivities_of(keys)
+            self._sensitivities = {} if sens is None else {
+                k: v for k, v in sens.as_dict().items() if k in ("objective_unit", "method") + keys}
+        return dict(self._sensitivities)
 
 
 def _check_trips(day: Day, vehicle: Vehicle, ds: float) -> None:

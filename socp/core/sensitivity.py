@@ -29,6 +29,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..assemble import ConicProblem, build_scp_problem
+from ..assemble.chargers import common_power_rows
 from ..assemble.energy_offset import move_point
 from ..assemble.reference_derivative import reference_derivative
 from ..errors import SolverError
@@ -40,6 +41,9 @@ from .kkt import KktSystem
 RELATIVE_STEP = 1e-4  # of the parameter, central differences of the re-assembled data
 GMRES_RTOL = 1e-10
 GMRES_MAX_STEPS = 60  # 6-10 were needed on the lines tried
+# |dP/d(P's stationarity)| below which the binding rows without P's own fix it (kW per kJ/kW;
+# 0.4-18 where it was free, 3e-12 where the battery floor fixed it): no derivative below
+PINNED = 1e-8
 
 
 @dataclass
@@ -65,6 +69,10 @@ class Sensitivities:
     per_generator_scale: float | None = None
     per_egu_power_max_kw: float | None = None
     per_charger_kw: list | None = None  # per kW of each charger of the route (not a common one)
+    # per kW of the chargers' common power, held there: each charger's moved together, or a
+    # sized common power's (its own price left out: the energy a kW more saves); none for a
+    # minimised one (``--min-charger``) nor a sized one the battery floor fixes: no interior below
+    per_common_charger_kw: float | None = None
     # "fixed point"; "envelope" when asked for, or "envelope (why)" where the fixed point's
     # system could not be solved (the figures are then the last convex problem's)
     method: str = "fixed point"
@@ -101,26 +109,64 @@ def _linearisation_coupling(problem: ConicProblem, x: np.ndarray, y: np.ndarray,
     return Fv, Jv
 
 
+class _Adjoint:
+    """``(K + C)'`` of the module docstring at the fixed point ``(x, y)`` of ``problem``
+    (linearised at ``v_ref``, no proximal term): applied, and solved by GMRES preconditioned
+    by the factor of ``K``."""
+
+    def __init__(self, problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_ref: np.ndarray):
+        n = self.n = problem.n
+        self.kkt = KktSystem(problem, x, y)
+        Fv, Jv = _linearisation_coupling(problem, x, y, v_ref)
+        Dv = problem.layout.speed_jacobian(x)  # nodes x n
+        self.Ct = (Dv.T @ Fv.T).tocsr()  # n x (n + m): C' restricted to its nonzero (x) rows
+        self.g = np.concatenate([problem.P @ x + sp.triu(problem.P, 1).T @ x + problem.q + Dv.T @ Jv,
+                                 np.zeros(problem.m)])
+
+    def apply(self, lam: np.ndarray) -> np.ndarray:
+        out = self.kkt.matvec(lam)
+        out[:self.n] += self.Ct @ lam
+        return out
+
+    def solve(self, rhs: np.ndarray) -> tuple[np.ndarray, int]:
+        lam, steps, converged = gmres(self.apply, self.kkt.solve, rhs, self.kkt.solve(rhs), GMRES_RTOL,
+                                      GMRES_MAX_STEPS)
+        if not converged:
+            raise SolverError(f"sensitivities: GMRES on the fixed point's KKT system did not converge in {steps} "
+                              f"steps", "gmres")
+        return lam, steps
+
+
 def fixed_point_adjoint(problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_ref: np.ndarray) -> tuple[np.ndarray, int]:
     """``lambda`` of the module docstring at the fixed point ``(x, y)`` of ``problem``
     (linearised at ``v_ref``, no proximal term), and the GMRES steps it took."""
-    n, m = problem.n, problem.m
-    kkt = KktSystem(problem, x, y)
-    Fv, Jv = _linearisation_coupling(problem, x, y, v_ref)
-    Dv = problem.layout.speed_jacobian(x)  # nodes x n
-    Ct = (Dv.T @ Fv.T).tocsr()  # n x (n + m): C' restricted to its nonzero (x) rows
-    g = np.concatenate([problem.P @ x + sp.triu(problem.P, 1).T @ x + problem.q + Dv.T @ Jv, np.zeros(m)])
+    adjoint = _Adjoint(problem, x, y, v_ref)
+    return adjoint.solve(adjoint.g)
 
-    def apply(lam):
-        out = kkt.matvec(lam)
-        out[:n] += Ct @ lam
-        return out
 
-    lam, steps, converged = gmres(apply, kkt.solve, g, kkt.solve(g), GMRES_RTOL, GMRES_MAX_STEPS)
-    if not converged:
-        raise SolverError(f"sensitivities: GMRES on the fixed point's KKT system did not converge in {steps} steps",
-                          "gmres")
-    return lam, steps
+def _held_power_slope(problem: ConicProblem, adjoint: _Adjoint | None, lam: np.ndarray, x, s, y) -> tuple[float | None, int]:
+    """``dJ/dp`` (kJ per kW) of the problem with its common charger power column ``P`` held
+    at ``p`` (its value at the fixed point), and GMRES steps. Where a bound row holds ``P``
+    (it binds), that row's right-hand side is ``p``: ``-lambda' dF/dp`` there. Inside its
+    bounds, holding ``P`` is one more zero-cone row ``P = p`` (dual ``mu``): the bordered
+    system ``[[M, e], [e', 0]] (lambda, mu) = (g, 0)`` (``M = (K + C)'``, ``e`` the unit vector
+    of ``P``) gives ``mu = a_P / c_P`` for ``a = M^-1 g`` (``lam``) and ``c = M^-1 e``, and
+    ``dJ/dp = mu`` (that row's residual ``P - p``). The envelope (``adjoint`` None): ``mu = 0``.
+    None where the other binding rows fix ``P`` (``c_P`` vanishes): the power is the smallest
+    the problem allows (the battery floor binds), with no interior below it."""
+    col, bounds = common_power_rows(problem)
+    n = problem.n
+    for row, sign in bounds:  # sign: d(right-hand side)/dp
+        if y[row] > s[row]:  # binds
+            return float(lam[n + row] * sign), 0
+    if adjoint is None:
+        return 0.0, 0
+    e = np.zeros(n + problem.m)
+    e[col] = 1.0
+    c, steps = adjoint.solve(e)
+    if abs(c[col]) < PINNED:  # the other binding rows fix P: the smallest power the day allows
+        return None, steps
+    return float(lam[col] / c[col]), steps
 
 
 def _objective_and_residual(problem: ConicProblem, x, y, s, lam) -> float:
@@ -144,12 +190,14 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
     x, y = np.asarray(point.x, float), np.asarray(point.z, float)
     s = base.b - base.A @ x
     lam, steps, method = np.concatenate([np.zeros(base.n), -y]), 0, "envelope"
+    adjoint = None
     if not envelope:
         try:
-            lam, steps = fixed_point_adjoint(base, x, y, v_ref)
+            adjoint = _Adjoint(base, x, y, v_ref)
+            lam, steps = adjoint.solve(adjoint.g)
             method = "fixed point"
         except SolverError as exc:  # figures still, the envelope's, saying why
-            method = f"envelope ({exc})"
+            adjoint, method = None, f"envelope ({exc})"
     here = _objective_and_residual(base, x, y, s, lam)
 
     def value_at(moved_grid: Grid, moved: Vehicle) -> float:
@@ -193,13 +241,28 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
             make = (lambda f: lambda v: (grid, vehicle.replace(**{f: v})))(field)
             setattr(out, key, derivative(make, getattr(vehicle, field), scale))
     chargers = grid.route.chargers
-    if chargers is not None and not chargers.common and (keys is None or "per_charger_kw" in keys):
-        def with_charger(i):
-            def make(p):
-                power = chargers.power_w.copy()
-                power[i] = p
-                route = dataclasses.replace(grid.route, chargers=dataclasses.replace(chargers, power_w=power))
-                return dataclasses.replace(grid, route=route), vehicle
-            return make
-        out.per_charger_kw = [derivative(with_charger(i), float(chargers.power_w[i]), 1e3) for i in range(chargers.n)]
+    if chargers is not None and chargers.n and (keys is None or {"per_charger_kw", "per_common_charger_kw"} & set(keys)):
+        if not chargers.common:
+            def with_chargers(which):  # those chargers' power moved by the same amount from their mean
+                mean = float(np.mean(chargers.power_w[which]))
+
+                def make(p):
+                    power = chargers.power_w + np.where(which, p - mean, 0.0)
+                    route = dataclasses.replace(grid.route, chargers=dataclasses.replace(chargers, power_w=power))
+                    return dataclasses.replace(grid, route=route), vehicle
+                return make, mean
+            if keys is None or "per_charger_kw" in keys:
+                out.per_charger_kw = [derivative(*with_chargers(np.arange(chargers.n) == i), 1e3)
+                                      for i in range(chargers.n)]
+            if keys is None or "per_common_charger_kw" in keys:  # every charger a kW more: one difference
+                out.per_common_charger_kw = derivative(*with_chargers(np.ones(chargers.n, bool)), 1e3)
+        elif chargers.sizing is not None:
+            try:
+                slope, more = _held_power_slope(base, adjoint, lam, x, s, y)
+                out.gmres_steps += more
+                col, _ = common_power_rows(base)
+                if slope is not None:  # its own price left out
+                    out.per_common_charger_kw = (slope - float(base.q[col])) / kj_per_unit
+            except SolverError:  # the bordered system not solved: no figure rather than a wrong one
+                pass
     return out

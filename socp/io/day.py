@@ -27,7 +27,7 @@ DAY_COLUMNS = ("trip", "route", "distance_km", "battery_energy_start_kwh", "batt
 
 def day_text(dr, summary: dict | None = None) -> str:
     """The day's table: a row per trip, the day's totals, status and times."""
-    s = dr.summary() if summary is None else summary
+    s = dr.summary(sensitivities=False) if summary is None else summary
     g = dr.result.grid
     lines = [f"Day '{s['day']}': {s['trips_count']} trips, {s['distance_km']:.2f} km, {s['chargers']} charger"
              f"{'s' if s['chargers'] != 1 else ''}, {s['nodes']} nodes (ds {float(np.mean(g.ds_m)):.2f} m)", ""]
@@ -105,7 +105,7 @@ def day_figure(dr):
 
     res = dr.result
     g, ev, veh = res.grid, res.optimum, res.vehicle
-    s = dr.summary()
+    s = dr.summary(sensitivities=False)
     st = dr._stops_j()
     fig = Figure(figsize=(12, 7))
     ax, ax_v = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
@@ -156,7 +156,7 @@ def write_day_outputs(dr, out_dir: Path, plot: bool = True, summary: dict | None
     """``day.csv``, ``profile.csv`` (the joined route on the node grid), ``charging.csv``
     (with chargers), ``summary.json`` and ``day.png``; returns the paths written."""
     out_dir = Path(out_dir)
-    s = dr.summary() if summary is None else summary
+    s = dr.summary(sensitivities=False) if summary is None else summary
     res = dr.result
     charging = charging_table(res.grid, res.vehicle, res.optimum)
     writes = ["day.csv", "profile.csv", "summary.json"] + (["charging.csv"] if charging is not None else []) + (

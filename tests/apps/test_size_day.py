@@ -66,6 +66,10 @@ def test_the_pair_is_no_dearer_than_its_neighbours_or_a_grid_of_fixed_days(sized
     feasible = [c for c in grid if c is not None]
     assert feasible, "no grid case drives the day"
     assert sized.best.total <= min(feasible) * (1 + FTOL_1D)  # the search's own stopping tolerance
+    # the charger here is the smallest this battery allows (its floor binds: no interior below,
+    # sensitivity.PINNED): no marginal per kW of it, where a figure would be one side's at most
+    assert set(sized.marginal()) == {"battery_per_kwh"}
+    assert "per_common_charger_kw" not in sized.best.routes[0]["sensitivities"]
 
 
 def test_the_figure_shows_the_battery_against_the_charger(sized):

@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 from bench_sensitivity import TIGHT_EPS, bench_vehicle, central, differences, error, random_line
-from conftest import DATA
+from conftest import DATA, rel
 
 import socp
 from socp.assemble import build_scp_problem, relinearise
@@ -17,7 +17,7 @@ from socp.core.gmres import gmres
 from socp.core.sensitivity import sensitivities
 from socp.core.kkt import soc_projection_derivative
 from socp.model import SignalPlan, load_route, make_grid
-from socp.model.chargers import Chargers
+from socp.model.chargers import ChargerSizing, Chargers
 
 RTOL = 0.03  # the issue's bound; a figure that hardly matters is judged against the largest of its kind
 
@@ -82,6 +82,7 @@ def test_charger_power():
     fd = central(objective, 70e3, 100.0) * 1e3
     assert fd < 0  # a stronger charger saves energy on the drive
     assert error(reported, fd, 0.0) <= RTOL
+    assert result.sensitivities.per_common_charger_kw == reported  # the only charger: moving them all is moving it
 
 
 def test_summary_json_and_no_sensitivities_without_convergence():
@@ -184,3 +185,67 @@ def test_an_unsolved_adjoint_falls_back_to_the_envelope_and_says_so(monkeypatch)
     fallen = sensitivities(result.grid, result.vehicle, result.dual_point)
     assert fallen.method.startswith("envelope (sensitivities: GMRES") and envelope.method == "envelope"
     assert fallen.per_budget_s == envelope.per_budget_s and fallen.per_mass_kg == envelope.per_mass_kg
+
+
+def _sized_charger_line(lower_kw: float, kwh_per_kw: float):
+    """The line of ``test_charger_power`` with its charger's power sized at a price (kWh of
+    battery energy per kW), and the objective of the same line driven at a fixed power."""
+    route = load_route(DATA / "short_line.toml")
+    bev = socp.vehicle(powertrain="battery-electric", auxiliary_power_kw=10.0, battery_energy_max_kwh=3.0,
+                       battery_energy_min_kwh=0.2, battery_energy_start_kwh=1.68, battery_energy_end_min_kwh=0.2)
+    at = np.array([640.0])
+    sized = dataclasses.replace(route, chargers=Chargers(at, np.array([1.0]), True,
+                                                         ChargerSizing(lower_kw * 1e3, 200e3, kwh_per_kw)))
+    eta = bev.charger_efficiency
+
+    def energy(power_w):  # the objective without the charger's price: nothing sized, the power held
+        r = socp.solve(dataclasses.replace(route, chargers=Chargers(at, np.array([power_w]))), bev, eps_mps=TIGHT_EPS)
+        s = r.summary(reference=False, sensitivities=False)
+        return s["battery_energy_start_kwh"] - s["battery_energy_end_kwh"] + eta * (1 + CHARGE_PREMIUM) * s["grid_energy_kwh"]
+    return socp.solve(sized, bev), energy
+
+
+@pytest.mark.parametrize("lower_kw, kwh_per_kw, where", [(55.0, 0.78e-4, "inside"), (70.0, 1.0, "lower")])
+def test_sized_common_charger_power(lower_kw, kwh_per_kw, where):
+    # the energy a kW more of the sized common power saves, the power held where the solve
+    # chose it: inside its bounds (0.78e-4 kWh per kW: the energy's slope meets the price
+    # where it is smooth, near 68.6 kW) or at its lower bound (a price far above any saving)
+    result, energy = _sized_charger_line(lower_kw, kwh_per_kw)
+    assert result.ok
+    power = float(np.asarray(result.optimum.own["charger_power_w"]).reshape(-1)[0])
+    assert (abs(power - lower_kw * 1e3) < 1.0) == (where == "lower")
+    sens = result.sensitivities
+    assert sens.method == "fixed point" and sens.per_charger_kw is None
+    fd = central(energy, power, 100.0) * 1e3
+    assert fd < 0  # a stronger charger saves energy on this line
+    assert error(sens.per_common_charger_kw, fd, 0.0) <= RTOL, (sens.per_common_charger_kw, fd)
+    if where == "inside":  # at an optimum inside the bounds the saving is about the price (the envelope's figure)
+        assert rel(-sens.per_common_charger_kw, kwh_per_kw) < 0.1
+
+
+def test_sized_common_charger_power_of_a_day(tmp_path):
+    # three trips of the charger line (conftest.day_toml), the pack at 1.5 times: the day is
+    # feasible from about 69.0 kW at every charger; held at a lower bound of 69.1 kW the
+    # chargers bind and each kW more saves about 0.013 kWh (smooth there: within 30 W)
+    from conftest import day_toml
+
+    from socp.apps.day import solve_day
+    from socp.model.day import load_day
+
+    path = tmp_path / "day.toml"
+    path.write_text(day_toml(3, 60.0, "sized day"))
+    day = load_day(path)
+    veh = day.vehicle.resized(battery_scale=1.5)
+    result = socp.solve(day.joined(sizing=ChargerSizing(69.1e3, 200e3, 1.0)).route, veh, 10.0)
+    assert result.ok
+    power = float(np.asarray(result.optimum.own["charger_power_w"]).reshape(-1)[0])
+    assert abs(power - 69.1e3) < 1.0  # at the lower bound: the price is far above any saving
+    eta = veh.charger_efficiency
+
+    def energy(power_w):  # the day at a fixed power at every charger (socp day --charger-kw)
+        s = solve_day(day, veh, 10.0, charger_kw=power_w / 1e3, eps_mps=TIGHT_EPS).result.summary(
+            reference=False, sensitivities=False)
+        return s["battery_energy_start_kwh"] - s["battery_energy_end_kwh"] + eta * (1 + CHARGE_PREMIUM) * s["grid_energy_kwh"]
+    fd = central(energy, power, 30.0) * 1e3
+    assert fd < 0
+    assert error(result.sensitivities.per_common_charger_kw, fd, 0.0) <= RTOL, (result.sensitivities.per_common_charger_kw, fd)

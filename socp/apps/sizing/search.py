@@ -88,15 +88,15 @@ class SizeResult:
     def marginal(self) -> dict | None:
         """The total cost per unit of each component the optimiser moves, at the optimum (the
         gradient per scale over the component's size at scale 1: EUR/100 km per kWh of
-        battery, per kW of generator); near 0 at an optimum inside the bounds. A sized
-        charger has none here: its power is chosen inside the day's solve (envelope)."""
+        battery, per kW of generator; per kW of a day's sized charger, its power held where
+        the day's solve chose it); near 0 at an optimum inside the bounds."""
         if self.best.gradient is None:
             return None
         out = {}
         base = self.problem.vehicle.file_keys()
         for key, g in self.best.gradient.items():
             component, _, size_key, unit = COMPONENTS[key]
-            out[f"{component}_per_{unit}"] = g / base[size_key]
+            out[f"{component}_per_{unit}"] = g / (1.0 if size_key is None else base[size_key])
         return out
 
     def to_dict(self) -> dict:
@@ -197,6 +197,11 @@ class _Evaluations:
         if gradient:
             for k in p.sized:
                 grad[k] += point.components[COMPONENTS[k][0]]["per_scale_eur_per_100km"]
+            saving = [a["sensitivities"].get("per_common_charger_kw") for a in point.routes]
+            if "charger_kw" in p.bounds and None not in saving:  # chosen inside the day's solve: what a kW
+                # more saves with the power held there, and its price
+                grad["charger_kw"] = point.components["charger"]["per_scale_eur_per_100km"] + sum(
+                    w * g * per_unit * 1e5 / a["figures"]["distance_m"] for a, g, w in zip(point.routes, saving, p.weights))
             point.gradient = grad
 
 

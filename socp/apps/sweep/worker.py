@@ -276,7 +276,7 @@ def _day_row(task: Task, row: dict, vehicle: Vehicle, params: dict, cpu: float) 
     day = load_day_of(task.route)
     out = solve_day(day, vehicle, task.ds, charger_kw=params.get(CHARGER_KW), eps_mps=task.eps_mps,
                     max_iterations=task.max_iterations)
-    s = out.summary()
+    s = out.summary(sensitivities=False)  # a row has no column for them
     s["distance_m"] = s["distance_km"] * 1e3
     s["energy_kwh_per_km"] = s["battery_energy_used_kwh"] / s["distance_km"]
     figures = {**out.result.summary(reference=False, sensitivities=False), **s}
