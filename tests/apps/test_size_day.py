@@ -3,6 +3,8 @@ inside the day's convex problem at its price, the battery by cutting planes. Che
 days solved at fixed charger powers (``socp day``'s own solve, no sizing code): the chosen
 charger is no dearer than its neighbours, and the pair no dearer than a grid over both."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from conftest import day_toml, rel
@@ -103,10 +105,15 @@ class _Cost:
     """A stand-in for the evaluations: a convex cost of one size with a kink (as a charger
     reaching its bound makes it) and a wall below which no size drives the route."""
 
-    def __init__(self, f, df, wall=-np.inf):
+    def __init__(self, f, df, wall=-np.inf, slots=1):
         from socp.apps.sizing.search import Point
 
         self.Point, self.f, self.df, self.wall, self.history = Point, f, df, wall, []
+        self.runner, self.rounds = SimpleNamespace(slots=slots), 0
+
+    def batch(self, many, gradient=True, keep=True):
+        self.rounds += 1
+        return [self(sizes, gradient, keep) for sizes in many]
 
     def __call__(self, sizes, gradient=True, keep=True):
         x = sizes["battery_scale"]
@@ -117,17 +124,16 @@ class _Cost:
         return p
 
 
+@pytest.mark.parametrize("slots", [1, 2])
 @pytest.mark.parametrize("wall, x0", [(-np.inf, 1.0), (0.9, 1.0), (1.2, 2.0)])
-def test_cutting_planes_find_a_kink_in_few_evaluations_and_step_off_a_wall(wall, x0):
-    from types import SimpleNamespace
-
+def test_cutting_planes_find_a_kink_in_few_evaluations_and_step_off_a_wall(wall, x0, slots):
     from socp.apps.sizing.search import _cutting_planes
 
     kink = 1.37  # left: a curved fall; right: a steep linear rise
     f = lambda x: 30 + (x - 1.6) ** 2 * 4 if x < kink else 30 + (kink - 1.6) ** 2 * 4 + 20 * (x - kink)  # noqa: E731
     df = lambda x: 8 * (x - 1.6) if x < kink else 20.0  # noqa: E731
-    cost = _Cost(f, df, wall)
-    problem = SimpleNamespace(sized=["battery_scale"], bounds={"battery_scale": (0.5, 3.0)})
+    cost = _Cost(f, df, wall, slots)
+    problem = SimpleNamespace(sized=["battery_scale"], bounds={"battery_scale": (0.5, 3.0)}, routes=["r"])
     start = cost({"battery_scale": x0})  # from 2.0 the tangents first point below the wall at 1.2
     if wall == 0.9:
         cost({"battery_scale": 0.6})  # a size below the wall, seen before the search
@@ -135,3 +141,13 @@ def test_cutting_planes_find_a_kink_in_few_evaluations_and_step_off_a_wall(wall,
     best = min((p for p in cost.history if p.feasible), key=lambda p: p.total)
     assert best.total <= f(kink) * (1 + FTOL_1D) and "LOWER BOUND" in message
     assert len(cost.history) <= 8  # L-BFGS-B's line search took 19 on the example day's kink
+    rounds[slots].append(cost.rounds)  # two sizes a round (two workers): fewer rounds, compared below
+
+
+rounds = {1: [], 2: []}
+
+
+def test_two_sizes_a_round_take_no_more_rounds():
+    # after the parametrised kinks above (pytest runs a module's tests in order)
+    assert len(rounds[1]) == len(rounds[2]) == 3
+    assert sum(rounds[2]) <= sum(rounds[1]), rounds  # never more (examples/size_day.toml: fewer, README)

@@ -310,6 +310,7 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
     walls = [p.sizes[key] for p in evaluate.history if not p.feasible]
     a = max([a, *walls])
     iterations = 0
+    pair = evaluate.runner.slots >= 2 * len(problem.routes)  # two sizes a round, on workers of their own
     while len(evaluate.history) < MAX_EVALUATIONS:
         best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
         x, bound = _lowest_of_tangents(tangents, a, b)
@@ -320,13 +321,36 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
         if min(abs(x - t[0]) for t in tangents) < XTOL * width:
             return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
         iterations += 1
-        point = evaluate({key: float(x)})
-        if point.feasible:
-            tangents.append((x, point.total, point.gradient[key]))
-        else:  # a smaller size is no more feasible: the search continues above it
-            walls.append(x)
-            a = max(a, x)
+        trial = [x]
+        if pair:  # a second worker: the farther half of where the optimum can still be
+            second = _second_size(tangents, a, b, best.total, x, best.sizes[key])
+            if second is not None and min(abs(second - t[0]) for t in tangents) >= XTOL * width:
+                trial.append(second)
+        for x, point in zip(trial, evaluate.batch([{key: float(v)} for v in trial])):
+            if point.feasible:
+                tangents.append((x, point.total, point.gradient[key]))
+            else:  # a smaller size is no more feasible: the search continues above it
+                walls.append(x)
+                a = max(a, x)
     return iterations, "EVALUATION LIMIT"
+
+
+def _second_size(tangents: list[tuple[float, float, float]], a: float, b: float, best: float, x: float,
+                 best_x: float) -> float | None:
+    """Where a second size evaluated beside ``x`` (the tangents' lowest point) helps most: the
+    optimum lies where the tangents' maximum is at most the best cost, an interval about
+    ``x``; halfway from ``x`` to its end away from the best size (``best_x``), whose own
+    tangent already bounds the side towards it. On a kink (a sized charger reaching a bound)
+    this puts a tangent on each side of it in one round, where one size a round took two
+    rounds to bracket it."""
+    lo, hi = a, b
+    for x0, f, g in tangents:  # f + g (t - x0) <= best
+        if g > 0:
+            hi = min(hi, x0 + (best - f) / g)
+        elif g < 0:
+            lo = max(lo, x0 + (best - f) / g)
+    far = hi if x >= best_x else lo
+    return None if far == x else 0.5 * (x + far)
 
 
 def _profiles(problem: SizingProblem, evaluate: _Evaluations, best: Point, points: int) -> dict[str, list[dict]]:
