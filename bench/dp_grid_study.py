@@ -2,7 +2,7 @@
 
 Run (about 20 min on 2 cores; --quick: the ds = 20 m table only, about 1 min):
 
-    cd /work/main && PYTHONPATH=. /work/venv/bin/python bench/dp_grid_study.py
+    python bench/dp_grid_study.py
 
 It solves the built-in two-interval line ``model/lines/dp_line.toml`` (1.2 km) by SCP
 (``socp.solve``) and by dynamic programming on the original problem (``socp.dp.solve_dp``)

@@ -3,7 +3,7 @@ example buses, each on its own objective.
 
 Run (about 5 min on 2 shared cores):
 
-    cd /work/main && PYTHONPATH=. /work/venv/bin/python bench/dp_powertrains.py
+    python bench/dp_powertrains.py
 
 Each example bus of ``examples/vehicles/`` is solved on ``tests/data/dp_payload_line.toml``
 (the DP line with 1.2 t and 2.4 t of passengers and 10 s dwells; the three electrified
