@@ -160,23 +160,8 @@ def test_a_day_whose_battery_never_binds_is_its_trips_alone_plus_the_layovers():
     _day_against_trips(3, 300.0)
 
 
-@settings(max_examples=2, deadline=None)
-@given(st.floats(min_value=60.0, max_value=400.0))
-def test_a_stronger_charger_never_makes_a_feasible_day_infeasible(power_kw):
-    day = _day(repeat=3, layover_s=120.0, charger_kw=100.0)  # feasible from about 104 kW at every charger
-    ok = []
-    for p in (power_kw, 1.5 * power_kw):
-        try:
-            ok.append(solve_day(day, charger_kw=p).ok)
-        except InfeasibleError:
-            ok.append(False)
-    assert ok[1] or not ok[0]
-
-
-@pytest.mark.slow
-@settings(max_examples=12, deadline=None)
-@given(st.floats(min_value=40.0, max_value=600.0), st.floats(min_value=1.01, max_value=3.0))
-def test_a_stronger_charger_never_makes_a_feasible_day_infeasible_many(power_kw, factor):
+def _stronger_charger_never_worse(power_kw: float, factor: float) -> None:
+    """A day feasible at ``power_kw`` at every charger stays feasible at ``factor`` times it."""
     day = _day(repeat=3, layover_s=120.0, charger_kw=100.0)  # feasible from about 104 kW at every charger
     ok = []
     for p in (power_kw, factor * power_kw):
@@ -185,6 +170,19 @@ def test_a_stronger_charger_never_makes_a_feasible_day_infeasible_many(power_kw,
         except InfeasibleError:
             ok.append(False)
     assert ok[1] or not ok[0]
+
+
+@settings(max_examples=2, deadline=None)
+@given(st.floats(min_value=60.0, max_value=400.0))
+def test_a_stronger_charger_never_makes_a_feasible_day_infeasible(power_kw):
+    _stronger_charger_never_worse(power_kw, 1.5)
+
+
+@pytest.mark.slow
+@settings(max_examples=12, deadline=None)
+@given(st.floats(min_value=40.0, max_value=600.0), st.floats(min_value=1.01, max_value=3.0))
+def test_a_stronger_charger_never_makes_a_feasible_day_infeasible_many(power_kw, factor):
+    _stronger_charger_never_worse(power_kw, factor)
 
 
 @pytest.mark.slow

@@ -109,13 +109,19 @@ def test_a_fast_contraction_is_never_extrapolated():
     assert acc.steps == 0
 
 
-def test_a_worse_extrapolation_is_rejected_for_the_plain_step_of_its_base():
+def _first_extrapolation():
+    """An accelerator on the linear map, stepped until it first extrapolates: (it, the reference)."""
     T, x_star = _linear_map()
     acc = ReferenceAccelerator(np.ones(40))
     x = x_star + 0.05
     while not acc.accelerated:
         g = T(x)
         x = acc.next_reference(x, g, _delta(g, x))
+    return acc, x
+
+
+def test_a_worse_extrapolation_is_rejected_for_the_plain_step_of_its_base():
+    acc, x = _first_extrapolation()
     base = acc.plain.copy()
     # pretend the extrapolated reference did badly: its delta is that of its base
     g_bad = x + 10.0
@@ -125,12 +131,7 @@ def test_a_worse_extrapolation_is_rejected_for_the_plain_step_of_its_base():
 
 
 def test_a_failed_extrapolation_falls_back_to_the_plain_step():
-    T, x_star = _linear_map()
-    acc = ReferenceAccelerator(np.ones(40))
-    x = x_star + 0.05
-    while not acc.accelerated:
-        g = T(x)
-        x = acc.next_reference(x, g, _delta(g, x))
+    acc, x = _first_extrapolation()
     base = acc.plain.copy()
     assert np.array_equal(acc.fall_back(), base)
     assert acc.failed == 1 and not acc.accelerated
