@@ -38,6 +38,28 @@ BINDS = 1e-7  # an eigenvalue of Q within this of 0 (a direction that does not b
 REFINE_STEPS = 3
 
 
+def factor_quasi_definite(upper: sp.csc_matrix, n: int, what: str) -> qdldl.Solver:
+    """qdldl's factor of the symmetric ``upper`` (its upper triangle) regularised by ``+d`` on
+    the first ``n`` diagonal entries and ``-d`` on the rest, ``d`` the first of ``DELTAS``
+    that factorises; ``what`` names the caller in the error when none does."""
+    m = upper.shape[0] - n
+    for delta in DELTAS:
+        reg = sp.diags(np.concatenate([np.full(n, delta), np.full(m, -delta)]))
+        try:
+            return qdldl.Solver(sp.csc_matrix(upper + reg), upper=True)
+        except RuntimeError:  # "not quasi-definite": a pivot lost its sign to round-off
+            pass
+    raise SolverError(f"{what}: the KKT system could not be factorised", "qdldl")
+
+
+def refined_solve(factor: qdldl.Solver, K: sp.spmatrix, r: np.ndarray, steps: int = REFINE_STEPS) -> np.ndarray:
+    """``K^-1 r`` from the regularised ``factor``, refined ``steps`` times against ``K`` itself."""
+    u = factor.solve(r)
+    for _ in range(steps):
+        u = u + factor.solve(r - K @ u)
+    return u
+
+
 def soc_projection_derivative(w: np.ndarray) -> np.ndarray:
     """``(k, 3, 3)``: the derivative of the projection onto the 3-d second-order cone at each
     row of ``w`` (``(k, 3)``: ``t, u``)."""
@@ -96,21 +118,10 @@ class KktSystem:
         P = problem.P  # upper triangular
         self.K = sp.bmat([[P + sp.triu(P, 1).T, At.T], [At, -D]], format="csc")
         upper = sp.bmat([[P, At.T], [None, -D]], format="csc")
-        for delta in DELTAS:
-            reg = sp.diags(np.concatenate([np.full(n, delta), np.full(m, -delta)]))
-            try:
-                self._factor = qdldl.Solver(sp.csc_matrix(upper + reg), upper=True)
-                break
-            except RuntimeError:  # "not quasi-definite": a pivot lost its sign to round-off
-                if delta == DELTAS[-1]:
-                    raise SolverError("sensitivities: the KKT system could not be factorised", "qdldl") from None
+        self._factor = factor_quasi_definite(upper, n, "sensitivities")
 
     def _turned_solve(self, r: np.ndarray) -> np.ndarray:
-        r = np.where(self.free, r, 0.0)
-        u = self._factor.solve(r)
-        for _ in range(REFINE_STEPS):
-            u = u + self._factor.solve(r - self.K @ u)
-        return u
+        return refined_solve(self._factor, self.K, np.where(self.free, r, 0.0))
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         """``K^-1 rhs`` (in the original rows): the regularised factor, refined against ``K``."""
