@@ -15,7 +15,7 @@ from ..model import Grid, Vehicle
 from ..model.physics import (
     distance_mean_speed, em_force_bounds_n, segment_times_s, source_force_max_n, traction_force_n,
 )
-from ..model.units import KN
+from ..model.units import KJ, KN
 
 from . import powertrains
 from .csc import Triplets
@@ -29,9 +29,17 @@ from .scp_problem import objective_terms, sources_rows
 from .stops import stop_energy
 
 
-def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> ConicProblem:
+# A wheel force within this fraction of the EM's rating is the SCP's coasting (F_M = 0 at the
+# kink of the EM's electric demand) read back through node speeds: 1e-9..2e-7 kN measured on
+# the built-in line. ``coasting=True`` makes it 0, so that the demand's two rows and the force
+# balance agree at F_M = 0 (a polish's equations are otherwise inconsistent by that much).
+COASTING_FRACTION = 1e-7
+
+
+def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray, coasting: bool = False) -> ConicProblem:
     """Power-split problem along node speeds ``v`` (m/s). Columns: E, F_M, y, the sources'
-    (F_G), F_B."""
+    (F_G), F_B. ``coasting``: wheel forces below ``COASTING_FRACTION`` of the EM's rating
+    are 0."""
     n = grid.n_segments
     k = np.arange(n)
     dt = segment_times_s(grid, v)
@@ -54,7 +62,10 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
     rows["force_balance"] = slice(t.n_rows, t.n_rows + n)
     # where F_t exceeds hi or what the sources feed by round-off only (the caller rejects
     # real excess), F_M is that limit and the verification reports the (tiny) missing brake force
-    r = t.rows(-np.minimum(np.minimum(np.maximum(f_t, lo), hi), source_force_max_n(vehicle, grid, v)) / KN)
+    f_min = np.minimum(np.minimum(np.maximum(f_t, lo), hi), source_force_max_n(vehicle, grid, v))
+    if coasting:
+        f_min = np.where(np.abs(f_min) < COASTING_FRACTION * vehicle.em_force_max_n, 0.0, f_min)
+    r = t.rows(-f_min / KN)
     t.add(r + k, lay.FM, -1.0)
     rows["em_limit"] = slice(t.n_rows, t.n_rows + n)
     r = t.rows(hi / KN)
@@ -91,3 +102,22 @@ def build_fixed_speed_problem(grid: Grid, vehicle: Vehicle, v: np.ndarray) -> Co
                            layout=lay, constant_kj=constant, update=None)
     offset_battery_energy(problem, vehicle)  # E - E_ref, window rows scaled: units independent of the pack
     return problem
+
+
+def warm_point(problem: ConicProblem, vehicle: Vehicle, f_m_n, f_g_n, f_b_n, battery_start_j: float) -> np.ndarray:
+    """A point of the fixed-speed problem from a power split (N per segment, J): the forces
+    in their columns, y the EM's electric demand ``max(eta F_M, F_M / eta)``, the battery
+    energy integrated from its start; the columns of other sources 0 (a polish from here
+    finds them)."""
+    lay = problem.layout
+    x = np.zeros(problem.n)
+    f_m = np.asarray(f_m_n, float) / KN
+    x[lay.FM] = f_m
+    x[lay.Y] = np.maximum(vehicle.em_efficiency * f_m, f_m / vehicle.em_efficiency)
+    if lay.FG is not None:
+        x[lay.FG] = np.asarray(f_g_n, float) / KN
+    f_b = np.asarray(f_b_n, float) / KN
+    x[lay.FB] = f_b
+    e = battery_start_j / KJ - np.concatenate([[0.0], np.cumsum(lay.ds_m * f_b + lay.drain_kj)])
+    x[lay.E] = e[:lay.E.size] - lay.e_offset_kj
+    return x

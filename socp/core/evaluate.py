@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..assemble import build_fixed_speed_problem
+from ..assemble.fixed_speed import warm_point
 from ..model import Grid, Vehicle
 from ..model.physics import (
     drag_coefficient_n_per_m2s2, em_force_bounds_n, em_node_forces_n, segment_times_s, source_force_max_n,
@@ -24,6 +25,7 @@ from ..model.units import KWH_J
 from ..errors import InputError, SolverError
 from . import stops
 from .conic import solve_once
+from .polish import first_guess, polish
 from .verify import REL_TOL, Verification, limit_around, rated_power_w, verify
 
 
@@ -46,6 +48,8 @@ class Evaluation:
     clarabel_time_s: float = 0.0  # of which Clarabel's solve()
     clarabel_setup_time_s: float = 0.0  # and Clarabel's set-up of the solver
     note: str = ""  # how the power split was obtained, when not by a clean fixed-speed solve
+    # the polish from the SCP's split (``POLISH``): "" not tried, "accepted", or "fell back: why"
+    polish: str = ""
 
     @property
     def verified(self) -> bool:
@@ -184,13 +188,43 @@ def drive_with_split(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, split) -> 
                       verification=check, solve_time_s=time.perf_counter() - start)
 
 
-def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=None) -> Evaluation:
+# Polish the SCP's own split into the fixed-speed optimum (``polish.py``) before a Clarabel
+# solve. Off: from the SCP's split it was accepted on 1 of 9 re-drives measured (the short line's
+# hybrid, 3.8e-11 from Clarabel's optimum) and slower than the Clarabel re-drive even there
+# (0.096 s against 0.025 s); elsewhere the active set the split suggests is off by tens to
+# hundreds of rows at the battery's bounds and the coasting kinks (``bench/bench_polish.py``).
+POLISH = False
+
+
+def _polished(grid: Grid, vehicle: Vehicle, v: np.ndarray, split) -> tuple[Evaluation | None, str]:
+    """The fixed-speed optimum polished from ``split`` (the SCP's), if it passes the polish's
+    optimality check and the exact re-check; else None and why not."""
+    start = time.perf_counter()
+    problem = build_fixed_speed_problem(grid, vehicle, v, coasting=True)
+    lay = problem.layout
+    x0 = warm_point(problem, vehicle, *split[:4])
+    out = polish(problem, x0, first_guess(problem, x0, tight_cones=True))
+    if not out.ok:
+        return None, out.reason
+    own = lay.own_values(out.x)
+    check = verify(grid, vehicle, v, *lay.forces_n(out.x), lay.battery_start_j(out.x), own)
+    if not check.ok:
+        return None, "the polished split failed the exact re-check"
+    f_m, f_g, f_b = lay.forces_n(out.x)
+    return Evaluation(v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b, f_t_n=lay.traction_n,
+                      battery_j=check.battery_j, own=own, verification=check,
+                      solve_time_s=time.perf_counter() - start, polish="accepted"), ""
+
+
+def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=None, polish_split: bool | None = None) -> Evaluation:
     """Drive node speeds ``v_mps`` exactly with the fuel-optimal power split.
 
     ``fallback = (f_m, f_g, f_b, battery_start_j[, own])`` (N, J; ``own`` the quantities of
     the powertrain's own sources): a split known for this profile (the SCP's own at
     convergence), kept if the fixed-speed solve fails and it passes the exact re-check; the
-    evaluation's ``note`` then says so."""
+    evaluation's ``note`` then says so. ``polish_split`` (default ``POLISH``): first polish
+    ``fallback`` into the optimum (``polish.py``); Clarabel solves only if that fails, and
+    the evaluation's ``polish`` and ``note`` say why."""
     start = time.perf_counter()
     v = np.asarray(v_mps, dtype=float).copy()
     if v.shape != (grid.n_nodes,):
@@ -200,6 +234,13 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
     reason = _local_reason(grid, vehicle, v, problem)
     if reason:
         return Evaluation(v_mps=v, drivable=False, reason=reason, solve_time_s=time.perf_counter() - start)
+    polished = ""
+    if (POLISH if polish_split is None else polish_split) and fallback is not None:
+        done, why = _polished(grid, vehicle, v, fallback)
+        if done is not None:
+            done.solve_time_s = time.perf_counter() - start
+            return done
+        polished = f"fell back: {why}"
     sol = solve_once(problem)
     if sol.infeasible:
         return Evaluation(
@@ -228,9 +269,11 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
     if split is None:
         raise SolverError(f"fixed-speed power split: Clarabel stopped with status {sol.status_name}", sol.status_name)
     f_m, f_g, f_b, e0, own = split
+    if polished:
+        note = "; ".join(filter(None, [note, f"fixed-speed power split: the polish {polished}; Clarabel solved it"]))
     return Evaluation(
         v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=f_g, f_b_n=f_b, f_t_n=lay.traction_n,
         battery_j=check.battery_j, own=own, verification=check,
         solve_time_s=time.perf_counter() - start, clarabel_time_s=sol.solve_time_s,
-        clarabel_setup_time_s=sol.setup_time_s, note=note,
+        clarabel_setup_time_s=sol.setup_time_s, note=note, polish=polished,
     )
