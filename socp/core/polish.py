@@ -31,8 +31,8 @@ from .kkt import factor_quasi_definite, refined_solve
 
 TOL = 1e-9  # relative: primal and dual feasibility and complementarity of an accepted point
 GUESS = 1e-6  # a row binds in the first guess where its slack is below this, relative
-# a round whose point violates a row by more than this (relative) has lost the optimum's
-# neighbourhood (a wrong set let a direction run away): give up rather than wander
+# a round whose binding rows are still off by more than this (relative) after its Newton steps
+# has a set that cannot hold (inconsistent, or a direction left free ran away): give up
 LOST = 1e-2
 MAX_ROUNDS = 6  # active-set corrections before giving up
 MAX_NEWTON = 10  # Newton steps per active set
@@ -110,7 +110,8 @@ class _Rows:
 def check(problem: ConicProblem, x: np.ndarray, z: np.ndarray, tol: float = TOL) -> dict:
     """Relative residuals of the optimality conditions at ``(x, z)``: primal feasibility
     (zero rows, nonnegative rows, cones), dual feasibility (stationarity ``P x + q + A'z``,
-    ``z`` in the dual cone), complementarity ``|s'z|``; ``ok`` when all are below ``tol``."""
+    ``z`` in the dual cone), complementarity (``s_i z_i`` of every row and cone, and their sum,
+    against the objective); ``ok`` when all are below ``tol``."""
     nz, nn = problem.n_zero, problem.n_nonneg
     s = problem.b - problem.A @ x
     scale = _scales(problem, x)
@@ -128,7 +129,9 @@ def check(problem: ConicProblem, x: np.ndarray, z: np.ndarray, tol: float = TOL)
                float(np.max(-z[lin], initial=0.0)) / zmax,
                float(np.max(-cone_gap(zc), initial=0.0)) / zmax)
     objective = 0.5 * float(x @ Px) + float(problem.q @ x)
-    gap = abs(float(s[nz:] @ z[nz:])) / (1.0 + abs(objective))
+    # complementarity row by row (the sum alone is blind to a move along the objective's null space)
+    per_row = np.concatenate([np.abs(s[lin] * z[lin]), np.abs(np.einsum("ij,ij->i", sc, zc))])
+    gap = max(abs(float(s[nz:] @ z[nz:])), float(np.max(per_row, initial=0.0))) / (1.0 + abs(objective))
     return {"primal": primal, "dual": dual, "gap": gap, "ok": max(primal, dual, gap) <= tol}
 
 
@@ -219,12 +222,14 @@ def polish(problem: ConicProblem, x0: np.ndarray, binding: np.ndarray | None = N
             if out.residuals["ok"]:
                 out.ok, out.x, out.z = True, x, z
                 return out
-            if out.residuals["primal"] > LOST:
-                out.reason = f"round {out.rounds} left the optimum's neighbourhood (residuals {out.residuals})"
-                return out
             # an active-set step: violated rows bind; a multiplier held at 0 that wants to go
             # negative lets its row go
             s, scale = rows.slacks(x), _scales(problem, x)
+            missed = max(np.max(np.abs(s[linear]) / scale[linear], initial=0.0),
+                         np.max(np.abs(0.5 * (s[nz + nn:].reshape(-1, 3)[tight] ** 2 @ J3)), initial=0.0))
+            if missed > LOST:
+                out.reason = f"round {out.rounds}: Newton's method lost the binding rows (residual {missed:.3g})"
+                return out
             want = signed & (nu <= 0.0) & (grad > tol * max(1e-300, float(np.max(np.abs(grad)))))
             drop = np.zeros(problem.m, bool)
             drop[lin_rows[want[:lin_rows.size]]] = True
