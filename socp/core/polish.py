@@ -36,6 +36,8 @@ GUESS = 1e-6  # a row binds in the first guess where its slack is below this, re
 LOST = 1e-2
 MAX_ROUNDS = 6  # active-set corrections before giving up
 MAX_NEWTON = 10  # Newton steps per active set
+# refinement steps of the multipliers' least squares (dependent rows make it near-singular)
+NNLS_REFINE = 10
 J3 = np.array([1.0, -1.0, -1.0])
 
 
@@ -163,7 +165,7 @@ def nonnegative_multipliers(G: sp.csr_matrix, g: np.ndarray, signed: np.ndarray,
         Gf = keep @ G
         M = sp.bmat([[sp.identity(n), Gf.T], [Gf, -sp.diags(np.where(bound, 1.0, 0.0))]], format="csc")
         factor = factor_quasi_definite(sp.triu(M, format="csc"), n, "polish")
-        u = refined_solve(factor, M, np.concatenate([-g, np.zeros(k)]))
+        u = refined_solve(factor, M, np.concatenate([-g, np.zeros(k)]), steps=NNLS_REFINE)
         w, nu = u[:n], np.where(bound, 0.0, u[n:])
         grad = -(G @ w)  # d/d nu of 1/2 |G' nu + g|^2
         new = signed & (nu - grad <= 0.0)

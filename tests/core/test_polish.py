@@ -10,12 +10,9 @@ import socp
 import socp.core.evaluate as evaluate
 from socp.assemble import ConicProblem, build_fixed_speed_problem
 from socp.core.conic import ConicSolver
-from socp.core.polish import check, polish
+from socp.assemble.fixed_speed import warm_point
+from socp.core.polish import check, first_guess, polish
 from socp.model import load_route
-
-def ev_layout(result):
-    return build_fixed_speed_problem(result.grid, result.vehicle, result.optimum.v_mps).layout
-
 
 POWERTRAINS = ("series-hybrid", "battery-electric", "fuel-cell", "plug-in-series")
 
@@ -60,41 +57,75 @@ def test_wrong_active_set_is_not_accepted():
 
 @pytest.fixture(scope="module")
 def short_runs():
-    """Each powertrain on the short line: today's re-drive (Clarabel) and the polished one."""
+    """Each powertrain on the short line: today's re-drive (Clarabel), the polished one, and
+    the re-drive's input (grid, vehicle, speeds, the SCP's split)."""
+    import socp.core.scp as scp
+
     route = load_route(DATA / "short_line.toml")
+    inner, seen = scp.evaluate_profile, []
+
+    def spy(grid, vehicle, v, fallback=None, **kw):
+        seen.append((grid, vehicle, np.array(v), fallback))
+        return inner(grid, vehicle, v, fallback=fallback, **kw)
+
     out = {}
     for name in POWERTRAINS:
         veh = socp.vehicle(powertrain=name)
-        plain = socp.solve(route, veh, ds=10.0)
+        scp.evaluate_profile = spy
+        try:
+            plain = socp.solve(route, veh, ds=10.0)
+        finally:
+            scp.evaluate_profile = inner
         evaluate.POLISH = True
         try:
             polished = socp.solve(route, veh, ds=10.0)
         finally:
             evaluate.POLISH = False
-        out[name] = plain, polished
+        out[name] = plain, polished, seen[-1]
     return out
+
+
+def _objective(problem, x):
+    return 0.5 * x @ (problem.P @ x) + problem.q @ x + problem.constant_kj
 
 
 @pytest.mark.parametrize("name", POWERTRAINS)
 def test_polished_or_fallen_back_equals_todays_redrive(short_runs, name):
-    plain, polished = short_runs[name]
+    plain, polished, _ = short_runs[name]
     assert plain.status == polished.status == "optimal"
     a, b = plain.summary(), polished.summary()
     key = "fuel_mj" if name != "battery-electric" else "energy_kwh_per_km"
-    assert rel(b[key], a[key]) <= TOL["physics_residual"]  # 1e-9: the same optimum
     if polished.optimum.polish == "accepted":
         assert polished.optimum.clarabel_time_s == 0.0  # no interior-point solve
-        # the split is the one Clarabel approaches as its tolerance tightens (its default 1e-8
-        # leaves the generator force 1.8e-6 off, 1e-10 4e-7, measured on this line)
-        ev = polished.optimum
-        tight = ConicSolver(build_fixed_speed_problem(polished.grid, polished.vehicle, ev.v_mps),
-                            **{k: 1e-10 for k in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio")}).solve()
-        f_g = tight.x[ev_layout(polished).FG] * 1e3
-        assert np.max(np.abs(ev.f_g_n - f_g)) <= 1e-6 * np.max(np.abs(f_g))
+        # today's re-drive stops at Clarabel's 1e-8: it is that far from the exact optimum
+        # (measured 9e-12 on the hybrid, 2.5e-9 on the battery bus); the optimum itself is
+        # held to 1e-9 below, against Clarabel at 1e-10
+        assert rel(b[key], a[key]) <= 1e-8
     else:
         assert polished.optimum.polish.startswith("fell back: ")
         assert any("the polish fell back" in n for n in polished.notes)
         assert b[key] == a[key]  # the same Clarabel solve
+
+
+@pytest.mark.parametrize("name", POWERTRAINS)
+def test_polish_is_the_optimum_clarabel_approaches(short_runs, name):
+    """Where the polish is accepted, its objective is Clarabel's at 1e-10 to 1e-9 and its split
+    closer to that than Clarabel's default 1e-8 is (at 1e-12 Clarabel stops AlmostSolved on the
+    hybrid, 2e-8 off)."""
+    grid, vehicle, v, split = short_runs[name][2]
+    problem = build_fixed_speed_problem(grid, vehicle, v, coasting=True)
+    x0 = warm_point(problem, vehicle, *split[:4])
+    out = polish(problem, x0, first_guess(problem, x0, tight_cones=True))
+    if not out.ok:
+        pytest.skip(f"not polished here: {out.reason[:80]}")
+    tight = ConicSolver(problem, **{k: 1e-10 for k in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio")}).solve()
+    loose = ConicSolver(problem).solve()
+    assert tight.status_name == "Solved"
+    assert rel(_objective(problem, out.x), tight.objective) <= TOL["physics_residual"]
+    lay = problem.layout
+    f_tight = np.concatenate(lay.forces_n(tight.x))
+    near = np.max(np.abs(np.concatenate(lay.forces_n(out.x)) - f_tight))
+    assert near <= np.max(np.abs(np.concatenate(lay.forces_n(loose.x)) - f_tight))
 
 
 def test_the_polish_is_accepted_somewhere(short_runs):
@@ -105,7 +136,7 @@ def test_the_polish_is_accepted_somewhere(short_runs):
 def test_forced_fallback_is_todays_redrive(short_runs, monkeypatch):
     """A first guess that binds nothing but the dynamics: the polish cannot be accepted, and
     the re-drive is Clarabel's, exactly as without the polish."""
-    plain, _ = short_runs["series-hybrid"]
+    plain = short_runs["series-hybrid"][0]
     import socp.core.polish as polish_module
 
     def nothing_binds(problem, x, tight_cones=False):
