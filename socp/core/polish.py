@@ -233,13 +233,21 @@ def polish(problem: ConicProblem, x0: np.ndarray, binding: np.ndarray | None = N
                 out.reason = f"round {out.rounds}: Newton's method lost the binding rows (residual {missed:.3g})"
                 return out
             want = signed & (nu <= 0.0) & (grad > tol * max(1e-300, float(np.max(np.abs(grad)))))
+            # a set that cannot hold (a coasting kink: the force balance and both of the EM's
+            # demand rows at a wheel force of 1e-6 kN) leaves a compromise: a binding row it
+            # leaves strictly satisfied does not bind. Only once the set holds do multipliers
+            # say which rows leave (a row and its mirror must not both go in one round)
             drop = np.zeros(problem.m, bool)
-            drop[lin_rows[want[:lin_rows.size]]] = True
+            drop[lin] = linear[lin] & (s[lin] > tol * scale[lin])
+            loose_c = tight & (cone_gap(s[nz + nn:].reshape(-1, 3)) > tol * scale[nz + nn:].reshape(-1, 3).max(axis=1))
+            if not (drop.any() or loose_c.any()):
+                drop[lin_rows[want[:lin_rows.size]]] = True
             add = np.zeros(problem.m, bool)
             add[lin] = ~linear[lin] & (s[lin] < -tol * scale[lin])
             add_c = ~tight & (cone_gap(s[nz + nn:].reshape(-1, 3)) < -tol * scale[nz + nn:].reshape(-1, 3).max(axis=1))
-            drop_c = np.zeros(nc, bool)
-            drop_c[t[want[lin_rows.size:]]] = True
+            drop_c = loose_c.copy()
+            if not (drop.any() or loose_c.any()):
+                drop_c[t[want[lin_rows.size:]]] = True
             if not (add.any() or drop.any() or add_c.any() or drop_c.any()):
                 out.reason = f"the Newton steps stalled with residuals {out.residuals}"
                 return out
