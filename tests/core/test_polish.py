@@ -137,15 +137,12 @@ def test_forced_fallback_is_todays_redrive(short_runs, monkeypatch):
     """A first guess that binds nothing but the dynamics: the polish cannot be accepted, and
     the re-drive is Clarabel's, exactly as without the polish."""
     plain = short_runs["series-hybrid"][0]
-    import socp.core.polish as polish_module
-
     def nothing_binds(problem, x, tight_cones=False):
         out = np.zeros(problem.m, bool)
         out[:problem.n_zero] = True
         return out
 
     monkeypatch.setattr(evaluate, "first_guess", nothing_binds)
-    monkeypatch.setattr(polish_module, "MAX_ROUNDS", 1)
     monkeypatch.setattr(evaluate, "POLISH", True)
     forced = socp.solve(load_route(DATA / "short_line.toml"), socp.vehicle(powertrain="series-hybrid"), ds=10.0)
     assert forced.optimum.polish.startswith("fell back: ")
