@@ -203,7 +203,7 @@ def _polished(grid: Grid, vehicle: Vehicle, v: np.ndarray, split) -> tuple[Evalu
     problem = build_fixed_speed_problem(grid, vehicle, v, coasting=True)
     lay = problem.layout
     x0 = warm_point(problem, vehicle, *split[:4])
-    out = polish(problem, x0, first_guess(problem, x0, tight_cones=True))
+    out = polish(problem, x0, first_guess(problem, x0, tight_cones=True), cones_bind=True)
     if not out.ok:
         return None, out.reason
     own = lay.own_values(out.x)

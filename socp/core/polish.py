@@ -191,12 +191,15 @@ def first_guess(problem: ConicProblem, x: np.ndarray, tight_cones: bool = False)
 
 
 def polish(problem: ConicProblem, x0: np.ndarray, binding: np.ndarray | None = None,
-           max_rounds: int = MAX_ROUNDS, tol: float = TOL) -> Polished:
+           max_rounds: int = MAX_ROUNDS, tol: float = TOL, cones_bind: bool = False) -> Polished:
     """The exact optimum of ``problem`` near ``x0`` by Newton steps on its active set.
 
     ``binding``: a first guess of the binding rows (bool per row, ``first_guess``'s by
     default; zero-cone rows always bind, a cone binds where its rows are marked). Never
-    raises on a failure to converge: ``ok`` is then False and ``reason`` says why."""
+    raises on a failure to converge: ``ok`` is then False and ``reason`` says why.
+    ``cones_bind``: every cone binds throughout (the battery-loss cones of a re-drive: where
+    one could be slack, at a brake, the optimum is not unique, and the one with the cone
+    tight is the one without unphysical loss); an active-set step never frees one."""
     rows = _Rows(problem)
     nz, nn, nc, n = rows.nz, rows.nn, rows.nc, problem.n
     lin = slice(nz, nz + nn)
@@ -204,7 +207,7 @@ def polish(problem: ConicProblem, x0: np.ndarray, binding: np.ndarray | None = N
     binding = first_guess(problem, x) if binding is None else np.asarray(binding, bool)
     linear = binding.copy()
     linear[:nz], linear[nz + nn:] = True, False
-    tight = binding[nz + nn:].reshape(-1, 3).any(axis=1)
+    tight = np.ones(nc, bool) if cones_bind else binding[nz + nn:].reshape(-1, 3).any(axis=1)
     out = Polished(ok=False)
     try:
         lam = np.zeros(nc)
@@ -240,6 +243,8 @@ def polish(problem: ConicProblem, x0: np.ndarray, binding: np.ndarray | None = N
             drop = np.zeros(problem.m, bool)
             drop[lin] = linear[lin] & (s[lin] > tol * scale[lin])
             loose_c = tight & (cone_gap(s[nz + nn:].reshape(-1, 3)) > tol * scale[nz + nn:].reshape(-1, 3).max(axis=1))
+            if cones_bind:
+                loose_c[:] = False
             if not (drop.any() or loose_c.any()):
                 drop[lin_rows[want[:lin_rows.size]]] = True
             add = np.zeros(problem.m, bool)
@@ -248,6 +253,8 @@ def polish(problem: ConicProblem, x0: np.ndarray, binding: np.ndarray | None = N
             drop_c = loose_c.copy()
             if not (drop.any() or loose_c.any()):
                 drop_c[t[want[lin_rows.size:]]] = True
+            if cones_bind:
+                drop_c[:] = False
             if not (add.any() or drop.any() or add_c.any() or drop_c.any()):
                 out.reason = f"the Newton steps stalled with residuals {out.residuals}"
                 return out

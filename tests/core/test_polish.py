@@ -115,7 +115,7 @@ def test_polish_is_the_optimum_clarabel_approaches(short_runs, name):
     grid, vehicle, v, split = short_runs[name][2]
     problem = build_fixed_speed_problem(grid, vehicle, v, coasting=True)
     x0 = warm_point(problem, vehicle, *split[:4])
-    out = polish(problem, x0, first_guess(problem, x0, tight_cones=True))
+    out = polish(problem, x0, first_guess(problem, x0, tight_cones=True), cones_bind=True)
     if not out.ok:
         pytest.skip(f"not polished here: {out.reason[:80]}")
     tight = ConicSolver(problem, **{k: 1e-10 for k in ("tol_gap_abs", "tol_gap_rel", "tol_feas", "tol_ktratio")}).solve()
