@@ -31,7 +31,6 @@ from pathlib import Path
 import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
-POWERTRAINS = ("series-hybrid", "battery-electric", "fuel-cell", "plug-in-series")
 
 
 class Spy:
@@ -65,9 +64,11 @@ def cases(quick: bool):
         if cycle.endswith(".csv") and not Path(cycle).exists():
             continue
         yield f"cycle {Path(cycle).stem} 10 m", (lambda c=cycle: filter_cycles([resolve_cycle(c)], socp.Vehicle(), ds=10.0).result)
+    from socp.model import powertrains
+
     for line in ("dp_line", "short_line"):
         route = load_route(REPO / "tests" / "data" / f"{line}.toml")
-        for name in POWERTRAINS:
+        for name in powertrains.names():
             yield f"{line} {name} 10 m", (lambda r=route, n=name: socp.solve(r, socp.vehicle(powertrain=n), ds=10.0))
     yield from random_cases()
 
