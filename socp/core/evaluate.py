@@ -189,10 +189,11 @@ def drive_with_split(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, split) -> 
 
 
 # Polish the SCP's own split into the fixed-speed optimum (``polish.py``) before a Clarabel
-# solve. Off: from the SCP's split it was accepted on 1 of 9 re-drives measured (the short line's
-# hybrid, 3.8e-11 from Clarabel's optimum) and slower than the Clarabel re-drive even there
-# (0.096 s against 0.025 s); elsewhere the active set the split suggests is off by tens to
-# hundreds of rows at the battery's bounds and the coasting kinks (``bench/bench_polish.py``).
+# solve. Off: from the SCP's split it was accepted on 5 of 15 re-drives measured and slower
+# than the Clarabel re-drive on every one (bench/results/polish.json: random route 2, 0.95 s
+# against 0.56 s); elsewhere the active set the split suggests is off by tens to hundreds of
+# rows at the battery's bounds, the coasting kinks and the EM's limit, and the Newton steps
+# of a wrong set run away (the built-in line, Braunschweig).
 POLISH = False
 
 
