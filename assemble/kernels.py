@@ -105,14 +105,70 @@ def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
 
 
 @_jit
-def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, drag, f_max, p_max, accel_max):
+def _start_node_z(z0, m, drag, road, f_max, p_em, p_src, aux):
+    """Largest z_k+1 the cap at a segment's start node allows: ``m (z1 - z0) + drag z0 + road``
+    within ``min(f_max, p_em / v0, p_src / v0 - 2 aux / (v0 + v1))`` (the auxiliary load's
+    force ``P_aux dt / ds``, ``dt = 2 ds / (v0 + v1)``, depends on v1: a fixed point, whose
+    map contracts by ``aux / (m v1 (v0 + v1)^2)``; iterated from above to 1e-13)."""
+    v0 = math.sqrt(z0)
+    if v0 <= 0.0:
+        return z0 + (f_max - drag * z0 - road) / m
+    cap = min(f_max, p_em / v0)
+    z1 = z0 + (min(cap, p_src / v0 - aux / v0) - drag * z0 - road) / m  # v1 = v0: the share at v0
+    if aux <= 0.0:
+        return z1
+    for _ in range(100):
+        v1 = math.sqrt(max(z1, 0.0))
+        z_next = z0 + (min(cap, p_src / v0 - 2.0 * aux / (v0 + v1)) - drag * z0 - road) / m
+        if abs(z_next - z1) <= 1e-13 * max(abs(z1), 1.0):
+            return z_next
+        z1 = z_next
+    return z1
+
+
+@_jit
+def _cubic_root(a, c, p, v0, aux, u):
+    """Root of ``a u^3 - c u - p + 2 aux u / (v0 + u)`` below ``u`` (where it is positive):
+    the end node's speed at the power cap ``p / u - 2 aux / (v0 + u)`` (``a u^2 - c`` the node
+    force). Newton from above (the cubic is convex for u > 0, so the iterates decrease to
+    the root); with ``aux`` the function is not convex, so a step that leaves the bracket
+    bisects it instead."""
+    lo, hi = 0.0, u
+    for _ in range(100 if aux > 0.0 else 50):
+        h = a * u * u * u - c * u - p
+        dh = 3.0 * a * u * u - c
+        if aux > 0.0:
+            h += 2.0 * aux * u / (v0 + u)
+            dh += 2.0 * aux * v0 / ((v0 + u) * (v0 + u))
+            if h > 0.0:
+                hi = u
+            else:
+                lo = u
+            nxt = u - h / dh if dh > 0.0 else lo
+            if not lo < nxt < hi:
+                nxt = 0.5 * (lo + hi)
+            step = u - nxt
+        else:
+            step = h / dh
+        u -= step
+        if abs(step) <= 1e-13 * u:
+            break
+    return u
+
+
+@_jit
+def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, drag, f_max, p_em, p_src, aux,
+                          accel_max):
     """Fastest kinetic-energy profile under the traction limit, capped by ``z_cap``.
 
     Units are SI (N, W, m); ``mass_half`` per segment. Per segment, the largest z_k+1 whose EM force at
     both nodes j, ``mass_half (z_k+1 - z_k)/ds + drag z_j + road_j`` (the node force the SCP limits:
     ``road_start``/``road_end`` the largest road force at the segment's start/end node),
-    stays within ``min(f_max, p_max / v_j)`` (the start node binds an acceleration where the road
-    force falls along the segment by more than the drag rises). Brakes are
+    stays within ``min(f_max, p_em / v_j, p_src / v_j - 2 aux / (v_k + v_k+1))``: the EM's torque
+    and power, and what the sources feed it (``p_src``, at the wheels) less the auxiliary
+    load's share of the segment, ``aux dt / ds`` (``aux`` = P_aux at the wheels), as the SCP's
+    power balance and the exact check count it (the start node binds an acceleration where the
+    road force falls along the segment by more than the drag rises). Brakes are
     unlimited, so z may drop to the cap at once; it accelerates at most at ``accel_max``
     (m/s^2, inf for none). Stops restart from rest. Returns -1 at a node the vehicle cannot
     reach (it cannot move off, e.g. a grade too steep), and everything after it in the
@@ -133,28 +189,23 @@ def max_acceleration_pass(z_cap, ds, road_start, road_end, is_stop, mass_half, d
         z0 = z[k]
         m = mass_half[k] / ds[k]
         # decelerating (force cap at the start node): m (z1 - z0) + drag z0 + road = cap0
-        v0 = math.sqrt(z0)
-        cap0 = f_max if v0 <= 0.0 else min(f_max, p_max / v0)
-        z1 = z0 + (cap0 - drag * z0 - road_start[k]) / m
+        z1 = _start_node_z(z0, m, drag, road_start[k], f_max, p_em, p_src, aux)
         a = m + drag  # accelerating: m (z1 - z0) + drag z1 + road <= cap(v1), i.e. a z1 - c
         c = m * z0 - road_end[k]
         z_start = z1  # the cap at the start node bounds an acceleration too
         if z1 > z0:
             # accelerating: the cap holds at the new node. Torque-limited if f_max fits there;
-            # otherwise power-limited: a u^3 - c u - p = 0 with u = v1, solved by Newton from
-            # above (the cubic is convex for u > 0, so the iterates decrease to the root)
+            # otherwise power-limited (the EM's or the sources' power, the smaller root)
             zt = (c + f_max) / a
-            if f_max * math.sqrt(zt) <= p_max:
-                z1 = zt
-            else:
-                u = math.sqrt(zt)
-                for _ in range(50):
-                    h = a * u * u * u - c * u - p_max
-                    step = h / (3.0 * a * u * u - c)
-                    u -= step
-                    if abs(step) <= 1e-13 * u:
-                        break
-                z1 = u * u
+            u = math.sqrt(zt)
+            v0 = math.sqrt(z0)
+            z1 = zt
+            if f_max * u > p_em:
+                r = _cubic_root(a, c, p_em, v0, 0.0, u)
+                z1 = min(z1, r * r)
+            if f_max * u > p_src - 2.0 * aux * u / (v0 + u):
+                r = _cubic_root(a, c, p_src, v0, aux, u)
+                z1 = min(z1, r * r)
             z1 = min(z1, z_start)
         if z1 > z0 + 2.0 * accel_max * ds[k]:
             z1 = z0 + 2.0 * accel_max * ds[k]

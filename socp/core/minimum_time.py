@@ -1,7 +1,8 @@
 """Minimum-time profiles: the fastest profile a vehicle can drive on a grid.
 
 The minimum time of an interval uses the vehicle's exact traction limit (EM torque, EM
-power, EGU plus the best battery power, less its loss) and its deceleration limit; it
+power, EGU plus the best battery power, less its loss and the auxiliary load's share of
+each segment, ``P_aux dt / ds``) and its deceleration limit; it
 ignores the battery energy window, so it is a lower bound on what any profile can do
 on this grid (``road_time.py`` gives the road's own, independent of the grid).
 """
@@ -30,11 +31,16 @@ def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float 
     # (a node force below the mean does not lower the power drawn on the segment)
     mean = road_force_n(vehicle, grid)
     up_start, up_end, _, _ = road_deviation_n(vehicle, grid)
+    # the sources' power at the wheels before the auxiliary load, which takes its share of
+    # each segment, P_aux dt / ds, as the power balance counts it (not P_aux at the node)
+    eta, aux, pb = vehicle.em_efficiency, vehicle.auxiliary_power_w, vehicle.battery_power_best_w
+    p_src = eta * (vehicle.kind.supply_max_w(vehicle) + pb - vehicle.battery_resistance_ohm * pb**2
+                   / vehicle.battery_voltage_v**2)
     return max_acceleration_pass(
         np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, mean + np.maximum(up_start, 0.0),
         mean + np.maximum(up_end, 0.0), grid.is_stop,
         0.5 * effective_mass_kg(vehicle, grid), drag_coefficient_n_per_m2s2(vehicle),
-        vehicle.em_force_max_n, vehicle.wheel_power_max_w, float(accel_max),
+        vehicle.em_force_max_n, vehicle.em_power_max_w, p_src, eta * aux, float(accel_max),
     )
 
 
