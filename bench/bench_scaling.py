@@ -6,6 +6,9 @@ peak memory is its own):
     python bench/bench_scaling.py            # the committed results: bench/results/scaling.json + .png
     python bench/bench_scaling.py --quick    # ds = 10, 5 only
     python bench/bench_scaling.py --ds 2 1   # chosen spacings
+    python bench/bench_scaling.py --ds 10 5 2 1 --compare ../base --out bench/results/scaling_vs_base.json
+                                             # and each project case again with the checkout
+                                             # ../base (e.g. `git worktree add ../base 454fa65`)
 
 Per size: node count, Clarabel n and m (m of the full problem, and the rows Clarabel saw
 in the last solve after screening), assembly time, mean per-iteration update time,
@@ -13,7 +16,14 @@ Clarabel solve time, interior-point and SCP iterations, total wall time, peak me
 and the ratio peer/project. Both solve the same discrete problem (bench/peer_cvxpy.py,
 "cones" formulation, checked against the project by tests/test_solve.py) to the same
 eq. (25) rule (eps = 1e-3 m/s) and Clarabel's default final tolerance (1e-8). The peer is
-left out above PEER_MAX_NODES nodes, where it takes minutes.
+left out above PEER_MAX_NODES nodes, where it takes minutes. Each case also records its CPU
+time (``time.process_time`` around the solve: on a shared machine the wall time of a
+single-threaded run is stretched by the load, its CPU time much less).
+
+``--compare CHECKOUT`` runs every project case a second time with the package of another
+checkout of this repository (first on ``PYTHONPATH``, through a temporary folder that lays
+out ``socp`` with its ``model`` and ``assemble`` as the installed package does), the two
+interleaved case by case, and reports their ratios (wall and CPU).
 """
 
 from __future__ import annotations
@@ -55,9 +65,9 @@ def case_project(route_name: str, ds: float) -> dict:
 
     route = _route(route_name)
     socp.solve(route, ds=10.0)  # warm: numba cache load, imports
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     res = socp.solve(route, ds=ds)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     s = res.summary(reference=False, sensitivities=False)
     levels = [res] + []
     r = res.coarse
@@ -76,7 +86,8 @@ def case_project(route_name: str, ds: float) -> dict:
         "clarabel_setup_s": float(s["clarabel_setup_time_s"] + sum(lv.clarabel_setup_time_s for lv in levels[1:])),
         "ipm_iterations": int(sum(it.ipm_iterations for it in hist)),
         "scp_iterations": res.iterations, "scp_iterations_all_levels": [lv.iterations for lv in levels],
-        "total_s": wall, "solve_time_s": s["solve_time_s"], "peak_mib": _peak_mib(),
+        "total_s": wall, "cpu_s": cpu, "solve_time_s": s["solve_time_s"], "peak_mib": _peak_mib(),
+        "package": str(Path(socp.__file__).resolve().parent),
         # the fine grid's convex solves (issue 14's limit: at least two) and what the rest costs
         "fine_solves": res.iterations,
         "fine_clarabel_s": float(sum(it.solve_time_s for it in res.history)),
@@ -99,7 +110,7 @@ def case_peer(route_name: str, ds: float) -> dict:
     warnings.simplefilter("ignore")
     route = _route(route_name)
     grid, veh = make_grid(route, ds), Vehicle()
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     v_ref = initial_reference(grid, veh)  # the same first reference as the project's
     w = node_weights(grid)  # the project's eq. (25) weights, the same stopping rule
     compile_s = solve_s = 0.0
@@ -114,7 +125,7 @@ def case_peer(route_name: str, ds: float) -> dict:
         v_ref = v
         if delta <= 1e-3:
             break
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     data = p.problem.get_problem_data(cp.CLARABEL)[0]
     from socp import evaluate_profile
 
@@ -124,7 +135,7 @@ def case_peer(route_name: str, ds: float) -> dict:
         "n": int(data["A"].shape[1]), "m": int(data["A"].shape[0]), "ok": bool(ev.drivable and ev.verification.ok),
         "fuel_mj": ev.verification.fuel_j / 1e6 if ev.drivable else None, "assembly_s": compile_s,
         "update_per_iteration_s": None, "clarabel_s": solve_s, "ipm_iterations": ipm, "scp_iterations": it,
-        "total_s": wall, "peak_mib": _peak_mib(),
+        "total_s": wall, "cpu_s": cpu, "peak_mib": _peak_mib(),
     }
 
 
@@ -138,9 +149,40 @@ def _problem_size(route_name, ds):
     return p.n, p.m
 
 
-def run_case(impl, route, ds) -> dict:
+def _package_dir(checkout: Path) -> Path:
+    """A folder whose ``socp`` is ``checkout``'s package laid out as installed (its ``model``
+    and ``assemble`` inside), to put first on PYTHONPATH."""
+    import tempfile
+
+    out = Path(tempfile.mkdtemp(prefix="socp-compare-")) / "socp"
+    out.mkdir()
+    for item in (checkout / "socp").iterdir():
+        (out / item.name).symlink_to(item.resolve())
+    for sub in ("model", "assemble"):
+        (out / sub).symlink_to((checkout / sub).resolve())
+    return out.parent
+
+
+def best_case(impl, route, ds, pythonpath: Path | None = None, repeat: int = 1) -> dict:
+    """The run of least wall time of ``repeat`` (each records its CPU time too)."""
+    runs = [run_case(impl, route, ds, pythonpath) for _ in range(repeat)]
+    ok = [r for r in runs if "total_s" in r]
+    if not ok:
+        return runs[0]
+    best = min(ok, key=lambda r: r["total_s"])
+    if repeat > 1:
+        best["runs_total_s"], best["runs_cpu_s"] = [r["total_s"] for r in ok], [r["cpu_s"] for r in ok]
+    return best
+
+
+def run_case(impl, route, ds, pythonpath: Path | None = None) -> dict:
+    env = None
+    if pythonpath is not None:
+        import os
+
+        env = {**os.environ, "PYTHONPATH": str(pythonpath)}
     out = subprocess.run([sys.executable, __file__, "--case", impl, route, str(ds)], capture_output=True, text=True,
-                         cwd=ROOT)
+                         cwd=ROOT, env=env)
     if out.returncode != 0:
         return {"impl": impl, "route": route, "ds_m": ds, "error": out.stderr.strip().splitlines()[-1:]}
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -152,7 +194,11 @@ def main(argv=None) -> int:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--ds", type=float, nargs="+", help=f"node spacings (default {DS})")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "scaling.json"))
+    ap.add_argument("--compare", help="another checkout: each project case again with its package")
+    ap.add_argument("--routes", nargs="+", choices=ROUTES, default=list(ROUTES))
+    ap.add_argument("--repeat", type=int, default=1, help="project cases: the best of this many runs each")
     args = ap.parse_args(argv)
+    base = _package_dir(Path(args.compare)) if args.compare else None
     if args.case:
         impl, route, ds = args.case
         rec = (case_project if impl == "project" else case_peer)(route, float(ds))
@@ -162,10 +208,21 @@ def main(argv=None) -> int:
         return 0
     ds_list = DS[:2] if args.quick else tuple(args.ds or DS)
     records = []
-    for route in ROUTES:
-        for ds in ds_list:
-            proj = run_case("project", route, ds)
+    for i, route in enumerate(args.routes):
+        for j, ds in enumerate(ds_list):
+            if base is not None and (i + j) % 2:  # interleaved, the order alternating
+                other = best_case("project", route, ds, base, args.repeat)
+            proj = best_case("project", route, ds, repeat=args.repeat)
+            if base is not None and not (i + j) % 2:
+                other = best_case("project", route, ds, base, args.repeat)
             records.append(proj)
+            if base is not None:
+                other["impl"] = "compare"
+                records.append(other)
+                if "total_s" in other and "total_s" in proj:
+                    other["ratio_over_project"] = other["total_s"] / proj["total_s"]
+                    other["cpu_ratio_over_project"] = other["cpu_s"] / proj["cpu_s"]
+                    other["fuel_rel_diff"] = abs(other["fuel_mj"] - proj["fuel_mj"]) / proj["fuel_mj"]
             nodes = proj.get("nodes", 0)
             if nodes and nodes <= PEER_MAX_NODES:
                 peer = run_case("peer", route, ds)
@@ -174,12 +231,14 @@ def main(argv=None) -> int:
                     peer["ratio_peer_over_project"] = peer["total_s"] / proj["total_s"]
                     peer["fuel_rel_diff"] = abs(peer["fuel_mj"] - proj["fuel_mj"]) / proj["fuel_mj"]
             print(_row(proj), flush=True)
+            if base is not None:
+                print(_row(other), flush=True)
             if nodes and nodes <= PEER_MAX_NODES:
                 print(_row(peer), flush=True)
             else:
                 print(f"{'peer':>8} {route:>13} {ds:>6g}  left out (> {PEER_MAX_NODES} nodes)", flush=True)
     fit = {}
-    for route in ROUTES:
+    for route in args.routes:
         pts = [(r["nodes"], r["total_s"]) for r in records if r.get("impl") == "project" and r.get("route") == route
                and "total_s" in r and r["nodes"] >= 1500]
         if len(pts) >= 2:
@@ -190,7 +249,11 @@ def main(argv=None) -> int:
                     "processor": platform.processor()},
         "date": time.strftime("%Y-%m-%d %H:%M"),
         "command": "python bench/bench_scaling.py" + (" --quick" if args.quick else "")
-        + (" --ds " + " ".join(f"{d:g}" for d in args.ds) if args.ds else ""),
+        + (" --ds " + " ".join(f"{d:g}" for d in args.ds) if args.ds else "")
+        + (f" --compare {args.compare}" if args.compare else "")
+        + (" --routes " + " ".join(args.routes) if args.routes != list(ROUTES) else "")
+        + (f" --repeat {args.repeat}" if args.repeat > 1 else ""),
+        "load_average": __import__("os").getloadavg(),
         "records": records, "fitted_exponent_total_time_vs_nodes": fit,
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
@@ -204,10 +267,12 @@ def _row(r) -> str:
     if "error" in r:
         return f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g}  ERROR {r['error']}"
     ratio = f"{r['ratio_peer_over_project']:.1f}x" if "ratio_peer_over_project" in r else ""
+    if "ratio_over_project" in r:
+        ratio = f"{r['ratio_over_project']:.2f}x (cpu {r['cpu_ratio_over_project']:.2f}x)"
     seen = f"({r['m_solver_final']})" if r.get("m_solver_final") else ""
     return (f"{r['impl']:>8} {r['route']:>13} {r['ds_m']:>6g} {r['nodes']:>7} n={r['n']:>7} m={r['m']:>8}{seen:>10} "
             f"asm {r['assembly_s']:6.2f}s clarabel {r['clarabel_s']:7.2f}s ipm {r['ipm_iterations']:>4} "
-            f"scp {r['scp_iterations']:>2} total {r['total_s']:7.2f}s peak {r['peak_mib']:6.0f}MiB "
+            f"scp {r['scp_iterations']:>2} total {r['total_s']:7.2f}s cpu {r.get('cpu_s', float('nan')):7.2f}s peak {r['peak_mib']:6.0f}MiB "
             f"fuel {r['fuel_mj']:.4f} {ratio}{_outside(r)}"
             + (f" fine solves {r['fine_solves']}, total/fine Clarabel {r['total_over_fine_clarabel']:.2f}"
                if "fine_solves" in r else ""))

@@ -10,8 +10,17 @@ For each start handed to the fine grid, eq. (25)'s delta to the fine optimum
 (``sum |v - v*| w / s_f``, m/s): the interpolated coarse optimum (``interpolate_speed``,
 what the continuation does from 4x), and Richardson-type extrapolations from two levels
 ``v_a + r (v_a - v_b)``, ``r = (h_a^p - h^p) / (h_b^p - h_a^p)`` for orders ``p`` = 1, 2, in
-``v`` and in ``v^2`` (capped by the speed limits, 0 at stops). The fine level needs two solves
-when the first delta is within about 0.02 m/s (it contracts by about 0.045 a solve to eps = 1e-3).
+``v`` and in ``v^2`` (capped by the speed limits, 0 at stops), and the best any coefficient
+``r`` does (a sweep). The fine level needs two solves when the first delta is within about
+0.02 m/s (it contracts by about 0.045 a solve to eps = 1e-3).
+
+Then the second fine reference, after the first fine solve ``v1 = T(v0)`` from the 4x level's
+``v0`` (its error to the fine optimum, which a plain second solve starts from): a scalar
+extrapolation ``v1 + beta (v1 - v0)`` (the best beta of a sweep, and the cosine between the
+step and the remaining error), and a coarse-grid correction of the map, ``v1 + P (T_c(r_c +
+R (v1 - v0)) - T_c(r_c))``: the 4x level's own map (one coarse solve) standing in for the fine
+map's Jacobian applied to the step (``R``, ``P``: interpolation between the grids). For two
+fine solves that error must be within about eps.
 """
 
 from __future__ import annotations
@@ -71,8 +80,54 @@ def main(argv=None) -> int:
             in_v = delta(v[a] + r * (v[a] - v[b]))
             in_z = delta(np.sqrt(np.maximum(v[a] ** 2 + r * (v[a] ** 2 - v[b] ** 2), 0.0)))
             say(f"Richardson from {a * h:g} and {b * h:g} m, order {p}: delta {in_v:.4f} m/s (in v), {in_z:.4f} (in v^2)")
+    for a, b in ((4, 8), (8, 16)):
+        sweep = {r: delta(v[a] + r * (v[a] - v[b])) for r in (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)}
+        best = min(sweep, key=sweep.get)
+        say(f"Richardson from {a * h:g} and {b * h:g} m, coefficient r swept over {sorted(sweep)}: "
+            f"best r = {best:g}, delta {sweep[best]:.4f} m/s (r = 0, the interpolation: {sweep[0.0]:.4f})")
+    _second_reference(route, vehicle, fine, v_fine, w, say)
     Path(args.out).write_text("\n".join(lines) + "\n")
     return 0
+
+
+def _second_reference(route, vehicle, fine, v_fine, w, say) -> None:
+    """The second fine reference from the first fine solve (see the module docstring)."""
+    from socp.core.continuation import CONTINUATION_FACTOR, _coarse_grid, forces_on, interpolate_speed
+    from socp.core.scp import LOOSE_SETTINGS, ScpSolver
+    from socp.core.start import Start
+
+    def err(x):
+        x = np.maximum(x, 0.0)
+        x[fine.is_stop] = 0.0
+        return float(np.sum(np.abs(x - v_fine) * w) / fine.length_m)
+
+    coarse_grid = _coarse_grid(route, vehicle, CONTINUATION_FACTOR * float(np.mean(fine.ds_m)))
+    coarse = ScpSolver(coarse_grid, vehicle)
+    level = coarse.run(1e-2, 20, evaluate=False)  # the continuation's coarse eps (10 eps)
+    r_c, g_c = coarse.v_ref.copy(), level.speed_mps.copy()
+    v0 = interpolate_speed(level, fine)
+    solver = ScpSolver(fine, vehicle, start=Start(v_ref_mps=v0, forces_n=forces_on(level, fine), source=level))
+    solver.solver.set_settings(LOOSE_SETTINGS)
+    _, v1 = solver.solve_convex()
+    step = v1 - v0
+
+    def size(x):
+        return float(np.sum(np.abs(x) * w) / fine.length_m)
+
+    say(f"first fine solve from the 4x level: delta |v1 - v0| {size(step):.4f} m/s; "
+        f"error of v0 {err(v0):.4f} m/s, of v1 {err(v1):.4f} m/s (a plain second solve starts from v1)")
+    sweep = {beta: err(v1 + beta * step) for beta in (-0.1, -0.05, -0.02, 0.0, 0.02, 0.05, 0.1)}
+    best = min(sweep, key=sweep.get)
+    left = v_fine - v1
+    cos = float((left * w) @ step / np.sqrt(((left * w) @ left) * ((step * w) @ step)))
+    say(f"scalar extrapolation v1 + beta (v1 - v0), beta swept over {sorted(sweep)}: best beta = {best:g}, "
+        f"error {sweep[best]:.4f} m/s; cosine(remaining error, step) = {cos:.2f}")
+    coarse.solver.set_settings(LOOSE_SETTINGS)
+    coarse.set_reference(np.maximum(r_c + np.interp(coarse_grid.s_m, fine.s_m, step), 0.0))
+    _, g_moved = coarse.solve_convex()
+    correction = np.interp(fine.s_m, coarse_grid.s_m, g_moved - g_c)
+    say(f"coarse-grid correction of the map: its size {size(correction):.4f} m/s "
+        f"against the {err(v1):.4f} left; error of v1 + correction {err(v1 + correction):.4f} m/s")
 
 
 if __name__ == "__main__":

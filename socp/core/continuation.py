@@ -27,9 +27,13 @@ CONTINUATION_FACTOR = 4.0
 # times its own minimum time. It only shapes the fine grid's first reference.
 COARSE_BUDGET_SLACK = 1.02
 # Coarse levels only shape the fine grid's first reference: they stop at eq. (25) with this
-# many times the fine grid's eps (measured on the built-in line at 2 m: one coarse SCP
-# iteration fewer, -0.9 s of 7.8 s; the fine grid's iterations and optimum unchanged).
-COARSE_EPS_FACTOR = 10.0
+# many times the fine grid's eps. Their own SCP error is then far below the discretisation's
+# difference to the fine grid (0.03-0.08 m/s, the first fine delta). Measured on the built-in
+# line: 10 instead of 1 saved one coarse solve at 2 m; 30 instead of 10 one more at 2 m and
+# at 1 m (4 -> 3 solves of the 4x level, -7 % and -8 % CPU time), the first fine deltas
+# 0.081 -> 0.0815 and 0.034 -> 0.033 m/s, the fine grid's iterations the same, its optimum
+# the same fixed point to eps (fuel 3e-8 apart); Braunschweig at 1 m unchanged.
+COARSE_EPS_FACTOR = 30.0
 
 
 def wants_continuation(grid: Grid) -> bool:
