@@ -80,7 +80,7 @@ def main(argv=None) -> int:
             in_v = delta(v[a] + r * (v[a] - v[b]))
             in_z = delta(np.sqrt(np.maximum(v[a] ** 2 + r * (v[a] ** 2 - v[b] ** 2), 0.0)))
             say(f"Richardson from {a * h:g} and {b * h:g} m, order {p}: delta {in_v:.4f} m/s (in v), {in_z:.4f} (in v^2)")
-    for a, b in ((4, 8), (8, 16)):
+    for a, b in ((2, 4), (4, 8)):  # factors of h: 4 and 8 m, 8 and 16 m at 2 m
         sweep = {r: delta(v[a] + r * (v[a] - v[b])) for r in (0.0, 0.1, 0.2, 0.3, 0.5, 0.7, 1.0)}
         best = min(sweep, key=sweep.get)
         say(f"Richardson from {a * h:g} and {b * h:g} m, coefficient r swept over {sorted(sweep)}: "
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
 
 def _second_reference(route, vehicle, fine, v_fine, w, say) -> None:
     """The second fine reference from the first fine solve (see the module docstring)."""
-    from socp.core.continuation import CONTINUATION_FACTOR, _coarse_grid, forces_on, interpolate_speed
+    from socp.core.continuation import COARSE_EPS_FACTOR, CONTINUATION_FACTOR, _coarse_grid, forces_on, interpolate_speed
     from socp.core.scp import LOOSE_SETTINGS, ScpSolver
     from socp.core.start import Start
 
@@ -103,7 +103,7 @@ def _second_reference(route, vehicle, fine, v_fine, w, say) -> None:
 
     coarse_grid = _coarse_grid(route, vehicle, CONTINUATION_FACTOR * float(np.mean(fine.ds_m)))
     coarse = ScpSolver(coarse_grid, vehicle)
-    level = coarse.run(1e-2, 20, evaluate=False)  # the continuation's coarse eps (10 eps)
+    level = coarse.run(COARSE_EPS_FACTOR * 1e-3, 20, evaluate=False)  # as the continuation
     r_c, g_c = coarse.v_ref.copy(), level.speed_mps.copy()
     v0 = interpolate_speed(level, fine)
     solver = ScpSolver(fine, vehicle, start=Start(v_ref_mps=v0, forces_n=forces_on(level, fine), source=level))

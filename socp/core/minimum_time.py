@@ -24,8 +24,9 @@ def interval_times_s(grid: Grid, v: np.ndarray) -> np.ndarray:
     return grid.interval_sums(np.where(np.isfinite(dt) & (dt >= 0), dt, np.inf))
 
 
-def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float = np.inf) -> np.ndarray:
-    """Max-acceleration kinetic energy profile under ``z_cap``; -1 where it cannot move."""
+def traction(grid: Grid, vehicle: Vehicle) -> tuple:
+    """What :func:`fastest_z` needs of the grid and vehicle besides the caps (a caller that
+    drives many profiles on one grid computes it once)."""
     # the road force the limits see at each node: its own where it lies above the segment
     # mean, else the mean, because the supply side (EGU + battery) pays for the mean force
     # (a node force below the mean does not lower the power drawn on the segment)
@@ -36,12 +37,19 @@ def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float 
     eta, aux, pb = vehicle.em_efficiency, vehicle.auxiliary_power_w, vehicle.battery_power_best_w
     p_src = eta * (vehicle.kind.supply_max_w(vehicle) + pb - vehicle.battery_resistance_ohm * pb**2
                    / vehicle.battery_voltage_v**2)
-    return max_acceleration_pass(
-        np.ascontiguousarray(z_cap, dtype=float), grid.ds_m, mean + np.maximum(up_start, 0.0),
-        mean + np.maximum(up_end, 0.0), grid.is_stop,
-        0.5 * effective_mass_kg(vehicle, grid), drag_coefficient_n_per_m2s2(vehicle),
-        vehicle.em_force_max_n, vehicle.em_power_max_w, p_src, eta * aux, float(accel_max),
-    )
+    return (grid.ds_m, mean + np.maximum(up_start, 0.0), mean + np.maximum(up_end, 0.0), grid.is_stop,
+            0.5 * effective_mass_kg(vehicle, grid), drag_coefficient_n_per_m2s2(vehicle),
+            vehicle.em_force_max_n, vehicle.em_power_max_w, p_src, eta * aux)
+
+
+def fastest_z(grid: Grid, vehicle: Vehicle, z_cap: np.ndarray, accel_max: float = np.inf,
+              limits: tuple | None = None) -> np.ndarray:
+    """Max-acceleration kinetic energy profile under ``z_cap``; -1 where it cannot move.
+    ``limits``: :func:`traction` of this grid and vehicle, if the caller has it."""
+    ds, road_start, road_end, is_stop, mass_half, drag, f_max, p_em, p_src, aux = (
+        traction(grid, vehicle) if limits is None else limits)
+    return max_acceleration_pass(np.ascontiguousarray(z_cap, dtype=float), ds, road_start, road_end, is_stop,
+                                 mass_half, drag, f_max, p_em, p_src, aux, float(accel_max))
 
 
 def speeds_and_stalled(z: np.ndarray) -> np.ndarray:

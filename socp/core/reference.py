@@ -12,7 +12,7 @@ from ..errors import ScheduleError
 from .grid_budgets import refusal_words
 # the fastest profiles live in minimum_time.py; imported here for the solver's callers too
 from .minimum_time import (decel_cap, fastest_times_s, fastest_z, interval_times_s, minimum_time_profile,
-                           speeds_and_stalled)
+                           speeds_and_stalled, traction)
 
 # Driving styles tried for the reference, (acceleration, deceleration) in m/s^2, gentlest
 # first; the first that still meets an interval's budget is used there. A gentle driver,
@@ -172,8 +172,9 @@ def initial_reference(grid: Grid, vehicle: Vehicle, min_time_s: np.ndarray | Non
     styles = [(a, min(d, vehicle.decel_max_mps2)) for a, d in REFERENCE_STYLES_MPS2]
     caps = np.stack([decel_cap(grid, d, vmax2) for _, d in styles])
     chosen = np.full(grid.n_intervals, -1)
+    limits = traction(grid, vehicle)  # once for the ~60 profiles below
     for i, (accel, _) in enumerate(styles):
-        v_fast, _ = speeds_and_stalled(fastest_z(grid, vehicle, caps[i], accel))
+        v_fast, _ = speeds_and_stalled(fastest_z(grid, vehicle, caps[i], accel, limits))
         ok = (interval_times_s(grid, v_fast) <= grid.budget_s) & (chosen < 0)
         chosen[ok] = i
     chosen[chosen < 0] = len(styles) - 1  # the vehicle's own limits: t_min <= budget was checked
@@ -182,7 +183,8 @@ def initial_reference(grid: Grid, vehicle: Vehicle, min_time_s: np.ndarray | Non
     def drive(cruise):
         v = np.zeros(grid.n_nodes)
         for i in np.unique(node_style):  # one pass per style in use, each kept on its intervals
-            vi, _ = speeds_and_stalled(fastest_z(grid, vehicle, np.minimum(base_cap, cruise[j_node] ** 2), styles[i][0]))
+            vi, _ = speeds_and_stalled(fastest_z(grid, vehicle, np.minimum(base_cap, cruise[j_node] ** 2), styles[i][0],
+                                                 limits))
             v = np.where(node_style == i, vi, v)
         return v
 
