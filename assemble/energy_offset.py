@@ -76,7 +76,7 @@ def offset_battery_energy(problem, vehicle: Vehicle) -> None:
     constant_rows = np.flatnonzero(rowsum != 0.0)
     spec = problem.update
     if spec is not None:  # a row whose right-hand side is re-linearised must see E as a difference
-        updated = [spec.t_pos_b] + ([spec.signal.row] if spec.signal is not None else [])
+        updated = [spec.t_pos_b] + [tangents.row for tangents in spec.time_tangents()]
         if np.intersect1d(constant_rows, np.concatenate(updated)).size:
             raise InternalError("a re-linearised row has constant coefficients on the battery energy")
     e_ref = reference_energy_kj(vehicle)

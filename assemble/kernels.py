@@ -8,8 +8,9 @@ Outputs are written in place into ``a_data`` (``A.data``), ``b`` and ``p_data`` 
 - loss cone     entry ``-2 sqrt(c v)`` on ``F_B`` (times ``l_scale``: F_B is a difference of E),
                 ``v`` the faster node of the segment
 - fuel          ``P`` diagonal ``2 a2 ds vbar``, ``vbar`` the distance-mean segment speed
-- signal rows   time to a signal bounded below by tangents (``problem.SignalSpec``): entries
-                ``sum ds / (u_r^2 v)`` on z, right-hand side ``sum 3 ds / u_r - (a - D)``
+- time tangents driving time bounded below by tangents (``problem.TimeTangentSpec``: the
+                signals' earliest passing, the waits' driving time): entries ``sum ds / (u_r^2 v)``
+                on z, right-hand side ``sum 3 ds / u_r`` plus the row's constant (``-(a - D)``)
 """
 
 from __future__ import annotations
@@ -75,9 +76,8 @@ def _signal_numpy(sp, v_ref, v_floor, a_data, b) -> None:
 
 
 def update_numba(spec, v_ref, a_data, b, p_data) -> None:
-    sp = spec.signal
-    if sp is not None:
-        _signal_kernel(np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor, sp.row, sp.rhs, sp.pair_row,
+    for sp in spec.time_tangents():
+        _signal_kernel(np.ascontiguousarray(v_ref, dtype=np.float64), sp.v_floor, sp.row, sp.rhs, sp.pair_row,
                        sp.pair_seg, sp.pair_ds, sp.pair_entry, sp.entry_node, sp.pos_a, sp.moving, a_data, b)
     _update_kernel(
         np.ascontiguousarray(v_ref, dtype=np.float64), spec.v_floor,
@@ -90,8 +90,8 @@ def update_numba(spec, v_ref, a_data, b, p_data) -> None:
 
 def update_numpy(spec, v_ref, a_data, b, p_data) -> None:
     """NumPy twin of the numba kernel (same results, used by the tests)."""
-    if spec.signal is not None:
-        _signal_numpy(spec.signal, np.asarray(v_ref, float), spec.v_floor, a_data, b)
+    for sp in spec.time_tangents():
+        _signal_numpy(sp, np.asarray(v_ref, float), sp.v_floor, a_data, b)
     v = np.maximum(v_ref[spec.t_node], spec.v_floor)
     a_data[spec.t_pos_a] = spec.t_power / (2.0 * v**3) + spec.t_offset
     b[spec.t_pos_b] = 1.5 * spec.t_power / v + spec.t_rhs

@@ -131,7 +131,10 @@ def power_split_columns(start: int, ds_m: np.ndarray, energy, powertrain,
 class ScpLayout(_PowerSplitColumns):
     """The SCP problem: ``z = v^2`` and ``w <= sqrt(z)`` at every node that is not a stop
     (``z = 0`` at stops is eliminated), battery energy E, then per segment F_M, y, F_G and
-    the travel time dt; with elastic budgets, extra time per interval."""
+    the travel time dt; per stop of ``tangent_waits`` (bool per stop) that waits on a
+    timetable while the auxiliary load drains the battery, the driving time of the interval
+    before as the wait counts it (``wait_s``, a lower bound of the true time:
+    ``scp_problem.wait_rows``); with elastic budgets, extra time per interval."""
 
     z: np.ndarray = None
     w: np.ndarray = None
@@ -141,10 +144,11 @@ class ScpLayout(_PowerSplitColumns):
     w_of_node: np.ndarray = None
     n_nodes: int = 0
     extra_s: np.ndarray | None = None
+    wait_s: np.ndarray | None = None  # (n_stops,) column per waiting stop, -1 where none
 
     @classmethod
     def of(cls, is_stop: np.ndarray, ds_m: np.ndarray, n_intervals: int, energy, powertrain,
-           elastic: bool = False, floor_slack: bool = False) -> "ScpLayout":
+           elastic: bool = False, floor_slack: bool = False, tangent_waits=None) -> "ScpLayout":
         n = ds_m.size
         free = np.flatnonzero(~is_stop)
         nf = free.size
@@ -153,6 +157,12 @@ class ScpLayout(_PowerSplitColumns):
         cols, start = power_split_columns(2 * nf, ds_m, energy, powertrain)
         dt = start + np.arange(n)
         start += n
+        events = energy.events
+        wait = np.full(events.dwell_s.size, -1, dtype=np.int64)
+        if tangent_waits is not None and energy.variable and events.standing_power_w:
+            on = events.waiting[np.asarray(tangent_waits, dtype=bool)[events.waiting]]
+            wait[on] = start + np.arange(on.size)
+            start += on.size
         extra = None
         if elastic:
             extra = start + np.arange(n_intervals)
@@ -162,7 +172,7 @@ class ScpLayout(_PowerSplitColumns):
             start += 1
         return cls(**cols, ds_m=ds_m, n=start, z=np.arange(nf), w=nf + np.arange(nf),
                    dt=dt, free_nodes=free, z_of_node=z_of_node, w_of_node=np.where(z_of_node >= 0, z_of_node + nf, -1),
-                   n_nodes=is_stop.size, extra_s=extra)
+                   n_nodes=is_stop.size, extra_s=extra, wait_s=wait)
 
     # Limit rows that bind at few nodes (a fraction of a percent on the built-in line): a
     # solver may leave out those far from binding, provided it checks them on every

@@ -17,6 +17,11 @@ from ..model.errors import InputError
 
 
 V_FLOOR_MPS = 1.0  # reference speeds are floored here before a tangent is taken
+# ... and here before the tangent of a timetable wait's driving time (``UpdateSpec.wait``):
+# a bus that creeps into a stop to shorten its wait there (0.8 m/s on the last 5 m of a
+# reproducer) must see the tangent exact at its own speed, else the fixed point over-counts
+# the wait; tangents at slower references are steep (ds / v^3), so not lower
+WAIT_V_FLOOR_MPS = 0.1
 
 
 @dataclass
@@ -37,7 +42,8 @@ class UpdateSpec:
     f_seg: np.ndarray  # fuel quadratic: segment
     f_coef: np.ndarray  # 2 a2' ds (P holds 2 a2' ds vbar)
     f_pos: np.ndarray  # position in P.data
-    signal: "SignalSpec | None" = None  # the earliest-passing rows of signals (kernels.signal_update)
+    signal: "TimeTangentSpec | None" = None  # the earliest-passing rows of signals
+    wait: "TimeTangentSpec | None" = None  # the driving time a timetable's waits count (``stops.py``)
     # proximal term rho/2 sum w (z - z_r)^2 (zero, with its gradient, at a fixed point z = z_r):
     # P's z diagonal (in the pattern from the start, 0 while off) and q's z entries
     prox_pos: np.ndarray | None = None  # position in P.data of each z's diagonal entry
@@ -49,19 +55,25 @@ class UpdateSpec:
         """Every value a re-linearisation rewrites: (positions in A.data, rows of b,
         positions in P.data), each sorted and unique."""
         a, b = [self.t_pos_a, self.l_pos], [self.t_pos_b]
-        if self.signal is not None:
-            a.append(self.signal.pos_a)
-            b.append(self.signal.row)
+        for spec in self.time_tangents():
+            a.append(spec.pos_a)
+            b.append(spec.row)
         return np.unique(np.concatenate(a)), np.unique(np.concatenate(b)), np.unique(self.f_pos)
+
+    def time_tangents(self) -> list["TimeTangentSpec"]:
+        """The rows with driving times bounded below by tangents: the signals', the waits'."""
+        return [spec for spec in (self.signal, self.wait) if spec is not None]
 
 
 @dataclass
-class SignalSpec:
-    """Rows ``time to the signal >= a - D`` (pass no earlier than the green start), written
-    with the exact segment time bounded below by tangents (both valid at any reference):
-    speed ``sqrt(z) <= (z + v_r^2) / (2 v_r)`` and ``2 ds / u >= 2 ds (2 / u_r - u / u_r^2)``
-    for ``u`` the sum of the segment's two node speeds. Per row: its b row and constant; per
-    (row, segment) pair: the segment and the entry of each end node's z (-1 at a stop)."""
+class TimeTangentSpec:
+    """Rows holding a sum of exact segment times bounded below by tangents (both valid at
+    any reference, exact at it): speed ``sqrt(z) <= (z + v_r^2) / (2 v_r)`` and
+    ``2 ds / u >= 2 ds (2 / u_r - u / u_r^2)`` for ``u`` the sum of the segment's two node
+    speeds, so the time is at least ``3 ds / u_r - sum_j ds / (u_r^2 v_j) z_j``. The signals'
+    ``time to the signal >= a - D`` (pass no earlier than the green start) and the waits'
+    driving time (``scp_problem.wait_rows``). Per row: its b row and constant; per (row,
+    segment) pair: the segment and the entry of each end node's z (-1 at a stop)."""
 
     row: np.ndarray  # (n_rows,) row in b
     rhs: np.ndarray  # (n_rows,) constant part of b: -(a - D)
@@ -72,6 +84,7 @@ class SignalSpec:
     entry_node: np.ndarray  # (n_entries,) node of each entry
     pos_a: np.ndarray  # (n_entries,) position in A.data
     moving: np.ndarray  # (n_nodes,) 1.0 where the node carries z, 0.0 at stops
+    v_floor: float = V_FLOOR_MPS  # reference speeds are floored here
 
 
 @dataclass

@@ -67,13 +67,13 @@ def reference_derivative(problem: ConicProblem, v_ref: np.ndarray) -> ReferenceD
     safe = np.where(tot > 0, tot, 1.0) ** 2
     for nodes, mine, other in ((spec.f_seg, v0, v1), (spec.f_seg + 1, v1, v0)):
         p.append((spec.f_pos, nodes, np.where(tot > 0, spec.f_coef * (2.0 / 3.0) * (mine**2 + 2 * mine * other) / safe, 0.0)))
-    if spec.signal is not None:
-        _signal_derivative(spec.signal, v_ref, floor, a, b)
+    for sp in spec.time_tangents():
+        _signal_derivative(sp, v_ref, sp.v_floor, a, b)
     return ReferenceDerivative(_join(a), _join(b), _join(p))
 
 
 def _signal_derivative(sp, v_ref, floor, a: list, b: list) -> None:
-    """Signal rows (``kernels._signal_numpy``): b += 3 ds / u, entry += ds / (u^2 v_node)."""
+    """Time tangent rows (``kernels._signal_numpy``): b += 3 ds / u, entry += ds / (u^2 v_node)."""
     vf = np.maximum(v_ref, floor)
     live = (v_ref > floor).astype(float)
     k = sp.pair_seg

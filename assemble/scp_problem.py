@@ -11,7 +11,8 @@ the battery (``layout.py``).
 Rows: nonnegative cone (force balance with brakes
 F_M >= F_t, electric demand, EM torque limits, tangent power limits at both end nodes of
 every segment, F_G >= 0, battery window, deceleration limit, speed limits, schedule, arrive-by times), then second-order cones
-(battery loss; ``w^2 <= z``; ``dt (w_k + w_k+1) >= 2 ds``).
+(battery loss; ``w^2 <= z``; ``dt (w_k + w_k+1) >= 2 ds``). On a timetable, per waiting
+stop a zero-cone row defines the driving time its wait counts (``wait_rows``).
 
 Tangent power limits (valid for any reference, conservative): for a limit P on a force,
 F <= P / v ~ P/(2 v_r) (3 - z / v_r^2), i.e. ``F + P/(2 v_r^3) z <= 3P / (2 v_r)``.
@@ -32,23 +33,27 @@ from .layout import ScpLayout
 from .power_split import (
     add_battery_force, battery_rows, battery_window_rows, demand_rows, loss_coefficient, loss_cone_rows, start_charge_row,
 )
-from .problem import V_FLOOR_MPS, ConicProblem, SignalSpec, UpdateSpec, diagonal_p
+from .problem import V_FLOOR_MPS, WAIT_V_FLOOR_MPS, ConicProblem, TimeTangentSpec, UpdateSpec, diagonal_p
 from .stops import StopEnergy, stop_energy
 
 
 def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True,
-                      elastic: bool = False, battery_floor: bool = True) -> ConicProblem:
+                      elastic: bool = False, battery_floor: bool = True, tangent_waits=None) -> ConicProblem:
     """Assemble the convex problem linearised at node speeds ``v_ref`` (m/s, shape (N+1,)).
 
     ``elastic``: each interval may take ``extra_s >= 0`` more than its budget, at a cost that
     dominates the fuel; the solution then says how much time each interval lacks.
     ``battery_floor=False`` leaves out the battery's lower bounds (for the diagnosis of a
     pack that cannot complete the route; ``"elastic"``: every lower bound may fall by one
-    column ``floor_slack``, which the objective makes small, chargers counted)."""
+    column ``floor_slack``, which the objective makes small, chargers counted).
+    ``tangent_waits`` (bool per stop, None: none): the waits whose driving time is a lower
+    bound by tangents (``wait_rows``) instead of the sum of dt (the SCP's choice where it
+    found the time cones slack before a wait, ``core/scp.py``)."""
     sources = powertrains.of(vehicle)  # the powertrain's block: its battery end and sources
     energy = stop_energy(grid, vehicle, sources.sources)  # what standing at the stops costs, the waits on dt
     lay = ScpLayout.of(grid.is_stop, grid.ds_m, grid.n_intervals, energy, sources, elastic,
-                       floor_slack=battery_floor == "elastic")  # a diagnosis: how far the floor must fall
+                       floor_slack=battery_floor == "elastic",  # a diagnosis: how far the floor must fall
+                       tangent_waits=tangent_waits)
     n_seg = grid.n_segments
     k = np.arange(n_seg)
     zc, wc = lay.z_of_node, lay.w_of_node
@@ -65,6 +70,9 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         block("battery", t.n_rows, int(np.sum(lay.FB >= 0)))
     battery_rows(t, grid, lay, energy)
     start_charge_row(t, vehicle, lay)
+    first = t.n_rows
+    wait_entries = wait_rows(t, grid, lay)
+    block("wait_time", first, t.n_rows - first)
     sources_rows(ctx, "zero_rows", "sources_zero")
     n_zero = t.n_rows
 
@@ -206,9 +214,10 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
         prox_col=lay.z,
         prox_weight=grid.node_weights_m[lay.free_nodes] / grid.length_m,
     )
-    if signal_entries is not None:
-        signal_entries.pos_a = position[signal_entries.pos_a]
-        spec.signal = signal_entries
+    for name, entries in (("signal", signal_entries), ("wait", wait_entries)):
+        if entries is not None:
+            entries.pos_a = position[entries.pos_a]
+            setattr(spec, name, entries)
     lay.m = A.shape[0]
     problem = ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n_soc,
                            layout=lay, constant_kj=constant, update=spec, screenable=lay.screenable())
@@ -238,7 +247,7 @@ def arrive_by_rows(t: Triplets, grid: Grid, lay, elastic: bool = False) -> None:
         t.add(r + row, lay.extra_s[j], -1.0)
 
 
-def signal_rows(t: Triplets, grid: Grid, lay) -> SignalSpec | None:
+def signal_rows(t: Triplets, grid: Grid, lay) -> TimeTangentSpec | None:
     """Nonnegative cone: pass each signal in its planned green window [a, b]. The moment
     the bus passes is its timetable departure D from the stop before plus the segment times
     to the signal: ``sum dt <= b - D`` is exact (dt bounds the true time from above). The
@@ -246,7 +255,7 @@ def signal_rows(t: Triplets, grid: Grid, lay) -> SignalSpec | None:
     where dt is the true time (the time cone is tight, as where time costs idle fuel or
     auxiliary energy), which the verification checks; where the plan asks for it
     (``SignalPlan.tangent``), the row is written with tangents instead, valid at any
-    reference and exact at it (``problem.SignalSpec``; the SCP then converges more slowly).
+    reference and exact at it (``problem.TimeTangentSpec``; the SCP then converges more slowly).
     Returns the spec of the tangent rows (entry numbers in ``pos_a``)."""
     route = grid.route
     windows = route.signal_windows_s()
@@ -273,19 +282,56 @@ def signal_rows(t: Triplets, grid: Grid, lay) -> SignalSpec | None:
     if not early.size:
         return None
     r = t.rows(np.zeros(early.size))
-    pair_row = np.concatenate([np.full(n[i] - first_seg[i], q) for q, i in enumerate(early)])
-    pair_seg = np.concatenate([np.arange(first_seg[i], n[i]) for i in early])
-    nodes = np.concatenate([np.arange(first_seg[i] + 1, n[i] + 1) for i in early])  # every z of the span is free
-    ids = t.add(r + pair_row, lay.z_of_node[nodes], 0.0)  # one end node per pair: the same rows
-    # entry of the start node of a pair = the previous pair's end entry (none at the stop)
-    end_entry = np.arange(nodes.size)
-    start_entry = np.where(pair_seg == first_seg[early][pair_row], -1, end_entry - 1)
-    moving = np.ones(grid.n_nodes)
-    moving[grid.is_stop] = 0.0
-    return SignalSpec(row=(r + np.arange(early.size)).astype(np.int64), rhs=-(a[early] - d[early]),
-                      pair_row=pair_row.astype(np.int64), pair_seg=pair_seg.astype(np.int64),
-                      pair_ds=grid.ds_m[pair_seg], pair_entry=np.stack([start_entry, end_entry], axis=1).astype(np.int64),
-                      entry_node=nodes.astype(np.int64), pos_a=ids, moving=moving)
+    return time_tangent_rows(t, grid, lay, r + np.arange(early.size), -(a[early] - d[early]),
+                             [(first_seg[i], n[i]) for i in early], V_FLOOR_MPS)
+
+
+def wait_rows(t: Triplets, grid: Grid, lay) -> TimeTangentSpec | None:
+    """Zero cone: each tangent wait's column ``tau`` (``layout.ScpLayout.wait_s``) is the
+    driving time of the interval before it bounded below by tangents at the reference
+    (``problem.TimeTangentSpec``), so the wait ``T - tau`` the battery pays for is at least
+    the true one, and exact at the reference. The dt columns bound the true time from above
+    (the time cone, tight only where time costs): written with them, the wait lets a slack
+    cone shorten it on paper where the battery binds during it (a series hybrid whose last
+    wait drains its whole window ended 13.5 kJ short in the exact re-check). The tangents
+    cost the SCP speed (they lack the time's curvature, a proximal pull), so the SCP uses
+    them only where it finds the cones slack."""
+    stops = np.flatnonzero(lay.wait_s >= 0)
+    if not stops.size:
+        return None
+    r = t.rows(np.zeros(stops.size)) + np.arange(stops.size)
+    t.add(r, lay.wait_s[stops], 1.0)
+    return time_tangent_rows(t, grid, lay, r, np.zeros(stops.size),
+                             [(grid.stop_nodes[j - 1], grid.stop_nodes[j]) for j in stops], WAIT_V_FLOOR_MPS)
+
+
+def time_tangent_rows(t: Triplets, grid: Grid, lay, rows: np.ndarray, rhs: np.ndarray, spans, v_floor: float
+                      ) -> TimeTangentSpec:
+    """The z entries (values set by ``relinearise``) of ``rows``, each holding the time of the
+    segments ``first .. end - 1`` of its span ``(first, end)`` bounded below by tangents, and
+    their spec. A segment with no moving node adds nothing (0 bounds its time below)."""
+    moving = (~grid.is_stop).astype(float)
+    pair_row, pair_seg, pair_entry, entry_node, ids = [], [], [], [], []
+    count = 0
+    for q, (first, end) in enumerate(spans):
+        nodes = np.arange(first, end + 1)
+        nodes = nodes[moving[nodes] > 0]
+        entry = np.full(grid.n_nodes, -1, dtype=np.int64)
+        entry[nodes] = count + np.arange(nodes.size)
+        ids.append(t.add(np.full(nodes.size, rows[q]), lay.z_of_node[nodes], 0.0))
+        entry_node.append(nodes)
+        count += nodes.size
+        seg = np.arange(first, end)
+        seg = seg[(moving[seg] + moving[seg + 1]) > 0]
+        pair_row.append(np.full(seg.size, q))
+        pair_seg.append(seg)
+        pair_entry.append(np.stack([entry[seg], entry[seg + 1]], axis=1))
+    pair_seg = np.concatenate(pair_seg).astype(np.int64)
+    return TimeTangentSpec(row=np.asarray(rows, dtype=np.int64), rhs=np.asarray(rhs, dtype=float),
+                           pair_row=np.concatenate(pair_row).astype(np.int64), pair_seg=pair_seg,
+                           pair_ds=grid.ds_m[pair_seg], pair_entry=np.concatenate(pair_entry).astype(np.int64),
+                           entry_node=np.concatenate(entry_node).astype(np.int64), pos_a=np.concatenate(ids),
+                           moving=moving, v_floor=v_floor)
 
 
 def sources_rows(ctx: powertrains.Context, method: str, family: str) -> None:

@@ -3,13 +3,18 @@
 ``model/stops.py`` says what happens at each stop (dwell, the timetable's waits, the
 auxiliary drain while standing); :class:`StopEnergy` turns it into the terms of the rows it
 enters: a constant per stop (kJ); where the segment times are columns (the SCP problem),
-the waits' driving-time part, ``-P`` on each ``dt`` of the interval before a waiting stop;
-and the terms of the problem's sources that change a stop's energy (a charger's,
+the waits' driving-time part; and the terms of the problem's sources that change a stop's energy (a charger's,
 ``powertrains.Source.stop_terms``). Every row a stop's energy ``D`` enters holds ``+D``
 (the battery dynamics after it, the window after it, the end floor or the cyclic closure,
 the objective): its constant goes to the right-hand side and :meth:`StopEnergy.add` writes
-its variable part. Sources the stops themselves bring (``StopEnergy.sources``: the route's
-chargers, ``chargers.py``) join the powertrain's in the layout.
+its variable part. A wait's is ``-P`` times the driving time of the interval before: the sum
+of its dt columns, or, where the SCP found them slack (``core/scp.py``), a column ``tau`` of
+its own (``layout.ScpLayout.wait_s``), a lower bound of the true time by tangents
+(``scp_problem.wait_rows``). The dt bound the true time from above: tight where time costs
+(idle fuel, auxiliary energy), but where the battery pays for the wait and its window binds,
+a slack time cone shortens the wait on paper.
+Sources the stops themselves bring (``StopEnergy.sources``: the route's chargers,
+``chargers.py``) join the powertrain's in the layout.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ class StopEnergy:
     events: StopEvents
     per_stop_kj: np.ndarray
     per_segment_kj: np.ndarray
-    variable: bool  # the waits' driving time is on the layout's dt columns
+    variable: bool  # the waits' driving time is on columns (dt, or ``layout.ScpLayout.wait_s``)
     charging: np.ndarray  # bool per stop: a source's columns change its energy
     cyclic: bool
     sources: tuple = ()  # sources the stops bring (joining the powertrain's in the layout)
@@ -72,11 +77,9 @@ class StopEnergy:
             return
         for cols, coef in self.terms.get(stop, ()) if sources else ():
             t.add(np.full(np.size(cols), row), cols, sign * coef)
-        power_kw = self.events.standing_power_w / 1e3
-        if not self.variable or not power_kw or stop not in self.events.waiting:
-            return
-        segs = self.events.wait_segments(stop)
-        t.add(np.full(segs.size, row), lay.dt[segs], -sign * power_kw)
+        cols = self.wait_columns(lay, stop)
+        if cols.size:
+            t.add(np.full(cols.size, row), cols, -sign * self.events.standing_power_w / 1e3)
 
     def at(self, x: np.ndarray, lay, sources: bool = True) -> np.ndarray:
         """Each stop's energy (kJ) at a solution ``x`` (``sources=False``: only standing's)."""
@@ -84,18 +87,37 @@ class StopEnergy:
         for stop, parts in self.terms.items() if sources else ():
             for cols, coef in parts:
                 out[stop] += float(np.dot(coef, x[cols]))
-        power_kw = self.events.standing_power_w / 1e3
-        if self.variable and power_kw:
-            for stop in self.events.waiting:
-                out[stop] -= power_kw * float(np.sum(x[lay.dt[self.events.wait_segments(stop)]]))
+        for stop in self.events.waiting:
+            out[stop] -= self.events.standing_power_w / 1e3 * float(np.sum(x[self.wait_columns(lay, stop)]))
         return out
 
     def add_to_objective(self, q: np.ndarray, lay, stop: int, weight: float) -> None:
         """Add ``weight`` times the variable part of stop ``stop``'s energy to ``q``."""
         for cols, coef in self.terms.get(stop, ()):
             q[cols] += weight * coef
-        if self.variable and stop in self.events.waiting:
-            q[lay.dt[self.events.wait_segments(stop)]] -= weight * self.events.standing_power_w / 1e3
+        q[self.wait_columns(lay, stop)] -= weight * self.events.standing_power_w / 1e3
+
+    def wait_columns(self, lay, stop: int) -> np.ndarray:
+        """The columns whose sum is the driving time ``stop``'s wait falls with (none where it
+        does not wait, its driving time is known, or nothing drains): its ``tau`` where the
+        layout has one (``ScpLayout.wait_s``), else the dt of the interval before."""
+        if not self.variable or not self.events.standing_power_w or stop not in self.events.waiting:
+            return np.zeros(0, dtype=np.int64)
+        if lay.wait_s is not None and lay.wait_s[stop] >= 0:
+            return lay.wait_s[stop:stop + 1]
+        return lay.dt[self.events.wait_segments(stop)]
+
+    def cone_slack_s(self, x: np.ndarray, lay, dt_exact_s: np.ndarray) -> np.ndarray:
+        """Per stop whose wait is counted on dt columns: how much longer they make the
+        interval before than its exact time ``dt_exact_s`` (the time cones' slack, which
+        shortens that wait on paper); 0 elsewhere."""
+        out = np.zeros(self.per_stop_kj.size)
+        for stop in self.events.waiting:
+            on_tau = lay.wait_s is not None and lay.wait_s[stop] >= 0
+            if self.wait_columns(lay, stop).size and not on_tau:
+                segs = self.events.wait_segments(stop)
+                out[stop] = float(np.sum(x[lay.dt[segs]]) - np.sum(dt_exact_s[segs]))
+        return out
 
 
 def stop_energy(grid: Grid, vehicle: Vehicle, sources=(), dt: np.ndarray | None = None) -> StopEnergy:

@@ -21,6 +21,7 @@ import numpy as np
 from socp.model.physics import distance_mean_speed, road_deviation_n, road_force_n
 
 V_FLOOR = 1.0
+WAIT_V_FLOOR = 0.1  # the floor of the waits' time tangents (assemble/problem.py: WAIT_V_FLOOR_MPS)
 
 
 class PeerProblem:
@@ -30,11 +31,13 @@ class PeerProblem:
     CVXPY hands Clarabel nearly the same conic problem and only the modelling layer differs.
     """
 
-    def __init__(self, grid, vehicle, v_ref, formulation: str = "cones", common_power: bool = False):
+    def __init__(self, grid, vehicle, v_ref, formulation: str = "cones", common_power: bool = False,
+                 tangent_waits=None):
         """``common_power``: every charger of the route has one power ``P`` (a variable, kW),
-        minimised first (docs/method.md, section 10)."""
+        minimised first (docs/method.md, section 10); ``tangent_waits`` (bool per stop): the
+        waits whose driving time is bounded below by tangents (else the sum of dt)."""
         power = cp.Variable(nonneg=True, name="P") if common_power else None
-        self._build(grid, vehicle, v_ref, formulation, common_power=power)
+        self._build(grid, vehicle, v_ref, formulation, common_power=power, tangent_waits=tangent_waits)
         veh, e, end, cons = vehicle, self.e, self.end, self.cons
         if veh.charge_sustaining:
             cons += [end == e[0]]
@@ -61,7 +64,7 @@ class PeerProblem:
         return out
 
     def _build(self, grid, vehicle, v_ref, formulation="cones", first_standing=True, last_standing=True,
-               common_power=None):
+               common_power=None, tangent_waits=None):
         veh = vehicle
         self.grid, self.vehicle = grid, veh
         n = grid.n_segments
@@ -167,10 +170,27 @@ class PeerProblem:
             assert not waiting.size, "peer: a day of timetabled trips is not written here"
             standing[[*([0] if not first_standing else []), *([-1] if not last_standing else [])]] = 0.0
         drain = p_stand * standing  # per stop: the constant part, less the driving time below
-        if waiting.size and p_stand:
-            rows = np.concatenate([np.full(grid.stop_nodes[k] - grid.stop_nodes[k - 1], k) for k in waiting])
-            cols = np.concatenate([np.arange(grid.stop_nodes[k - 1], grid.stop_nodes[k]) for k in waiting])
+        tangent = np.zeros(n_stops, bool) if tangent_waits is None else np.asarray(tangent_waits, bool)
+        on_dt = waiting[~tangent[waiting]]
+        if on_dt.size and p_stand:
+            rows = np.concatenate([np.full(grid.stop_nodes[k] - grid.stop_nodes[k - 1], k) for k in on_dt])
+            cols = np.concatenate([np.arange(grid.stop_nodes[k - 1], grid.stop_nodes[k]) for k in on_dt])
             drain = drain + sp.csr_matrix((np.full(rows.size, -p_stand), (rows, cols)), shape=(n_stops, n)) @ dt
+        on_tangent = waiting[tangent[waiting]]
+        if on_tangent.size and p_stand:
+            # the driving time these waits count is bounded below (the dt bound it above): per
+            # segment the tangent of 2 ds / (sqrt z_k + sqrt z_k+1) at the reference,
+            # 3 ds / u_r - sum_j ds z_j / (u_r^2 v_r,j) over its moving nodes
+            moving = (~grid.is_stop).astype(float)
+            vw = np.maximum(v_ref, WAIT_V_FLOOR) * moving
+            u_r = vw[:-1] + vw[1:]
+            seg = np.flatnonzero((u_r > 0) & np.isin(grid.interval + 1, on_tangent))
+            safe = np.where(vw > 0, vw, 1.0)
+            t_low = (3 * ds[seg] / u_r[seg] - cp.multiply(ds[seg] * moving[seg] / (u_r[seg] ** 2 * safe[seg]), z[seg])
+                     - cp.multiply(ds[seg] * moving[seg + 1] / (u_r[seg] ** 2 * safe[seg + 1]), z[seg + 1]))
+            member = sp.csr_matrix((np.ones(seg.size), (grid.interval[seg] + 1, np.arange(seg.size))),
+                                   shape=(n_stops, seg.size))
+            drain = drain - p_stand * (member @ t_low)
         # a charger of the route (docs/method.md, section 10), where the battery takes grid
         # energy: it charges for the dwell less the connection time; standing drains first
         power_w = route.charger_w() if route.chargers is not None and not veh.charge_sustaining else np.zeros(n_stops)
@@ -354,9 +374,9 @@ RETRIES = (
 RESIDUAL_MAX = 1e-4
 
 
-def solve(grid, vehicle, v_ref, formulation="cones"):
+def solve(grid, vehicle, v_ref, formulation="cones", tangent_waits=None):
     """Objective (kJ) and node speeds of the convex problem linearised at ``v_ref``."""
-    return PeerProblem(grid, vehicle, v_ref, formulation).solve()
+    return PeerProblem(grid, vehicle, v_ref, formulation, tangent_waits=tangent_waits).solve()
 
 
 def scp(grid, vehicle, v_ref, eps=1e-3, max_iterations=20, formulation="cones", **settings):

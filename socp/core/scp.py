@@ -32,6 +32,7 @@ from .screening import ScreenedSolver
 from .sensitivity import DualPoint
 from .start import Start
 from .verify import verify
+from ..model.physics import segment_times_s
 
 DEFAULT_MAX_ITERATIONS = 20
 # Interior-point settings: early SCP iterations only steer the reference, so they stop at
@@ -56,6 +57,10 @@ PROX_RHO = 0.05  # kJ per (m^2/s^2)^2
 # set_vehicle's default: start the next run from the last verified optimum
 LAST_OPTIMUM = "last optimum"
 # the note of a run whose given reference made the first convex problem infeasible
+# A wait counted on dt columns whose time cones are this much slack (s, summed over the
+# interval before it) is counted on tangents from then on (``_tangent_waits``): 1 ms of
+# 25 kW of auxiliaries is 25 J, below the battery checks' tolerance on the smallest pack
+WAIT_SLACK_S = 1e-3
 RESTART_NOTE = "the first convex problem was infeasible at the given reference; restarted from the automatic reference"
 
 
@@ -86,6 +91,8 @@ class ScpSolver:
         self.v_initial = initial_reference(grid, vehicle, t_min) if v_ref is None else self._checked(v_ref)
         # the profile of the table's reference column (default: the initial reference)
         self.v_table = self.v_initial if table_reference is None else self._checked(table_reference)
+        self.tangent_waits = np.zeros(grid.stop_nodes.size, dtype=bool)  # waits counted on tangents
+        self._screen, self._settings = screen, clarabel_settings
         self.problem = build_scp_problem(grid, vehicle, self.v_initial, use_numba=use_numba)  # the full problem
         self.layout = self.problem.layout
         self.v_ref = self.v_initial.copy()
@@ -134,7 +141,7 @@ class ScpSolver:
         self.user_reference = v_ref is not None
         auto = initial_reference(self.grid, vehicle, t_min) if v_ref is None or warm else None
         v0 = auto if v_ref is None else self._checked(v_ref)
-        problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
+        problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba, tangent_waits=self.tangent_waits)
         solver.replace(problem)
         self.problem, self.layout, self.vehicle, self.v_initial, self.v_ref = problem, problem.layout, vehicle, v0, v0.copy()
         self.v_table = v0 if auto is None else auto
@@ -229,6 +236,16 @@ class ScpSolver:
             if progress is not None:
                 progress(self.stage, history[-1])
             v = v_new
+            slack = self._tangent_waits(sol.x, v_new)
+            if slack:
+                notes.append(f"SCP iteration {it}: {slack}")
+                solver = self._live_solver()
+                solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
+                if acc is not None:
+                    acc.restart()  # another map
+                stalled, smallest = 0, np.inf
+                v_next = v
+                continue
             if delta <= eps_mps and final:
                 converged = True
                 break
@@ -291,7 +308,8 @@ class ScpSolver:
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, own=extra, verification=check)
         total = self.assembly_time_s + (time.perf_counter() - begin)
-        dual_point = DualPoint(sol.x, sol.z, self.v_ref.copy(), self.use_numba) if converged else None
+        dual_point = DualPoint(sol.x, sol.z, self.v_ref.copy(), self.use_numba,
+                               self.tangent_waits.copy()) if converged else None
         status = "optimal" if converged and optimum.verified else (
             "not converged" if not converged else "not verified")
         if status == "optimal":
@@ -302,6 +320,32 @@ class ScpSolver:
             eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
             dual_point=dual_point,
         )
+
+    def _tangent_waits(self, x: np.ndarray, v: np.ndarray) -> str:
+        """Where a wait on dt columns has slack time cones in solution ``x`` (speeds ``v``),
+        the problem is rebuilt with those waits counted on tangents (``assemble``:
+        ``scp_problem.wait_rows``) and a new solver; returns what was done ("" if nothing).
+        The dt bound the true time from above: where the battery pays for a wait and its
+        window binds, the solver takes time on paper to shorten it (13.5 kJ short on the
+        last wait of a series hybrid). Tangents are exact at the reference, but, lacking
+        the time's curvature, slow the SCP: so only where needed."""
+        slack = self.layout.stop_energy.cone_slack_s(x, self.layout, segment_times_s(self.grid, v))
+        new = (slack > WAIT_SLACK_S) & ~self.tangent_waits
+        if not new.any():
+            return ""
+        self.tangent_waits = self.tangent_waits | new
+        prox = self.problem.update.prox_rho
+        self.problem = build_scp_problem(self.grid, self.vehicle, self.v_ref, use_numba=self.use_numba,
+                                         tangent_waits=self.tangent_waits)
+        self.problem.update.prox_rho = prox
+        relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
+        self.layout = self.problem.layout
+        self.solver = (ScreenedSolver(self.problem, **self._settings) if self._screen
+                       else ConicSolver(self.problem, **self._settings))
+        stops = self.grid.route.stop_positions_m[new]
+        return (f"the time cones were slack before the wait at {', '.join(f'{p:g} m' for p in stops)} "
+                f"({float(np.max(slack[new])):.3g} s: a wait shortened on paper); its driving time is counted on "
+                f"tangents from here on")
 
     def release(self) -> None:
         """Free the Clarabel solver (its KKT system and factors dominate the memory) and

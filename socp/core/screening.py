@@ -41,10 +41,13 @@ def _same_update(a, b) -> bool:
     fields = ("t_pos_a", "l_pos", "t_pos_b", "f_pos")
     if not all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields):
         return False
-    sa, sb = a.signal, b.signal
-    if sa is None or sb is None:
-        return sa is sb
-    return np.array_equal(sa.pos_a, sb.pos_a) and np.array_equal(sa.row, sb.row)
+    for sa, sb in ((a.signal, b.signal), (a.wait, b.wait)):
+        if sa is None or sb is None:
+            if sa is not sb:
+                return False
+        elif not (np.array_equal(sa.pos_a, sb.pos_a) and np.array_equal(sa.row, sb.row)):
+            return False
+    return True
 
 
 class ScreenedSolver:

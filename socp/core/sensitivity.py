@@ -50,6 +50,7 @@ class DualPoint:
     z: np.ndarray  # its duals (Clarabel's z), every row of the full problem
     v_ref: np.ndarray  # the reference speeds it was linearised at (m/s, per node)
     use_numba: bool = True
+    tangent_waits: np.ndarray | None = None  # the waits its problem counted on tangents (``ScpSolver``)
 
 
 @dataclass
@@ -140,7 +141,7 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
     the method before this one; for comparisons)."""
     unit, kj_per_unit = objective_unit(vehicle)
     v_ref = np.asarray(point.v_ref, float)
-    base = build_scp_problem(grid, vehicle, v_ref, use_numba=point.use_numba)
+    base = build_scp_problem(grid, vehicle, v_ref, use_numba=point.use_numba, tangent_waits=point.tangent_waits)
     x, y = np.asarray(point.x, float), np.asarray(point.z, float)
     s = base.b - base.A @ x
     lam, steps, method = np.concatenate([np.zeros(base.n), -y]), 0, "envelope"
@@ -153,7 +154,8 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
     here = _objective_and_residual(base, x, y, s, lam)
 
     def value_at(moved_grid: Grid, moved: Vehicle) -> float:
-        problem = build_scp_problem(moved_grid, moved, v_ref, use_numba=point.use_numba)
+        problem = build_scp_problem(moved_grid, moved, v_ref, use_numba=point.use_numba,
+                                    tangent_waits=point.tangent_waits)
         # the moved pack may have another battery-energy offset and window row scale
         return _objective_and_residual(problem, *move_point(x, y, base, problem, s), lam)
 
