@@ -236,7 +236,9 @@ class ScpSolver:
             if progress is not None:
                 progress(self.stage, history[-1])
             v = v_new
-            slack = self._tangent_waits(sol.x, v_new)
+            # judged on tight solves only: a loose one leaves cones slack by solver noise (1.05 ms
+            # at the first solve of hybrid_signal_not_converged's halt at red, 1e-4 s once tight)
+            slack = self._tangent_waits(sol.x, v_new) if final and it < int(max_iterations) else ""
             if slack:
                 notes.append(f"SCP iteration {it}: {slack}")
                 solver = self._live_solver()
