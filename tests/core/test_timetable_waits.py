@@ -39,9 +39,24 @@ def test_the_battery_pays_for_the_true_wait_where_its_window_binds():
     assert res.optimum.drivable and ver is not None
     assert ver.ok, ver.describe()
     assert any("time cones were slack before the wait at 2718.5 m" in n for n in res.notes)
-    # the last stop's wait drains the whole window: the battery floor is where it binds
-    floor = next(c for c in ver.checks if c.name == "battery energy min")
-    assert floor.where_m == pytest.approx(2718.5)
+    # the last stop's wait drains the whole window: the bus arrives with a full pack and
+    # leaves with an empty one (a wait shortened on paper would leave it below the floor)
+    tol = next(c for c in ver.checks if c.name == "battery energy min").tolerance
+    assert ver.battery_j[-1] == pytest.approx(veh.battery_energy_max_j, abs=tol)
+    assert ver.battery_end_j == pytest.approx(veh.battery_energy_min_j, abs=tol)
+    assert res.status == "optimal"  # the tangents switched on from a tight solve converge (eq. (25))
+
+
+def test_without_the_tangents_the_exact_re_check_sees_the_wait_shortened_on_paper(monkeypatch):
+    """The same solve with the switch to tangents disabled: the exact re-check rejects it
+    (the test above can fail), the battery below its floor after the last wait."""
+    from socp.core import scp
+
+    monkeypatch.setattr(scp, "WAIT_SLACK_S", np.inf)
+    route, veh = _timetabled()
+    ver = socp.solve(route, veh, ds=5.0).optimum.verification
+    assert ver is not None and not ver.ok
+    assert "battery energy min" in {c.name for c in ver.failed()}
 
 
 def test_the_waits_tangent_bounds_the_true_time_from_below_and_is_exact_at_the_reference():
