@@ -120,6 +120,28 @@ class StopEnergy:
         return out
 
 
+    def shortened_matters(self, x: np.ndarray, lay, slack_s: np.ndarray, stop_nodes: np.ndarray,
+                          floor_j: float, end_floor_j: float) -> np.ndarray:
+        """Per stop: does the wait that ``slack_s`` (``cone_slack_s``) shortens on paper reach
+        the battery's checks? With a cyclic closure (the charge balance, an equality), always.
+        Else where the battery, lowered from that stop on by the energy all those waits hide
+        (``P slack``), would fall below ``floor_j`` (J) on arrival at a node or at a stop's
+        lowest point (standing drains first, a charger's charge last), or below ``end_floor_j``
+        after the last stop; where it keeps above, only the SCP's own figure was optimistic,
+        and the exact re-drive reports the true one."""
+        hidden_j = self.events.standing_power_w * np.maximum(slack_s, 0.0)
+        if self.cyclic or not hidden_j.any():
+            return hidden_j > 0
+        e = lay.battery_on_arrival_j(x)
+        low = e[stop_nodes] - self.at(x, lay, sources=False) * KJ
+        end = e[stop_nodes[-1]] - self.at(x, lay)[-1] * KJ
+        out = np.zeros(hidden_j.size, dtype=bool)
+        for stop in np.flatnonzero(hidden_j):
+            margin = min(float(np.min(e[stop_nodes[stop] + 1:], initial=np.inf)), float(np.min(low[stop:]))) - floor_j
+            out[stop] = min(margin, end - end_floor_j) < hidden_j.sum()
+        return out
+
+
 def stop_energy(grid: Grid, vehicle: Vehicle, sources=(), dt: np.ndarray | None = None) -> StopEnergy:
     """The stops' energy for ``vehicle`` on ``grid``, with the powertrain's ``sources`` (those
     that charge at stops say where): at known segment times ``dt`` (a fixed speed: constants

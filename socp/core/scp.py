@@ -331,8 +331,13 @@ class ScpSolver:
         window binds, the solver takes time on paper to shorten it (13.5 kJ short on the
         last wait of a series hybrid). Tangents are exact at the reference, but, lacking
         the time's curvature, slow the SCP: so only where needed."""
-        slack = self.layout.stop_energy.cone_slack_s(x, self.layout, segment_times_s(self.grid, v))
-        new = (slack > WAIT_SLACK_S) & ~self.tangent_waits
+        energy, veh = self.layout.stop_energy, self.vehicle
+        slack = energy.cone_slack_s(x, self.layout, segment_times_s(self.grid, v))
+        slack = np.where((slack > WAIT_SLACK_S) & ~self.tangent_waits, slack, 0.0)
+        # a battery-electric bus draws its auxiliary load from the battery driving or waiting:
+        # a cone left slack there (14.7 s on a seeded campaign route) often hides nothing
+        new = energy.shortened_matters(x, self.layout, slack, self.grid.stop_nodes, veh.battery_energy_min_j,
+                                       max(veh.battery_end_min_j, veh.battery_energy_min_j))
         if not new.any():
             return ""
         self.tangent_waits = self.tangent_waits | new

@@ -115,3 +115,34 @@ def test_same_convex_problem_as_the_cvxpy_peer_with_tangent_waits():
     assert ours.solved
     theirs, _ = cvxpy_model.solve(grid, veh, v_ref, tangent_waits=stops)
     assert abs(ours.objective - theirs) / abs(theirs) < TOL["fuel_vs_cvxpy"]
+
+
+def test_a_wait_shortened_on_paper_matters_where_the_hidden_energy_reaches_the_floor():
+    """``StopEnergy.shortened_matters`` against the exact re-check's own battery levels: a
+    battery-electric bus (end free above a floor) on a timetable, the first wait given a
+    slack hiding half, then twice, the smallest margin the exact levels keep above the floor
+    after it; a charge-sustaining closure (an equality) always matters."""
+    from socp.core.scp import ScpSolver
+
+    route = dataclasses.replace(socp.load_route(Path(__file__).resolve().parents[1] / "data" / "short_line.toml"),
+                                timetable=True)
+    veh = socp.vehicle(powertrain="battery-electric").replace(auxiliary_power_w=5e3)
+    grid = make_grid(route, 10.0)
+    solver = ScpSolver(grid, veh)
+    res = solver.run()
+    assert res.ok
+    x, energy = res.dual_point.x, solver.layout.stop_energy
+    assert not energy.cyclic and energy.events.standing_power_w > 0
+    ver = res.optimum.verification
+    stop = int(energy.events.waiting[0])
+    after = ver.battery_j[grid.stop_nodes[stop] + 1:]
+    margin = min(float(np.min(after)) - veh.battery_energy_min_j,
+                 ver.battery_end_j - max(veh.battery_end_min_j, veh.battery_energy_min_j))
+    assert margin > 0
+    floors = (grid.stop_nodes, veh.battery_energy_min_j, max(veh.battery_end_min_j, veh.battery_energy_min_j))
+    for share, matters in ((0.5, False), (2.0, True)):
+        slack = np.zeros(grid.stop_nodes.size)
+        slack[stop] = share * margin / energy.events.standing_power_w
+        assert energy.shortened_matters(x, solver.layout, slack, *floors)[stop] == matters
+        cyclic = dataclasses.replace(energy, cyclic=True)
+        assert cyclic.shortened_matters(x, solver.layout, slack, *floors)[stop]
