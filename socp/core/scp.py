@@ -22,6 +22,7 @@ from ..assemble.scp_problem import proximal_constant_kj
 from ..defaults import DEFAULT_EPS_MPS
 from ..errors import InfeasibleError, InputError, ReleasedError, SolverError
 from ..model import Grid, Vehicle
+from ..model.physics import segment_times_s
 from ..model.units import KWH_J
 from .acceleration import ReferenceAccelerator
 from .conic import FAST_SETTINGS, ConicSolver, keeping
@@ -32,7 +33,6 @@ from .screening import ScreenedSolver
 from .sensitivity import DualPoint
 from .start import Start
 from .verify import verify
-from ..model.physics import segment_times_s
 
 DEFAULT_MAX_ITERATIONS = 20
 # Interior-point settings: early SCP iterations only steer the reference, so they stop at
@@ -56,11 +56,12 @@ STALL_ITERATIONS = 3
 PROX_RHO = 0.05  # kJ per (m^2/s^2)^2
 # set_vehicle's default: start the next run from the last verified optimum
 LAST_OPTIMUM = "last optimum"
-# the note of a run whose given reference made the first convex problem infeasible
 # A wait counted on dt columns whose time cones are this much slack (s, summed over the
-# interval before it) is counted on tangents from then on (``_tangent_waits``): 1 ms of
-# 25 kW of auxiliaries is 25 J, below the battery checks' tolerance on the smallest pack
+# interval before it) in a tight solve, where the energy it hides reaches the battery's
+# checks, is counted on tangents from then on (``_tangent_waits``): 1 ms of 25 kW of
+# auxiliaries is 25 J, below the battery checks' tolerance on the smallest pack
 WAIT_SLACK_S = 1e-3
+# the note of a run whose given reference made the first convex problem infeasible
 RESTART_NOTE = "the first convex problem was infeasible at the given reference; restarted from the automatic reference"
 
 
@@ -241,8 +242,8 @@ class ScpSolver:
             slack = self._tangent_waits(sol.x, v_new) if final and it < int(max_iterations) else ""
             if slack:
                 notes.append(f"SCP iteration {it}: {slack}")
-                solver = self._live_solver()
-                solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
+                solver = self._live_solver()  # a new one: the tangents' columns and rows
+                solver.set_settings(FAST_SETTINGS)
                 if acc is not None:
                     acc.restart()  # another map
                 stalled, smallest = 0, np.inf
@@ -330,7 +331,8 @@ class ScpSolver:
         The dt bound the true time from above: where the battery pays for a wait and its
         window binds, the solver takes time on paper to shorten it (13.5 kJ short on the
         last wait of a series hybrid). Tangents are exact at the reference, but, lacking
-        the time's curvature, slow the SCP: so only where needed."""
+        the time's curvature, slow the SCP: so only where needed (``StopEnergy.
+        shortened_matters``), and only near the fixed point (the loop asks from a tight solve)."""
         energy, veh = self.layout.stop_energy, self.vehicle
         slack = energy.cone_slack_s(x, self.layout, segment_times_s(self.grid, v))
         slack = np.where((slack > WAIT_SLACK_S) & ~self.tangent_waits, slack, 0.0)
