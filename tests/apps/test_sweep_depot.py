@@ -3,6 +3,8 @@ one row per vehicle file with its own energy columns, energy per km and cost (re
 from the row's own figures), and day files swept on a Dask LocalCluster, killed and resumed."""
 
 import csv
+import hashlib
+import json
 import os
 import signal
 import subprocess
@@ -15,6 +17,7 @@ from conftest import DATA, day_toml, rel
 
 from socp.apps.day import solve_day
 from socp.apps.sweep import sweep
+from socp.model import InputError
 from socp.model.day import load_day
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -121,3 +124,25 @@ def test_a_depots_days_on_a_dask_local_cluster_resume_after_a_kill(tmp_path):
     # a longer block draws more from the grid
     grid = [r["grid_energy_kwh"] for r in rows]
     assert grid == sorted(grid) and grid[0] < grid[-1]
+
+
+def test_a_changed_trip_file_of_a_day_is_refused_on_resume(tmp_path):
+    """sweep.json pins the files a day names, not only the day file: a trip's route file
+    edited since the rows were computed is refused (naming it), an unchanged one resumes."""
+    trip = tmp_path / "trip.toml"
+    trip.write_text((DATA / "charger_line.toml").read_text())
+    day = tmp_path / "day.toml"
+    day.write_text(day_toml(1, 60.0, "one trip").replace(str(DATA / "charger_line.toml"), "trip.toml"))
+    out = tmp_path / "out"
+    rows = sweep(None, [], days=[str(day)], ds=10.0, workers=0, out=out)
+    assert rows[0]["status"] == "optimal", rows[0]["error"]
+    (record,) = json.loads((out / "sweep.json").read_text())["runs"][0]["routes"]
+    assert record["files"] == [{"file": str(trip.resolve()),
+                                "sha256": hashlib.sha256(trip.read_bytes()).hexdigest()}]
+    seen = []
+    sweep(None, [], days=[str(day)], ds=10.0, workers=0, out=out, on_row=seen.append)
+    assert seen == []  # unchanged: the row on disk is the answer
+    trip.write_text(trip.read_text() + "\n# edited\n")
+    with pytest.raises(InputError, match=f"file {trip.resolve()} of day '{day}' changed since its results"):
+        sweep(None, [], days=[str(day)], ds=10.0, workers=0, out=out)
+    assert len(_csv_rows(out / "results.csv")) == 1  # nothing mixed in

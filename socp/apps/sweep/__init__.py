@@ -26,7 +26,8 @@ Nothing lost
     flushed as it arrives; a sweep started again with the same ``out`` skips the cases
     already there (a case is identified by a hash of its route label and parameters) and
     refuses to mix in results of other settings (ds, base vehicle, SCP tolerances: kept in
-    ``out/sweep.json``, with a record of each invocation) or of a route file that changed.
+    ``out/sweep.json``, with a record of each invocation) or of a route file that changed (a
+    day's: also a trip's route, cycle or stops file or the vehicle file it names).
     A task whose worker dies or that raises outside the case (e.g. ``BrokenProcessPool``)
     is retried once, alone, and then recorded as a failed row. Pool workers exit by
     themselves within a second when the sweep's process is killed; on Ctrl+C (or SIGTERM)
@@ -53,7 +54,8 @@ from ...core.api import DEFAULT_DS_M
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
 from .backends import cores, run_dask, run_inline, run_processes
 from .cases import (
-    CHARGER_KW, RESULT_COLUMNS, VEHICLE_FILE, RouteSpec, Task, base_vehicle, case_key, case_vehicle, expand_cases,
+    CHARGER_KW, RESULT_COLUMNS, VEHICLE_FILE, RouteSpec, Task, base_vehicle, case_key, case_vehicle, day_files,
+    expand_cases,
     file_value, load_day_of, load_sweep_file, parameter_keys, prepare, resolve_vehicle_file, route_spec, route_specs,
 )
 from .store import RESULTS_CSV, RESULTS_PARQUET, ResultStore, SweepTable, as_records, as_table, write_parquet
@@ -69,7 +71,8 @@ def _progress(total: int, initial: int, enabled: bool):
 
 def _run_record(specs: list[RouteSpec], base, started_by: dict | None) -> dict:
     """What this invocation is made of, for ``sweep.json``: versions, route files with their
-    SHA-256 (a Route object by the digest of its contents), the base vehicle in file units."""
+    SHA-256 (a Route object by the digest of its contents; a day file with the files it
+    names), the base vehicle in file units."""
     import datetime
 
     from ...io.provenance import file_record, produced_by, vehicle_file_values
@@ -81,6 +84,8 @@ def _run_record(specs: list[RouteSpec], base, started_by: dict | None) -> dict:
         else:
             path = bundled_cycles().get(spec.source, spec.source) if spec.kind == "cycle" else spec.source
             routes.append(file_record(path, label=spec.label))
+            if spec.kind == "day":  # its rows depend on the files it names as much as on its own text
+                routes[-1]["files"] = [file_record(f) for f in day_files(spec.source)]
     record = produced_by(None, started=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
                          routes=routes, vehicle=vehicle_file_values(base))
     record.update(started_by or {})

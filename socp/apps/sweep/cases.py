@@ -201,6 +201,26 @@ def load_day_of(spec: RouteSpec):
     return load_day(spec.source)
 
 
+def day_files(path: str | Path) -> list[Path]:
+    """The files a day file names (its trips' route, cycle and stops files, its vehicle file),
+    resolved as ``model/day.py`` resolves them, each once: what its rows depend on besides
+    the day file itself. A name that is no file (a bundled line or cycle) is left out."""
+    path = Path(path)
+    base = path.resolve().parent
+    data = read_toml(path, "day")
+    names = []
+    vehicle = data.get("vehicle")
+    names.append(vehicle.get("file") if isinstance(vehicle, dict) else vehicle)
+    for trip in data.get("trips") or ():
+        if isinstance(trip, dict):
+            names += [trip.get("route"), trip.get("cycle")]
+            options = trip.get("filter")
+            names.append(options.get("stops") if isinstance(options, dict) else None)
+    files = (Path(n).expanduser() for n in names if isinstance(n, str))
+    found = ((f if f.is_absolute() else base / f).resolve() for f in files)
+    return list(dict.fromkeys(f for f in found if f.is_file()))
+
+
 def _load(spec: RouteSpec):
     """(route, reference speed source or None): cycles use their mean speed as reference."""
     if spec.kind == "object":
@@ -292,5 +312,5 @@ def load_sweep_file(path: str | Path) -> dict:
 
 
 __all__ = ["CASE_KEYS", "CHARGER_KW", "RESULT_COLUMNS", "SWEEP_FILE_KEYS", "VEHICLE_FILE", "resolve_vehicle_file", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
-           "day_spec", "days_vehicle", "expand_cases", "file_value", "load_day_of", "load_sweep_file", "parameter_keys", "prepare",
+           "day_files", "day_spec", "days_vehicle", "expand_cases", "file_value", "load_day_of", "load_sweep_file", "parameter_keys", "prepare",
            "route_spec", "route_specs"]

@@ -1,7 +1,7 @@
 """A sweep's results on disk and in memory: ``results.csv`` (appended and flushed as each
 case finishes, so a restart skips finished cases), ``sweep.json`` (the settings the folder
 holds results of, and what produced them: versions, command line, route files with their
-SHA-256, the base vehicle in file units, one record per invocation), ``results.parquet``,
+SHA-256 (a day file's with the files it names), the base vehicle in file units, one record per invocation), ``results.parquet``,
 and the returned table (its helpers, in :mod:`socp.io.tables`, are re-exported here).
 
 Files are written through :mod:`socp.io.atomic`, imported where they are written so that
@@ -122,15 +122,22 @@ class ResultStore:
         write_text(path, json.dumps({**settings, RUNS: runs}, indent=2, sort_keys=True) + "\n")
 
     def _check_routes(self, runs: list[dict], run: dict) -> None:
-        before = {}
-        for r in runs:  # the latest hash of each route file
-            before.update({x["label"]: x.get("sha256") for x in r.get("routes", [])})
+        """Refuse a route file, or a file a day file names, whose SHA-256 differs from the
+        latest one recorded for it."""
+        before, named = {}, {}
+        for r in runs:  # the latest hash of each route file, and of each file a day names
+            for x in r.get("routes", []):
+                before[x["label"]] = x.get("sha256")
+                named.update({(x["label"], f["file"]): f.get("sha256") for f in x.get("files", [])})
         for x in run.get("routes", []):
-            was = before.get(x["label"])
-            if was and x.get("sha256") and was != x["sha256"]:
-                raise InputError(
-                    f"{self.dir}: route '{x['label']}' changed since its results there were computed (sha256 "
-                    f"{was[:12]}... there, {x['sha256'][:12]}... now); use another output folder")
+            checks = [(f"route '{x['label']}'", before.get(x["label"]), x.get("sha256"))]
+            checks += [(f"file {f['file']} of day '{x['label']}'", named.get((x["label"], f["file"])), f.get("sha256"))
+                       for f in x.get("files", [])]
+            for what, was, now in checks:
+                if was and now and was != now:
+                    raise InputError(
+                        f"{self.dir}: {what} changed since its results there were computed (sha256 "
+                        f"{was[:12]}... there, {now[:12]}... now); use another output folder")
 
     def _read(self) -> tuple[list[str], list[dict], bool]:
         if not self.path.exists():
