@@ -70,6 +70,21 @@ def mp_context():
     return mp.get_context("spawn")
 
 
+def start_forkserver() -> None:
+    """Start the forkserver now, where pools use one: its preload (the imports and kernels a
+    worker needs, about as long as a case) then runs beside this process's own work (reading
+    and checking the input) instead of after it. Returns at once; the first worker waits for
+    it. Only an optimisation: a failure leaves the start to the pool, as before."""
+    if mp_context().get_start_method() != "forkserver":
+        return
+    from multiprocessing import forkserver
+
+    try:
+        forkserver.ensure_running()
+    except Exception:  # noqa: BLE001 - only an optimisation
+        pass
+
+
 def process_pool(workers: int, queue=None):
     """A ``ProcessPoolExecutor`` of ``workers`` processes with :func:`worker_init`."""
     from concurrent.futures import ProcessPoolExecutor
@@ -122,4 +137,5 @@ class DaskClient:
                 self.cluster.close()
 
 
-__all__ = ["DaskClient", "PRELOAD", "cores", "mp_context", "process_pool", "say_started", "stop_pool", "worker_init"]
+__all__ = ["DaskClient", "PRELOAD", "cores", "mp_context", "process_pool", "say_started", "start_forkserver", "stop_pool",
+           "worker_init"]

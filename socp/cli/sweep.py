@@ -54,7 +54,6 @@ def run(args) -> int:
         RESULTS_CSV, RESULTS_PARQUET, as_records, expand_cases, load_sweep_file, parameter_keys, sweep,
     )
     from ..io.out_dir import check_out_dir
-    from ..io.plots import plot_sweep
     from ..io.provenance import file_record, produced_by
     from .options import check_workers
     from .progress import wanted
@@ -75,6 +74,7 @@ def run(args) -> int:
             spec["scheduler"] = args.scheduler
         started_by = produced_by(args.argv, sweep_file=file_record(args.file))
         table = sweep(**spec, out=out, progress=wanted(args), started_by=started_by)  # a bar only on a terminal
+        from ..io.sweep_plots import plot_sweep  # matplotlib: once the cases are done (they need it not)
         written = [out / RESULTS_CSV] + ([out / RESULTS_PARQUET] if (out / RESULTS_PARQUET).exists() else [])
         written += plot_sweep(table, parameter_keys(expand_cases(spec["params"])), out)
     except KeyboardInterrupt:

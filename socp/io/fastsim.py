@@ -15,8 +15,7 @@ import numpy as np
 
 from .report import csv_text
 
-FASTSIM_FILE = "cycle_fastsim.csv"  # FASTSim 3
-FASTSIM2_FILE = "cycle_fastsim2.csv"  # FASTSim 2
+from .file_names import FASTSIM2_FILE, FASTSIM_FILE  # noqa: F401 - named here as before
 FASTSIM_COLUMNS = ("time_seconds", "speed_meters_per_second", "grade")
 FASTSIM2_COLUMNS = ("cycSecs", "cycMps", "cycGrade", "cycRoadType")
 

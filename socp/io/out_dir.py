@@ -15,13 +15,11 @@ from pathlib import Path
 
 from ..model import InputError
 
-SIZE_FILES = ("size.json", "size_cost.png")  # socp size
+from .file_names import RUN_FILES, SIZE_FILES, SWEEP_FILES
 
 
 def families() -> dict[str, tuple[str, tuple[str, ...]]]:
     """Family -> (how a message names its files, the file names it writes)."""
-    from .outputs import RUN_FILES, SWEEP_FILES  # where they are written; imported late: outputs imports this
-
     return {"run": ("the files of a socp run", RUN_FILES),  # run, filter and day (day.csv, day.png, charging.csv)
             "sweep": ("a sweep's results", SWEEP_FILES),
             "size": ("a sizing's results", SIZE_FILES)}

@@ -19,14 +19,12 @@ from ..core.chargers import charging_table
 from ..core.result import Result, time_cycle
 from ..model import InputError
 from .atomic import write_text
-from .fastsim import FASTSIM2_FILE, FASTSIM_FILE, fastsim2_cycle_csv, fastsim_cycle_csv
+from .fastsim import fastsim2_cycle_csv, fastsim_cycle_csv
+from .file_names import FASTSIM2_FILE, FASTSIM_FILE, RUN_FILES, SWEEP_FILES
 from .plots import plot_filter, plot_result, plot_signals
 from .report import csv_text, summary_json
 
-RUN_FILES = ("profile.csv", "cycle.csv", FASTSIM_FILE, FASTSIM2_FILE, "signals.csv", "summary.json", "profile.png",
-             "filter.png", "signals.png", "charging.csv", "day.csv", "day.png")  # run, filter, day (socp/io/day.py)
 CYCLE_FORMATS = ("socp", "fastsim")
-SWEEP_FILES = ("results.csv", "results.parquet", "sweep.json", "fuel.png", "fuel_heatmap.png")  # socp sweep
 
 
 def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dict | None = None,

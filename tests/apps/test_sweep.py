@@ -249,6 +249,30 @@ def test_import_is_light(tmp_path):
     assert out.stdout.strip() == "[]"
 
 
+SOLVER_MODULES = ("numba", "clarabel", "scipy", "qdldl", "socp.core", "socp.assemble")
+
+
+def test_the_sweeps_own_process_loads_no_solver_on_workers(tmp_path):
+    """``socp sweep`` on worker processes: the cases are solved there, so the command's own
+    process never imports numba, Clarabel, scipy or the solver (its start-up is that much
+    shorter), and its rows are the same as those solved in one process."""
+    toml = _write_sweep(tmp_path / "study", "egu_power_max_kw = [180, 170]")
+    code = ("import sys\nfrom socp.cli import main\nif __name__ == '__main__':\n"
+            f"    code = main(['sweep', {str(toml)!r}, '--out', {str(tmp_path / 'out')!r}, '--workers', '2', '--quiet'])\n"
+            f"    print(code, sorted(m for m in sys.modules if m.startswith({SOLVER_MODULES!r})))\n")
+    script = tmp_path / "run_sweep.py"
+    script.write_text(code)
+    out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0", "[]"], out.stdout
+    inline = sweep({"egu_power_max_kw": [180.0, 170.0]}, ["lines/short.toml"], ds=20.0, workers=0,
+                   base_dir=tmp_path / "study")
+    rows = {float(r["egu_power_max_kw"]): r for r in _csv_rows(tmp_path / "out" / "results.csv")}
+    for r in inline:
+        assert rows[r["egu_power_max_kw"]]["status"] == r["status"] == "optimal"
+        assert rel(float(rows[r["egu_power_max_kw"]]["fuel_mj"]), r["fuel_mj"]) < TOL["scp_from_another_start"]
+
+
 # ---------------------------------------------------------------------------- Dask
 
 def test_dask_local_cluster_matches_local_run(short_sweep, tmp_path):

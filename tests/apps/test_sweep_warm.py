@@ -94,3 +94,34 @@ def test_pool_workers_walk_their_own_lanes_warm(warm_and_cold):
     inline = {r["case_id"]: r["fuel_mj"] for r in warm}
     for r in rows:
         assert rel(r["fuel_mj"], inline[r["case_id"]]) < TOL["scp_from_another_start"]
+
+
+def test_cases_run_neighbour_to_neighbour_and_the_table_keeps_grid_order():
+    """A crossed grid is walked as a snake: every case runs right after one that differs from
+    it in one parameter by one step of that parameter's list; the returned table is in grid
+    order."""
+    from socp.apps.sweep import expand_cases
+    from socp.apps.sweep.cases import blank_row
+
+    grid = {"battery_scale": [0.6, 1.0, 1.5], "generator_scale": [0.8, 0.9, 1.0, 1.1], "mass_kg": [14e3, 15e3]}
+    ran = []
+
+    def record_only(task):
+        ran.append(dict(task.params))
+        return {**blank_row(task), "status": "optimal"}
+
+    table = sweep(grid, [str(DATA / "short_line.toml")], ds=20.0, workers=0, _runner=record_only)
+    assert [{k: r[k] for k in grid} for r in table] == expand_cases(grid)  # grid order
+    assert sorted(map(str, ran)) == sorted(map(str, expand_cases(grid)))  # each case once
+    steps = [[abs(grid[k].index(a[k]) - grid[k].index(b[k])) for k in grid] for a, b in zip(ran, ran[1:])]
+    assert all(sorted(s) == [0, 0, 1] for s in steps), steps
+
+
+def test_the_sweeps_default_iteration_limit_is_the_solvers():
+    """The sweep names the SCP's iteration limit without importing the solver (socp.defaults):
+    the same number as the solver's own default."""
+    import inspect
+
+    from socp.core.scp import DEFAULT_MAX_ITERATIONS
+
+    assert inspect.signature(sweep).parameters["max_iterations"].default == DEFAULT_MAX_ITERATIONS

@@ -15,7 +15,7 @@ Execution
     assembled problem of the last routes it solved and moves to the next vehicle with
     :meth:`ScpSolver.set_vehicle` (a fresh solver when the sparsity pattern changes), and
     the solver of the exact re-drive likewise. On the process pool each worker walks its
-    own contiguous run of the cases (route-major, grid order; one case in flight per
+    own contiguous run of the cases (route-major, along the snake of the grid; one case in flight per
     worker), so it stays on one route and its warm starts are its own nearest neighbours;
     a worker done with its run takes cases from the end of the longest one. Dask gets
     every task at once, route by route.
@@ -36,8 +36,15 @@ Nothing lost
 Scripts that call :func:`sweep` with process workers need the usual
 ``if __name__ == "__main__":`` guard (the workers re-import the main module).
 
-Modules: :mod:`.cases` (what a case is, the sweep file), :mod:`.worker` (one case in a
-worker), :mod:`.backends` (where cases run), :mod:`.store` (results on disk and the table).
+Start-up: the sweep's own process never solves, so it imports no solver (numba, Clarabel,
+scipy: the workers do); where the pool forks from a forkserver, that server (which loads the
+solver and numba's cached kernels once, ``_preload.py``) is started first, so that its
+start overlaps this process reading and checking the input. Cases run neighbour to
+neighbour (:mod:`.order`: a grid walked as a snake), the table stays in grid order.
+
+Modules: :mod:`.cases` (what a case is, the sweep file), :mod:`.order` (the order cases
+run in), :mod:`.worker` (one case in a worker; :mod:`.runner` names it for the pool),
+:mod:`.backends` (where cases run), :mod:`.store` (results on disk and the table).
 """
 
 from __future__ import annotations
@@ -50,22 +57,42 @@ from pathlib import Path
 
 from ...model import InputError, bundled_cycles, load_vehicle
 
-from ...core.api import DEFAULT_DS_M
-from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
+from ...defaults import DEFAULT_DS_M, DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
+from ..pool import start_forkserver
 from .backends import cores, run_dask, run_inline, run_processes
 from .cases import (
     CHARGER_KW, RESULT_COLUMNS, VEHICLE_FILE, RouteSpec, Task, base_vehicle, case_key, case_vehicle, day_files,
-    expand_cases,
-    file_value, load_day_of, load_sweep_file, parameter_keys, prepare, resolve_vehicle_file, route_spec, route_specs,
+    expand_cases, file_value, load_day_of, load_sweep_file, parameter_keys, prepare, resolve_vehicle_file, route_spec, route_specs,
 )
+from .order import neighbour_order
+from .runner import run_task
 from .store import RESULTS_CSV, RESULTS_PARQUET, ResultStore, SweepTable, as_records, as_table, write_parquet
-from .worker import run_case
+
+
+def __getattr__(name: str):
+    # the solver is imported where a case is solved (a worker, or workers=0), not by the
+    # sweep's own process: ``run_case`` is looked up on first use
+    if name == "run_case":
+        from .worker import run_case
+
+        return run_case
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+class _NoBar:
+    def set_postfix(self, **_): pass
+
+    def update(self, _=1): pass
+
+    def close(self): pass
 
 
 def _progress(total: int, initial: int, enabled: bool):
+    if not enabled:  # tqdm.auto costs its import (and a look for IPython) for nothing
+        return _NoBar()
     from tqdm.auto import tqdm
 
-    return tqdm(total=total, initial=initial, unit="case", desc="sweep", disable=not enabled, file=sys.stderr,
+    return tqdm(total=total, initial=initial, unit="case", desc="sweep", file=sys.stderr,
                 dynamic_ncols=True, smoothing=0.1)
 
 
@@ -198,6 +225,8 @@ def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_char
 
         check_out_dir(out, writes="sweep")
     cases = expand_cases(params)
+    if scheduler is None and workers != 0:  # its preload (imports, kernels) runs while this process checks the input
+        start_forkserver()
     base = base_vehicle(vehicle)
     specs = route_specs(routes, days, base_dir, "sweep")
     for spec in specs:  # fail on a bad route before any case runs
@@ -245,13 +274,19 @@ def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_char
         store = ResultStore(out, param_keys, settings, run=_run_record(specs, base, started_by))
     columns = store.columns if store else ["case_id", "route"] + param_keys + RESULT_COLUMNS
     done = {t.case_id: store.rows[t.case_id] for t in tasks if store and t.case_id in store.rows}
-    todo = [t for t in tasks if t.case_id not in done]
+    # run neighbour to neighbour (order.py): each case one step from the one before it
+    todo = [t for t in neighbour_order(tasks, params, len(cases)) if t.case_id not in done]
     rows: dict[str, dict] = dict(done)
     n_failed = sum(1 for r in done.values() if r.get("status") != "optimal")
     bar = _progress(len(tasks), len(done), progress)
     if n_failed:
         bar.set_postfix(failed=n_failed, refresh=False)
-    runner = _runner or run_case
+    if _runner is not None:
+        runner = _runner
+    elif workers == 0 and scheduler is None:
+        from .worker import run_case as runner
+    else:
+        runner = run_task
 
     def filled(row: dict) -> dict:
         task = task_of.get(row["case_id"])

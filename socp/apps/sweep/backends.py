@@ -11,8 +11,7 @@ from __future__ import annotations
 from collections import deque
 
 from ..pool import DaskClient, cores, mp_context, process_pool, say_started, stop_pool
-from .cases import Task
-from .worker import failed_row
+from .cases import Task, failed_row
 
 
 def run_inline(tasks: list[Task], record, runner) -> None:

@@ -70,6 +70,40 @@ def case_key(route_label: str, params: Mapping[str, float]) -> str:
     return hashlib.sha1(canon.encode()).hexdigest()[:16]
 
 
+WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
+
+
+def blank_row(task: Task) -> dict:
+    """A case's row before it is solved: its identity and parameters, every result empty."""
+    row = {"case_id": task.case_id, "route": task.route.label}
+    row.update(dict(task.params))
+    row.update({c: None for c in RESULT_COLUMNS})
+    row["error"] = ""
+    return row
+
+
+def failed_row(task: Task, message: str) -> dict:
+    """The row of a case whose task failed twice outside the case (its worker died, ...)."""
+    row = blank_row(task)
+    row.update(status=WORKER_FAILED, converged=False, verified=False, error=message)
+    return row
+
+
+def relative(a: float, b: float) -> float:
+    return abs(a - b) / max(abs(a), abs(b), 1e-12)
+
+
+def distance(a: dict, b: dict, weights: dict | None = None) -> float:
+    """Between two cases' parameters: the root sum of squared relative differences (each
+    times its weight, when given); inf when they set different parameters."""
+    if a.keys() != b.keys() or any(isinstance(a[k], str) and a[k] != b[k] for k in a):
+        return math.inf  # another vehicle file: its own powertrain, no neighbour
+    numbers = [k for k in a if not isinstance(a[k], str)]
+    if weights is None:
+        return math.sqrt(sum(relative(a[k], b[k]) ** 2 for k in numbers))
+    return math.sqrt(sum((weights[k] * relative(a[k], b[k])) ** 2 for k in numbers))
+
+
 def _check_key(key: str, where: str) -> None:
     if key not in VEHICLE_FILE_KEYS and key not in CASE_KEYS:
         raise unknown_key_error(key, [*VEHICLE_FILE_KEYS, *CASE_KEYS], where)
@@ -311,6 +345,7 @@ def load_sweep_file(path: str | Path) -> dict:
     return out
 
 
-__all__ = ["CASE_KEYS", "CHARGER_KW", "RESULT_COLUMNS", "SWEEP_FILE_KEYS", "VEHICLE_FILE", "resolve_vehicle_file", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
+__all__ = ["CASE_KEYS", "CHARGER_KW", "RESULT_COLUMNS", "SWEEP_FILE_KEYS", "VEHICLE_FILE", "WORKER_FAILED", "blank_row",
+           "distance", "failed_row", "relative", "resolve_vehicle_file", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
            "day_files", "day_spec", "days_vehicle", "expand_cases", "file_value", "load_day_of", "load_sweep_file", "parameter_keys", "prepare",
            "route_spec", "route_specs"]

@@ -31,9 +31,11 @@ from ...core.result import Result
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
 from ...errors import InfeasibleError, PatternError, SolverError
 from ..signals.cases import solve_signal_case
-from .cases import RESULT_COLUMNS, RouteSpec, Task, case_vehicle, prepare
+from .cases import (
+    WORKER_FAILED, RouteSpec, Task, blank_row, case_vehicle, distance as _distance, failed_row, prepare,
+    relative as _relative,
+)
 
-WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
 _ROUTES_PER_WORKER = 2  # assembled problems a worker thread keeps (least recently used dropped)
 _OPTIMA_PER_ROUTE = 16  # warm starts a route keeps: enough for a neighbour, bounded on fine grids
 # the exact re-drive's Clarabel solver is kept between cases up to this many nodes (its set-up
@@ -117,21 +119,6 @@ def _route_entry(route: RouteSpec, ds: float) -> _Entry:
     return entry
 
 
-def _relative(a: float, b: float) -> float:
-    return abs(a - b) / max(abs(a), abs(b), 1e-12)
-
-
-def _distance(a: dict, b: dict, weights: dict | None = None) -> float:
-    """Between two cases' parameters: the root sum of squared relative differences (each
-    times its weight, when given); inf when they set different parameters."""
-    if a.keys() != b.keys() or any(isinstance(a[k], str) and a[k] != b[k] for k in a):
-        return math.inf  # another vehicle file: its own powertrain, no neighbour
-    numbers = [k for k in a if not isinstance(a[k], str)]
-    if weights is None:
-        return math.sqrt(sum(_relative(a[k], b[k]) ** 2 for k in numbers))
-    return math.sqrt(sum((weights[k] * _relative(a[k], b[k])) ** 2 for k in numbers))
-
-
 def _nearest(entry: _Entry, params: dict) -> tuple[dict, np.ndarray] | None:
     """The finished case nearest to ``params`` on this route (parameters, optimum speed), if any."""
     weights = entry.weights()
@@ -157,14 +144,6 @@ def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | 
     if reuse:
         entry.solver = solver
     return solver, False
-
-
-def _blank_row(task: Task) -> dict:
-    row = {"case_id": task.case_id, "route": task.route.label}
-    row.update(dict(task.params))
-    row.update({c: None for c in RESULT_COLUMNS})
-    row["error"] = ""
-    return row
 
 
 def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.ndarray | None = None, *,
@@ -202,7 +181,7 @@ def run_case(task: Task, warm: bool = True) -> dict:
     """Solve one case; never raises for a failure of the case itself (it becomes the row).
     ``warm=False`` starts every case from the automatic reference (benchmarks, checks)."""
     start, cpu = time.perf_counter(), time.process_time()
-    row = _blank_row(task)
+    row = blank_row(task)
     entry = None
     try:
         params = dict(task.params)
@@ -293,12 +272,6 @@ def _day_row(task: Task, row: dict, vehicle: Vehicle, params: dict, cpu: float) 
         except (InfeasibleError, InputError, SolverError) as exc:
             row["error"] = f"smallest charger: {type(exc).__name__}: {exc}"
     row["cpu_time_s"] = time.process_time() - cpu
-    return row
-
-
-def failed_row(task: Task, message: str) -> dict:
-    row = _blank_row(task)
-    row.update(status=WORKER_FAILED, converged=False, verified=False, error=message)
     return row
 
 
