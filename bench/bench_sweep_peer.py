@@ -17,6 +17,18 @@ process starts once (with the imports and numba's kernels loaded). Two figures o
 sweep did), so that, as for the peer, process start and imports are outside the clock; its
 workers are new processes (no solver, warm start or kernel of a worker carries over); and
 ``project_first_sweep_s``, the first sweep of the process, forkserver start included.
+
+Whole processes (issue 28, item 4; ``--part processes``): a 5 x 4 sizing sweep (battery x
+generator scale) of the built-in line's first 12 intervals (10.05 km) at ds = 10 m on 2
+workers, as a user runs it: ``python -m socp sweep SWEEP.toml --out DIR --workers 2
+--quiet`` timed from outside (process start, imports, the pool, the figures and files
+included), beside the peer run as one process too (``--peer-run``: its imports and pool
+start counted once, its 20 cases on a pool of 2 forked from it). With ``--base-site DIR``
+(a copy of another commit's package: ``socp/`` with ``model/`` and ``assemble/`` copied in
+as ``socp/model`` and ``socp/assemble``, put first on PYTHONPATH), the same commands of that
+commit run alternately with ours, round by round, plus a 2-case sweep and ``socp run`` of
+the line. In-process figure beside: ``socp.sweep`` of the same 20 cases called in this
+process (its forkserver already started).
 """
 
 from __future__ import annotations
@@ -38,7 +50,11 @@ sys.path.insert(0, str(ROOT / "bench"))  # the CVXPY peer; socp itself is the in
 GRID = {"egu_power_max_kw": [150, 160, 170, 180, 190, 200, 210, 220], "battery_energy_max_kwh": [0.8, 1.2, 2.4, 4.8]}
 
 
-def _peer_case(params: dict) -> dict:
+LINE_GRID = {"battery_scale": [0.6, 1.0, 1.5, 2.2, 3.0], "generator_scale": [0.8, 0.9, 1.0, 1.1]}
+LINE_STOPS = 13  # the built-in line's first 12 intervals
+
+
+def _peer_case(params: dict, route: str = "braunschweig") -> dict:
     warnings.simplefilter("ignore")
     import peer_cvxpy
 
@@ -47,8 +63,12 @@ def _peer_case(params: dict) -> dict:
     from socp.core.scp import node_weights
 
     start = time.perf_counter()
-    grid, v_ref = prepare(route_spec("braunschweig"), 10.0)
+    grid, v_ref = prepare(route_spec(route), 10.0)
     veh = socp.vehicle(**params)
+    if v_ref is None:  # a route file: the automatic reference, as socp's first solve uses it
+        from socp.core.reference import check_schedule, initial_reference
+
+        v_ref = initial_reference(grid, veh, check_schedule(grid, veh))
     w = node_weights(grid)
     for _ in range(20):
         _, v = peer_cvxpy.PeerProblem(grid, veh, v_ref, "cones").solve()
@@ -61,11 +81,145 @@ def _peer_case(params: dict) -> dict:
             "seconds": time.perf_counter() - start}
 
 
+def line_toml(n_stops: int = LINE_STOPS) -> str:
+    """The built-in line cut after its ``n_stops``-th stop, as a route file: its stops, and its
+    speed limits and grade up to there (the grade's first breakpoint at or past the end kept)."""
+    import tomllib
+
+    data = tomllib.loads((ROOT / "model" / "lines" / "example_line.toml").read_text())
+    stops = data["stops"][:n_stops]
+    end = stops[-1]["position_m"]
+    limit, grade = data["speed_limit"], data["grade"]
+    n_limit = sum(1 for x in limit["position_m"] if x < end)
+    n_grade = next(i for i, x in enumerate(grade["position_m"]) if x >= end) + 1
+    out = [f'name = "Example line, {n_stops - 1} intervals"']
+    for stop in stops:
+        out += ["[[stops]]"] + [f"{k} = {float(v)!r}" for k, v in stop.items()]
+    out += ["[speed_limit]", f"position_m = {limit['position_m'][:n_limit]}", f"kmh = {limit['kmh'][:n_limit]}",
+            "[grade]", f"position_m = {grade['position_m'][:n_grade]}", f"percent = {grade['percent'][:n_grade]}"]
+    return "\n".join(out) + "\n"
+
+
+def peer_run(route: str, workers: int) -> None:
+    """``--peer-run``: the peer's sweep of LINE_GRID on ``route`` as one process (imports once,
+    a pool of ``workers`` forked from it); prints each case's fuel as JSON."""
+    import socp  # noqa: F401 - the peer's grid, reference and check come from it
+    from socp.apps.sweep import expand_cases
+
+    warnings.simplefilter("ignore")
+    import peer_cvxpy  # noqa: F401 - imported here, once, before the pool forks
+
+    cases = expand_cases(LINE_GRID)
+    with ProcessPoolExecutor(workers) as pool:
+        peer = list(pool.map(_peer_case, cases, [route] * len(cases)))
+    print(json.dumps([{**c, **p} for c, p in zip(cases, peer)]))
+
+
+def _timed(cmd: list[str], env: dict | None = None) -> float:
+    import subprocess
+
+    start = time.perf_counter()
+    out = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if out.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed ({out.returncode}): {out.stderr[-2000:]}")
+    return wall
+
+
+def processes(args) -> dict:
+    """Whole processes on the 12-interval line (module docstring): ours, the base commit's
+    (``--base-site``), round by round, and the peer's once."""
+    import csv
+    import os
+    import statistics
+    import subprocess
+    import tempfile
+
+    import socp
+    from socp.apps.sweep import expand_cases
+
+    tmp = Path(tempfile.mkdtemp(prefix="sweep-peer-"))
+    (tmp / "line.toml").write_text(line_toml())
+    grid_text = "\n".join(f"{k} = {v}" for k, v in LINE_GRID.items())
+    (tmp / "sweep20.toml").write_text(f'routes = ["line.toml"]\nds = 10.0\n[grid]\n{grid_text}\n')
+    (tmp / "sweep2.toml").write_text('routes = ["line.toml"]\nds = 10.0\n[grid]\nbattery_scale = [1.0, 1.5]\n')
+    sides = {"ours": dict(os.environ)}
+    if args.base_site:
+        sides["base"] = {**os.environ, "PYTHONPATH": os.pathsep.join([args.base_site, os.environ.get("PYTHONPATH", "")])}
+    py = [sys.executable, "-m", "socp"]
+    commands = {
+        "sweep20": lambda d: py + ["sweep", str(tmp / "sweep20.toml"), "--out", str(d), "--workers", str(args.workers),
+                                   "--quiet"],
+        "sweep2": lambda d: py + ["sweep", str(tmp / "sweep2.toml"), "--out", str(d), "--workers", str(args.workers),
+                                  "--quiet"],
+        "run": lambda d: py + ["run", str(tmp / "line.toml"), "--ds", "10", "--out", str(d), "--quiet"],
+    }
+    for side, env in sides.items():  # numba's cache of each side on disk before any clock
+        _timed(commands["sweep2"](tmp / f"warm-{side}"), env)
+    times = {side: {name: [] for name in commands} for side in sides}
+    for r in range(args.rounds):
+        for side in (list(sides) if r % 2 == 0 else list(sides)[::-1]):
+            for name, cmd in commands.items():
+                times[side][name].append(_timed(cmd(tmp / f"{side}-{name}-{r}"), sides[side]))
+            print(f"round {r + 1} {side}: " + ", ".join(f"{n} {t[-1]:.2f} s" for n, t in times[side].items()),
+                  flush=True)
+    start = time.perf_counter()
+    peer_out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--peer-run", str(tmp / "line.toml"),
+                               "--workers", str(args.workers)], capture_output=True, text=True)
+    peer_s = time.perf_counter() - start
+    if peer_out.returncode != 0:
+        raise SystemExit(f"the peer failed: {peer_out.stderr[-2000:]}")
+    peer = json.loads(peer_out.stdout.strip().splitlines()[-1])
+    assert all(p["ok"] for p in peer)
+    ours_rows = {(float(r["battery_scale"]), float(r["generator_scale"])): r
+                 for r in csv.DictReader(open(tmp / f"ours-sweep20-{args.rounds - 1}" / "results.csv"))}
+    assert all(r["status"] == "optimal" and r["verified"] == "True" for r in ours_rows.values())
+    fuel_diff = max(abs(p["fuel_mj"] - float(ours_rows[(p["battery_scale"], p["generator_scale"])]["fuel_mj"]))
+                    / p["fuel_mj"] for p in peer)
+    # in-process beside: the same 20 cases by socp.sweep in this process (the forkserver started by a first call)
+    cases = expand_cases(LINE_GRID)
+    socp.sweep(cases[:2], [str(tmp / "line.toml")], ds=10.0, workers=args.workers)
+    start = time.perf_counter()
+    socp.sweep(cases, [str(tmp / "line.toml")], ds=10.0, workers=args.workers)
+    in_process_s = time.perf_counter() - start
+    med = {side: {n: statistics.median(t) for n, t in ts.items()} for side, ts in times.items()}
+    out = {"command": "python bench/bench_sweep_peer.py " + " ".join(sys.argv[1:]), "route": "example line, 12 intervals",
+           "distance_m": float(socp.load_route(tmp / "line.toml").stop_positions_m[-1]),
+           "grid": LINE_GRID, "cases": len(cases), "workers": args.workers, "rounds": args.rounds,
+           "process_s": times, "median_s": med, "peer_process_s": peer_s,
+           "ratio_peer_over_ours": peer_s / med["ours"]["sweep20"],
+           "marginal_case_s": (med["ours"]["sweep20"] - med["ours"]["sweep2"]) / (len(cases) - 2),
+           "in_process_sweep20_s": in_process_s, "max_fuel_rel_diff": fuel_diff,
+           "scp_solves": sum(int(r["iterations"]) for r in ours_rows.values())}
+    if "base" in med:
+        out["ratio_peer_over_base"] = peer_s / med["base"]["sweep20"]
+        out["base_over_ours"] = {n: med["base"][n] / med["ours"][n] for n in commands}
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "sweep_peer.json"))
+    ap.add_argument("--part", choices=("in-process", "processes", "both"), default="both")
+    ap.add_argument("--rounds", type=int, default=2, help="whole-process rounds (ours and base alternately)")
+    ap.add_argument("--base-site", help="a copy of another commit's package, run beside ours (module docstring)")
+    ap.add_argument("--peer-run", metavar="ROUTE", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.peer_run:
+        return peer_run(args.peer_run, args.workers)
+    path = Path(args.out)
+    result = json.loads(path.read_text()) if path.exists() else {}
+    if args.part in ("processes", "both"):
+        result["processes"] = processes(args)
+        print(json.dumps(result["processes"], indent=1), flush=True)
+        path.write_text(json.dumps(result, indent=1) + "\n")
+    if args.part in ("in-process", "both"):
+        result.update(in_process(args))
+        path.write_text(json.dumps(result, indent=1) + "\n")
+
+
+def in_process(args) -> dict:
     import socp
     from socp.apps.sweep import expand_cases
 
@@ -102,8 +256,7 @@ def main() -> None:
            "ratio_first_sweep": peer_s / first_s, "max_fuel_rel_diff_first_sweep": fuel_diff(first_rows),
            "scp_solves": sum(r["iterations"] for r in rows), "scp_solves_first_sweep": sum(r["iterations"] for r in first_rows)}
     print(json.dumps(out, indent=1))
-    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
+    return out
 
 
 if __name__ == "__main__":

@@ -125,3 +125,22 @@ def test_the_sweeps_default_iteration_limit_is_the_solvers():
     from socp.core.scp import DEFAULT_MAX_ITERATIONS
 
     assert inspect.signature(sweep).parameters["max_iterations"].default == DEFAULT_MAX_ITERATIONS
+
+
+def test_a_start_on_a_line_through_two_finished_cases_is_extrapolated_from_them():
+    """Two finished cases that differ in the one parameter a new case moves: its start is the
+    line through their optima (clipped to the grid's limits); no such pair: no extrapolation."""
+    from types import SimpleNamespace
+
+    from socp.apps.sweep.worker import _extrapolated
+
+    grid = SimpleNamespace(v_min_mps=np.zeros(3), v_max_mps=np.array([0.0, 10.0, 12.0]))
+    entry = _Entry(grid, None)
+    a, b = {"egu_power_max_kw": 160.0, "mass_kg": 15e3}, {"egu_power_max_kw": 170.0, "mass_kg": 15e3}
+    entry.optima.extend([(a, np.array([0.0, 8.0, 9.0])), (b, np.array([0.0, 8.5, 11.0]))])
+    ahead = _extrapolated(entry, (b, entry.optima[1][1]), {**b, "egu_power_max_kw": 180.0})
+    assert np.allclose(ahead, [0.0, 9.0, 12.0])  # 13 m/s past the grid's 12: clipped
+    between = _extrapolated(entry, (b, entry.optima[1][1]), {**b, "egu_power_max_kw": 165.0})
+    assert np.allclose(between, [0.0, 8.25, 10.0])  # half-way: interpolated
+    assert _extrapolated(entry, (b, entry.optima[1][1]), {**b, "egu_power_max_kw": 180.0, "mass_kg": 16e3}) is None
+    assert _extrapolated(entry, (b, entry.optima[1][1]), {**b, "mass_kg": 16e3}) is None  # no pair along mass

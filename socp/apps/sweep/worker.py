@@ -9,7 +9,11 @@ parameter, from the first SCP deltas of its warm-started cases that changed that
 alone, each parameter's difference is weighed by it: a battery size whose window does not
 bind leaves the optimum where it was, a generator power moves it). The first solve from a
 neighbour already uses the final interior-point tolerances, so a case whose optimum is its
-neighbour's meets eq. (25) after one solve. A profile the new vehicle cannot follow costs
+neighbour's meets eq. (25) after one solve. Where the worker has also finished a case on
+the same line through the parameters (all but the one that differs equal), the start is the
+optimum extrapolated linearly from the two: along a grid's snake (``order.py``) the optimum
+moves smoothly with a size, and the first solve lands several times closer (often a solve
+fewer). A profile the new vehicle cannot follow costs
 nothing: if the first convex problem is infeasible at that reference, the SCP restarts
 from the automatic one (:meth:`ScpSolver.run`). The optimum is the same to the SCP's
 tolerance, in fewer iterations."""
@@ -30,7 +34,6 @@ from ...core.conic import keeping_solvers
 from ...core.result import Result
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
 from ...errors import InfeasibleError, PatternError, SolverError
-from ..signals.cases import solve_signal_case
 from .cases import (
     WORKER_FAILED, RouteSpec, Task, blank_row, case_vehicle, distance as _distance, failed_row, prepare,
     relative as _relative,
@@ -41,6 +44,7 @@ _OPTIMA_PER_ROUTE = 16  # warm starts a route keeps: enough for a neighbour, bou
 # the exact re-drive's Clarabel solver is kept between cases up to this many nodes (its set-up
 # is about a quarter of a re-drive; above, the memory of a second KKT system counts more)
 _KEEP_REDRIVE_MAX_NODES = 20_000
+_EXTRAPOLATE_MAX = 2.0  # a warm start extrapolates at most this many of its two cases' step
 
 
 class _Entry:
@@ -126,6 +130,28 @@ def _nearest(entry: _Entry, params: dict) -> tuple[dict, np.ndarray] | None:
     return None if best is None or _distance(best[0], params) == math.inf else best
 
 
+def _extrapolated(entry: _Entry, near: tuple[dict, np.ndarray], params: dict) -> np.ndarray | None:
+    """The optimum speed at ``params`` extrapolated (or interpolated) linearly from the nearest
+    finished case and another on the same line through the parameters (they differ from it
+    in the one parameter ``params`` differs in), at most ``_EXTRAPOLATE_MAX`` of their step
+    away; None when the worker has no such pair. Along a sweep's snake the optimum moves
+    smoothly with a size: the first solve then lands several times closer than from the
+    neighbour alone, and eq. (25) often holds a solve earlier. Clipped to the grid's limits."""
+    p0, v0 = near
+    moved = [k for k in params if params[k] != p0.get(k)]
+    if p0.keys() != params.keys() or len(moved) != 1 or isinstance(params[moved[0]], str):
+        return None
+    k = moved[0]
+    for p1, v1 in reversed(entry.optima):  # the latest first
+        if p1.keys() != params.keys() or p1[k] == p0[k] or any(p1[j] != p0[j] for j in params if j != k):
+            continue
+        t = (params[k] - p0[k]) / (p0[k] - p1[k])
+        if abs(t) <= _EXTRAPOLATE_MAX:
+            grid = entry.grid
+            return np.clip(v0 + t * (v0 - v1), grid.v_min_mps, grid.v_max_mps)
+    return None
+
+
 def nearest_optimum(entry: _Entry, params: dict) -> np.ndarray | None:
     """The optimum speed of the finished case nearest to ``params`` on this route, if any."""
     best = _nearest(entry, params)
@@ -156,6 +182,8 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
     Raises what the solve raises."""
     entry = _route_entry(route, ds)
     if entry.grid.route.signals is not None:
+        from ..signals.cases import solve_signal_case  # a route with signals only
+
         return solve_signal_case(entry, vehicle, ds, eps_mps=eps_mps, max_iterations=max_iterations)
     if v_start is None and route.kind == "day":
         v_start = _day_reference(route, ds, vehicle, eps_mps, max_iterations)
@@ -191,10 +219,13 @@ def run_case(task: Task, warm: bool = True) -> dict:
             return _day_row(task, row, vehicle, params, cpu)
         entry = _entry(task)
         if entry.grid.route.signals is not None:  # each case chooses its windows (or reuses its neighbour's)
+            from ..signals.cases import solve_signal_case
+
             return _solved_row(row, solve_signal_case(entry, vehicle, task.ds, eps_mps=task.eps_mps,
                                                       max_iterations=task.max_iterations), cpu, vehicle, task.prices)
         near = _nearest(entry, params) if warm else None
-        v_start = None if near is None else near[1]
+        ahead = None if near is None else _extrapolated(entry, near, params)
+        v_start = None if near is None else near[1] if ahead is None else ahead
         solver, reused = _solver(entry, vehicle, task.reuse, v_start)
         row["reused"] = reused
         row["warm_start"] = v_start is not None  # not a CSV column: seen by on_row and tests
@@ -207,7 +238,7 @@ def run_case(task: Task, warm: bool = True) -> dict:
                                 tight_start=v_start is not None)
         if result.ok:
             entry.optima.append((params, result.speed_mps.copy()))
-        if near is not None and result.history and RESTART_NOTE not in result.notes:
+        if near is not None and ahead is None and result.history and RESTART_NOTE not in result.notes:
             entry.observe(near[0], params, result.history[0].delta_mps)
         return _solved_row(row, result, cpu, vehicle, task.prices)
     except Exception as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
