@@ -100,9 +100,9 @@ def line_toml(n_stops: int = LINE_STOPS) -> str:
     return "\n".join(out) + "\n"
 
 
-def peer_run(route: str, workers: int) -> None:
+def peer_run(route: str, workers: int, out: str) -> None:
     """``--peer-run``: the peer's sweep of LINE_GRID on ``route`` as one process (imports once,
-    a pool of ``workers`` forked from it); prints each case's fuel as JSON."""
+    a pool of ``workers`` forked from it); writes each case's fuel to ``out`` as JSON."""
     import socp  # noqa: F401 - the peer's grid, reference and check come from it
     from socp.apps.sweep import expand_cases
 
@@ -112,18 +112,40 @@ def peer_run(route: str, workers: int) -> None:
     cases = expand_cases(LINE_GRID)
     with ProcessPoolExecutor(workers) as pool:
         peer = list(pool.map(_peer_case, cases, [route] * len(cases)))
-    print(json.dumps([{**c, **p} for c, p in zip(cases, peer)]))
+    Path(out).write_text(json.dumps([{**c, **p} for c, p in zip(cases, peer)]))
 
 
-def _timed(cmd: list[str], env: dict | None = None) -> float:
+def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None]:
+    """(wall s, CPU s of the whole process tree) of ``cmd``. The CPU time (user + system of
+    the command, its forkserver and workers, each sampled every 50 ms until it exits: a
+    process's last 50 ms may be missed) is what a loaded machine does not inflate as it does
+    the wall time. None without psutil."""
     import subprocess
+    import tempfile
 
-    start = time.perf_counter()
-    out = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    wall = time.perf_counter() - start
-    if out.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed ({out.returncode}): {out.stderr[-2000:]}")
-    return wall
+    try:
+        import psutil
+    except ImportError:
+        psutil = None
+    cpu: dict[int, float] = {}
+    with tempfile.TemporaryFile("w+") as err:
+        start = time.perf_counter()
+        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
+        while proc.poll() is None:
+            if psutil is not None:
+                try:
+                    root = psutil.Process(proc.pid)
+                    for p in [root, *root.children(recursive=True)]:
+                        t = p.cpu_times()
+                        cpu[p.pid] = max(cpu.get(p.pid, 0.0), t.user + t.system)
+                except psutil.Error:  # a process ended between the listing and the look
+                    pass
+            time.sleep(0.05)
+        wall = time.perf_counter() - start
+        if proc.returncode != 0:
+            err.seek(0)
+            raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {err.read()[-2000:]}")
+    return wall, (sum(cpu.values()) if psutil is not None else None)
 
 
 def processes(args) -> dict:
@@ -157,19 +179,19 @@ def processes(args) -> dict:
     for side, env in sides.items():  # numba's cache of each side on disk before any clock
         _timed(commands["sweep2"](tmp / f"warm-{side}"), env)
     times = {side: {name: [] for name in commands} for side in sides}
+    cpus = {side: {name: [] for name in commands} for side in sides}
     for r in range(args.rounds):
         for side in (list(sides) if r % 2 == 0 else list(sides)[::-1]):
             for name, cmd in commands.items():
-                times[side][name].append(_timed(cmd(tmp / f"{side}-{name}-{r}"), sides[side]))
-            print(f"round {r + 1} {side}: " + ", ".join(f"{n} {t[-1]:.2f} s" for n, t in times[side].items()),
-                  flush=True)
-    start = time.perf_counter()
-    peer_out = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--peer-run", str(tmp / "line.toml"),
-                               "--workers", str(args.workers)], capture_output=True, text=True)
-    peer_s = time.perf_counter() - start
-    if peer_out.returncode != 0:
-        raise SystemExit(f"the peer failed: {peer_out.stderr[-2000:]}")
-    peer = json.loads(peer_out.stdout.strip().splitlines()[-1])
+                wall, cpu = _timed(cmd(tmp / f"{side}-{name}-{r}"), sides[side])
+                times[side][name].append(wall)
+                cpus[side][name].append(cpu)
+            print(f"round {r + 1} {side}: " + ", ".join(f"{n} {t[-1]:.2f} s ({cpus[side][n][-1]:.2f} CPU s)"
+                                                        for n, t in times[side].items()), flush=True)
+    peer_file = tmp / "peer.json"
+    peer_s, peer_cpu_s = _timed([sys.executable, str(Path(__file__).resolve()), "--peer-run", str(tmp / "line.toml"),
+                                 "--workers", str(args.workers), "--out", str(peer_file)])
+    peer = json.loads(peer_file.read_text())
     assert all(p["ok"] for p in peer)
     ours_rows = {(float(r["battery_scale"]), float(r["generator_scale"])): r
                  for r in csv.DictReader(open(tmp / f"ours-sweep20-{args.rounds - 1}" / "results.csv"))}
@@ -183,17 +205,22 @@ def processes(args) -> dict:
     socp.sweep(cases, [str(tmp / "line.toml")], ds=10.0, workers=args.workers)
     in_process_s = time.perf_counter() - start
     med = {side: {n: statistics.median(t) for n, t in ts.items()} for side, ts in times.items()}
+    med_cpu = {side: {n: statistics.median(t) for n, t in ts.items()} for side, ts in cpus.items()}
     out = {"command": "python bench/bench_sweep_peer.py " + " ".join(sys.argv[1:]), "route": "example line, 12 intervals",
+           "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_average_at_end": os.getloadavg(),
            "distance_m": float(socp.load_route(tmp / "line.toml").stop_positions_m[-1]),
            "grid": LINE_GRID, "cases": len(cases), "workers": args.workers, "rounds": args.rounds,
-           "process_s": times, "median_s": med, "peer_process_s": peer_s,
+           "process_s": times, "median_s": med, "process_tree_cpu_s": cpus, "median_tree_cpu_s": med_cpu,
+           "peer_process_s": peer_s, "peer_tree_cpu_s": peer_cpu_s,
            "ratio_peer_over_ours": peer_s / med["ours"]["sweep20"],
+           "cpu_ratio_peer_over_ours": peer_cpu_s / med_cpu["ours"]["sweep20"],
            "marginal_case_s": (med["ours"]["sweep20"] - med["ours"]["sweep2"]) / (len(cases) - 2),
            "in_process_sweep20_s": in_process_s, "max_fuel_rel_diff": fuel_diff,
            "scp_solves": sum(int(r["iterations"]) for r in ours_rows.values())}
     if "base" in med:
         out["ratio_peer_over_base"] = peer_s / med["base"]["sweep20"]
         out["base_over_ours"] = {n: med["base"][n] / med["ours"][n] for n in commands}
+        out["cpu_base_over_ours"] = {n: med_cpu["base"][n] / med_cpu["ours"][n] for n in commands}
     return out
 
 
@@ -207,7 +234,7 @@ def main() -> None:
     ap.add_argument("--peer-run", metavar="ROUTE", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.peer_run:
-        return peer_run(args.peer_run, args.workers)
+        return peer_run(args.peer_run, args.workers, args.out)
     path = Path(args.out)
     result = json.loads(path.read_text()) if path.exists() else {}
     if args.part in ("processes", "both"):

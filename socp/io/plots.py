@@ -17,7 +17,7 @@ from ..core.result import Result
 from . import powertrains
 from .atomic import save_figure
 from .report import headline_figure
-from .sweep_plots import PLOT_METRIC, fuel_figure, plot_sweep  # noqa: F401 - the figures of a sweep, named here too
+from .sweep_plots import fuel_figure, plot_sweep  # noqa: F401 - the figures of a sweep, named here too
 
 
 def plot_result(result: Result, path: Path) -> None:

@@ -80,11 +80,16 @@ def __getattr__(name: str):
 
 
 class _NoBar:
-    def set_postfix(self, **_): pass
+    """The progress bar when none is shown."""
 
-    def update(self, _=1): pass
+    def set_postfix(self, **_) -> None:
+        pass
 
-    def close(self): pass
+    def update(self, _=1) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
 
 
 def _progress(total: int, initial: int, enabled: bool):
