@@ -27,8 +27,11 @@ start counted once, its 20 cases on a pool of 2 forked from it). With ``--base-s
 (a copy of another commit's package: ``socp/`` with ``model/`` and ``assemble/`` copied in
 as ``socp/model`` and ``socp/assemble``, put first on PYTHONPATH), the same commands of that
 commit run alternately with ours, round by round, plus a 2-case sweep and ``socp run`` of
-the line. In-process figure beside: ``socp.sweep`` of the same 20 cases called in this
-process (its forkserver already started).
+the line. Each command's CPU time over its whole process tree (the command, its forkserver
+and workers, sampled with psutil) is reported beside its wall time: on a machine shared with
+other jobs the wall times swell with their load, the CPU times hardly. In-process figure
+beside: ``socp.sweep`` of the same 20 cases called in this process (its forkserver already
+started).
 """
 
 from __future__ import annotations
