@@ -94,3 +94,53 @@ def test_pool_workers_walk_their_own_lanes_warm(warm_and_cold):
     inline = {r["case_id"]: r["fuel_mj"] for r in warm}
     for r in rows:
         assert rel(r["fuel_mj"], inline[r["case_id"]]) < TOL["scp_from_another_start"]
+
+
+def test_cases_run_neighbour_to_neighbour_and_the_table_keeps_grid_order():
+    """A crossed grid is walked as a snake: every case runs right after one that differs from
+    it in one parameter by one step of that parameter's list; the returned table is in grid
+    order."""
+    from socp.apps.sweep import expand_cases
+    from socp.apps.sweep.cases import blank_row
+
+    grid = {"battery_scale": [0.6, 1.0, 1.5], "generator_scale": [0.8, 0.9, 1.0, 1.1], "mass_kg": [14e3, 15e3]}
+    ran = []
+
+    def record_only(task):
+        ran.append(dict(task.params))
+        return {**blank_row(task), "status": "optimal"}
+
+    table = sweep(grid, [str(DATA / "short_line.toml")], ds=20.0, workers=0, _runner=record_only)
+    assert [{k: r[k] for k in grid} for r in table] == expand_cases(grid)  # grid order
+    assert sorted(map(str, ran)) == sorted(map(str, expand_cases(grid)))  # each case once
+    steps = [[abs(grid[k].index(a[k]) - grid[k].index(b[k])) for k in grid] for a, b in zip(ran, ran[1:])]
+    assert all(sorted(s) == [0, 0, 1] for s in steps), steps
+
+
+def test_the_sweeps_default_iteration_limit_is_the_solvers():
+    """The sweep names the SCP's iteration limit without importing the solver (socp.defaults):
+    the same number as the solver's own default."""
+    import inspect
+
+    from socp.core.scp import DEFAULT_MAX_ITERATIONS
+
+    assert inspect.signature(sweep).parameters["max_iterations"].default == DEFAULT_MAX_ITERATIONS
+
+
+def test_a_start_on_a_line_through_two_finished_cases_is_extrapolated_from_them():
+    """Two finished cases that differ in the one parameter a new case moves: its start is the
+    line through their optima (clipped to the grid's limits); no such pair: no extrapolation."""
+    from types import SimpleNamespace
+
+    from socp.apps.sweep.worker import _extrapolated
+
+    grid = SimpleNamespace(v_min_mps=np.zeros(3), v_max_mps=np.array([0.0, 10.0, 12.0]))
+    entry = _Entry(grid, None)
+    a, b = {"egu_power_max_kw": 160.0, "mass_kg": 15e3}, {"egu_power_max_kw": 170.0, "mass_kg": 15e3}
+    entry.optima.extend([(a, np.array([0.0, 8.0, 9.0])), (b, np.array([0.0, 8.5, 11.0]))])
+    ahead = _extrapolated(entry, (b, entry.optima[1][1]), {**b, "egu_power_max_kw": 180.0})
+    assert np.allclose(ahead, [0.0, 9.0, 12.0])  # 13 m/s past the grid's 12: clipped
+    between = _extrapolated(entry, (b, entry.optima[1][1]), {**b, "egu_power_max_kw": 165.0})
+    assert np.allclose(between, [0.0, 8.25, 10.0])  # half-way: interpolated
+    assert _extrapolated(entry, (b, entry.optima[1][1]), {**b, "egu_power_max_kw": 180.0, "mass_kg": 16e3}) is None
+    assert _extrapolated(entry, (b, entry.optima[1][1]), {**b, "mass_kg": 16e3}) is None  # no pair along mass

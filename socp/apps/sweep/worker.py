@@ -9,7 +9,11 @@ parameter, from the first SCP deltas of its warm-started cases that changed that
 alone, each parameter's difference is weighed by it: a battery size whose window does not
 bind leaves the optimum where it was, a generator power moves it). The first solve from a
 neighbour already uses the final interior-point tolerances, so a case whose optimum is its
-neighbour's meets eq. (25) after one solve. A profile the new vehicle cannot follow costs
+neighbour's meets eq. (25) after one solve. Where the worker has also finished a case on
+the same line through the parameters (all but the one that differs equal), the start is the
+optimum extrapolated linearly from the two: along a grid's snake (``order.py``) the optimum
+moves smoothly with a size, and the first solve lands several times closer (often a solve
+fewer). A profile the new vehicle cannot follow costs
 nothing: if the first convex problem is infeasible at that reference, the SCP restarts
 from the automatic one (:meth:`ScpSolver.run`). The optimum is the same to the SCP's
 tolerance, in fewer iterations."""
@@ -30,15 +34,17 @@ from ...core.conic import keeping_solvers
 from ...core.result import Result
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
 from ...errors import InfeasibleError, PatternError, SolverError
-from ..signals.cases import solve_signal_case
-from .cases import RESULT_COLUMNS, RouteSpec, Task, case_vehicle, prepare
+from .cases import (
+    WORKER_FAILED, RouteSpec, Task, blank_row, case_vehicle, distance as _distance, failed_row, prepare,
+    relative as _relative,
+)
 
-WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
 _ROUTES_PER_WORKER = 2  # assembled problems a worker thread keeps (least recently used dropped)
 _OPTIMA_PER_ROUTE = 16  # warm starts a route keeps: enough for a neighbour, bounded on fine grids
 # the exact re-drive's Clarabel solver is kept between cases up to this many nodes (its set-up
 # is about a quarter of a re-drive; above, the memory of a second KKT system counts more)
 _KEEP_REDRIVE_MAX_NODES = 20_000
+_EXTRAPOLATE_MAX = 2.0  # a warm start extrapolates at most this many of its two cases' step
 
 
 class _Entry:
@@ -117,26 +123,33 @@ def _route_entry(route: RouteSpec, ds: float) -> _Entry:
     return entry
 
 
-def _relative(a: float, b: float) -> float:
-    return abs(a - b) / max(abs(a), abs(b), 1e-12)
-
-
-def _distance(a: dict, b: dict, weights: dict | None = None) -> float:
-    """Between two cases' parameters: the root sum of squared relative differences (each
-    times its weight, when given); inf when they set different parameters."""
-    if a.keys() != b.keys() or any(isinstance(a[k], str) and a[k] != b[k] for k in a):
-        return math.inf  # another vehicle file: its own powertrain, no neighbour
-    numbers = [k for k in a if not isinstance(a[k], str)]
-    if weights is None:
-        return math.sqrt(sum(_relative(a[k], b[k]) ** 2 for k in numbers))
-    return math.sqrt(sum((weights[k] * _relative(a[k], b[k])) ** 2 for k in numbers))
-
-
 def _nearest(entry: _Entry, params: dict) -> tuple[dict, np.ndarray] | None:
     """The finished case nearest to ``params`` on this route (parameters, optimum speed), if any."""
     weights = entry.weights()
     best = min(entry.optima, key=lambda item: _distance(item[0], params, weights), default=None)
     return None if best is None or _distance(best[0], params) == math.inf else best
+
+
+def _extrapolated(entry: _Entry, near: tuple[dict, np.ndarray], params: dict) -> np.ndarray | None:
+    """The optimum speed at ``params`` extrapolated (or interpolated) linearly from the nearest
+    finished case and another on the same line through the parameters (they differ from it
+    in the one parameter ``params`` differs in), at most ``_EXTRAPOLATE_MAX`` of their step
+    away; None when the worker has no such pair. Along a sweep's snake the optimum moves
+    smoothly with a size: the first solve then lands several times closer than from the
+    neighbour alone, and eq. (25) often holds a solve earlier. Clipped to the grid's limits."""
+    p0, v0 = near
+    moved = [k for k in params if params[k] != p0.get(k)]
+    if p0.keys() != params.keys() or len(moved) != 1 or isinstance(params[moved[0]], str):
+        return None
+    k = moved[0]
+    for p1, v1 in reversed(entry.optima):  # the latest first
+        if p1.keys() != params.keys() or p1[k] == p0[k] or any(p1[j] != p0[j] for j in params if j != k):
+            continue
+        t = (params[k] - p0[k]) / (p0[k] - p1[k])
+        if abs(t) <= _EXTRAPOLATE_MAX:
+            grid = entry.grid
+            return np.clip(v0 + t * (v0 - v1), grid.v_min_mps, grid.v_max_mps)
+    return None
 
 
 def nearest_optimum(entry: _Entry, params: dict) -> np.ndarray | None:
@@ -159,14 +172,6 @@ def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | 
     return solver, False
 
 
-def _blank_row(task: Task) -> dict:
-    row = {"case_id": task.case_id, "route": task.route.label}
-    row.update(dict(task.params))
-    row.update({c: None for c in RESULT_COLUMNS})
-    row["error"] = ""
-    return row
-
-
 def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.ndarray | None = None, *,
                    eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
     """Solve ``vehicle`` on ``route`` with this worker thread's solver of that route (moved
@@ -177,6 +182,8 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
     Raises what the solve raises."""
     entry = _route_entry(route, ds)
     if entry.grid.route.signals is not None:
+        from ..signals.cases import solve_signal_case  # a route with signals only
+
         return solve_signal_case(entry, vehicle, ds, eps_mps=eps_mps, max_iterations=max_iterations)
     if v_start is None and route.kind == "day":
         v_start = _day_reference(route, ds, vehicle, eps_mps, max_iterations)
@@ -202,7 +209,7 @@ def run_case(task: Task, warm: bool = True) -> dict:
     """Solve one case; never raises for a failure of the case itself (it becomes the row).
     ``warm=False`` starts every case from the automatic reference (benchmarks, checks)."""
     start, cpu = time.perf_counter(), time.process_time()
-    row = _blank_row(task)
+    row = blank_row(task)
     entry = None
     try:
         params = dict(task.params)
@@ -212,10 +219,13 @@ def run_case(task: Task, warm: bool = True) -> dict:
             return _day_row(task, row, vehicle, params, cpu)
         entry = _entry(task)
         if entry.grid.route.signals is not None:  # each case chooses its windows (or reuses its neighbour's)
+            from ..signals.cases import solve_signal_case
+
             return _solved_row(row, solve_signal_case(entry, vehicle, task.ds, eps_mps=task.eps_mps,
                                                       max_iterations=task.max_iterations), cpu, vehicle, task.prices)
         near = _nearest(entry, params) if warm else None
-        v_start = None if near is None else near[1]
+        ahead = None if near is None else _extrapolated(entry, near, params)
+        v_start = None if near is None else near[1] if ahead is None else ahead
         solver, reused = _solver(entry, vehicle, task.reuse, v_start)
         row["reused"] = reused
         row["warm_start"] = v_start is not None  # not a CSV column: seen by on_row and tests
@@ -228,7 +238,7 @@ def run_case(task: Task, warm: bool = True) -> dict:
                                 tight_start=v_start is not None)
         if result.ok:
             entry.optima.append((params, result.speed_mps.copy()))
-        if near is not None and result.history and RESTART_NOTE not in result.notes:
+        if near is not None and ahead is None and result.history and RESTART_NOTE not in result.notes:
             entry.observe(near[0], params, result.history[0].delta_mps)
         return _solved_row(row, result, cpu, vehicle, task.prices)
     except Exception as exc:  # noqa: BLE001 - a failed case is a row, never the end of the sweep
@@ -293,12 +303,6 @@ def _day_row(task: Task, row: dict, vehicle: Vehicle, params: dict, cpu: float) 
         except (InfeasibleError, InputError, SolverError) as exc:
             row["error"] = f"smallest charger: {type(exc).__name__}: {exc}"
     row["cpu_time_s"] = time.process_time() - cpu
-    return row
-
-
-def failed_row(task: Task, message: str) -> dict:
-    row = _blank_row(task)
-    row.update(status=WORKER_FAILED, converged=False, verified=False, error=message)
     return row
 
 
