@@ -41,9 +41,9 @@ def twelve_interval_line():
     """The built-in line cut after its 13th stop (12 intervals, 10.77 km)."""
     import socp
     from socp.model import route_from_mapping
-    from socp.model._toml import tomllib
+    from socp.model import read_toml
 
-    data = tomllib.loads((REPO / "model" / "lines" / "example_line.toml").read_text())
+    data = read_toml(REPO / "model" / "lines" / "example_line.toml", "route")
     stops = data["stops"][:13]
     end = stops[-1]["position_m"]
     limit = data["speed_limit"]

@@ -39,7 +39,7 @@ class Result:
     grid: Grid = field(repr=False)
     vehicle: Vehicle = field(repr=False)
     optimum: Evaluation = field(repr=False)
-    reference_v_mps: np.ndarray = field(repr=False)  # the profile of the table's reference column
+    reference_v_mps: np.ndarray = field(repr=False)  # the profile of the table's reference column (or a callable: below)
     converged: bool
     history: list[Iteration]
     status: str  # "optimal", "not converged", "not verified"
@@ -205,6 +205,23 @@ class Result:
                 brake_torque_nm=seg((ev.f_m_n - ev.f_t_n) * ratio),
             )
         return cols
+
+
+def _table_reference(self) -> np.ndarray:
+    """The profile of the table's reference column; a callable given for it (a sizing loop's
+    automatic reference, which its start from the last optimum does not need) is called on
+    first use."""
+    v = self.__dict__["_table_reference_v"]
+    if callable(v):
+        v = self.__dict__["_table_reference_v"] = np.asarray(v())
+    return v
+
+
+def _set_table_reference(self, v) -> None:
+    self.__dict__["_table_reference_v"] = v
+
+
+Result.reference_v_mps = property(_table_reference, _set_table_reference)  # after @dataclass: its __init__ sets it
 
 
 def node_times_s(grid: Grid, v: np.ndarray, dwell_s: np.ndarray | None = None) -> np.ndarray:

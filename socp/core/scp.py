@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from contextlib import nullcontext
+from functools import partial
 
 import numpy as np
 
@@ -132,12 +133,14 @@ class ScpSolver:
         if warm:
             v_ref = self.last_optimum_mps
         self.user_reference = v_ref is not None
-        auto = initial_reference(self.grid, vehicle, t_min) if v_ref is None or warm else None
+        auto = initial_reference(self.grid, vehicle, t_min) if v_ref is None else None
         v0 = auto if v_ref is None else self._checked(v_ref)
         problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba)
         solver.replace(problem)
         self.problem, self.layout, self.vehicle, self.v_initial, self.v_ref = problem, problem.layout, vehicle, v0, v0.copy()
-        self.v_table = v0 if auto is None else auto
+        # the table's reference column is the automatic reference; from the last optimum the
+        # run does not need it, so the result derives it on first use (a fifth of set_vehicle)
+        self.v_table = v0 if auto is not None or not warm else partial(initial_reference, self.grid, vehicle, t_min)
         self.warm = warm and v_ref is not None  # run() then starts tight
         self.assembly_time_s = time.perf_counter() - begin
         return self.assembly_time_s
