@@ -5,21 +5,25 @@ Run (not part of the test suite; about a minute on a shared machine):
     python bench/bench_sizing_loop.py
 
 Options: --scales (default 12 battery scales 0.6-5), --ds (default 10), --repeats (default 2),
---out (default bench/results/sizing_loop.json).
+--ways (default warm,cold,fresh), --out (default bench/results/sizing_loop.json), --versus SITE:
+also the warm loop of another commit, installed with ``pip install --no-deps --target SITE
+CHECKOUT`` (e.g. of ``git worktree add /tmp/base454 454fa65``), and of this checkout's
+installed socp, each as a whole process, alternating (``versus`` in the JSON).
 
 The line: the built-in line's first 12 intervals (0-10 770 m, its limits and grade there).
 Three ways side by side in one process, in the order warm, cold, fresh, then the reverse
 (``--repeats`` times), so that a drift of the machine's load cancels in the means:
 
-- warm: ``solver.set_vehicle(bus); solver.run()``, each run from the last optimum (the
-  default since issue 28);
+- warm: ``solver.set_vehicle(bus); solver.run()``, each run from the verified optimum of
+  the nearest vehicle solved so far (the default since issue 28: in this loop the last
+  one, and for scale 1 the loop's own start, solved before the loop);
 - cold: ``solver.set_vehicle(bus, v_ref=None); solver.run()``, each run from the automatic
   reference (what the loop did before);
 - fresh: ``socp.solve(route, bus, ds)`` per case.
 
 Reported per way: milliseconds per case (the loop's wall time over the scales, the first
 assembly excluded for warm and cold; and its CPU time, less sensitive to a shared machine), SCP iterations per case, and the largest relative
-difference of the fuel from the cold loop's. Target (issue 28): at most 200 ms a case.
+difference of the fuel from the fresh solves'. Target (issue 28): at most 200 ms a case.
 """
 
 from __future__ import annotations
@@ -92,6 +96,9 @@ def main(argv=None) -> int:
     ap.add_argument("--scales", default=",".join(f"{x:.3g}" for x in np.linspace(0.6, 5.0, 12)))
     ap.add_argument("--ds", type=float, default=10.0)
     ap.add_argument("--repeats", type=int, default=2)
+    ap.add_argument("--ways", default="warm,cold,fresh", help="which of warm, cold, fresh (comma-separated)")
+    ap.add_argument("--versus", metavar="SITE", help="also time the warm loop of the socp installed in SITE "
+                    "(pip install --no-deps --target SITE CHECKOUT), each version a whole process, alternating")
     ap.add_argument("--out", default=str(REPO / "bench" / "results" / "sizing_loop.json"))
     args = ap.parse_args(argv)
     import socp
@@ -100,29 +107,76 @@ def main(argv=None) -> int:
     scales = [float(s) for s in args.scales.split(",")]
     base = socp.Vehicle()
     buses = [base.resized(battery_scale=x) for x in scales]
-    runs: dict[str, list[dict]] = {"warm": [], "cold": [], "fresh": []}
-    order = ["warm", "cold", "fresh"]
+    order = [w for w in ("warm", "cold", "fresh") if w in args.ways.split(",")]
+    runs: dict[str, list[dict]] = {how: [] for how in order}
     for rep in range(args.repeats):
         for how in (order if rep % 2 == 0 else order[::-1]):
             runs[how].append(loop(route, buses, args.ds, how))
             print(f"{how:5s} repeat {rep + 1}: {runs[how][-1]['ms_per_case']:.0f} ms a case, "
                   f"iterations {runs[how][-1]['iterations']}", flush=True)
-    cold_fuel = np.array(runs["cold"][0]["fuel_mj"])
+    against = "fresh" if "fresh" in runs else order[0]
+    ref_fuel = np.array(runs[against][0]["fuel_mj"])
     out = {"command": "python bench/bench_sizing_loop.py " + " ".join(argv or sys.argv[1:]),
            "machine": platform.platform(), "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-           "route": route.name, "ds_m": args.ds, "battery_scales": scales}
+           "socp": socp.__file__, "route": route.name, "ds_m": args.ds, "battery_scales": scales}
     for how, rs in runs.items():
         fuel = np.array(rs[0]["fuel_mj"])
         out[how] = {"ms_per_case_mean": statistics.mean(r["ms_per_case"] for r in rs),
                     "ms_per_case": [r["ms_per_case"] for r in rs],
                     "cpu_ms_per_case_mean": statistics.mean(r["cpu_ms_per_case"] for r in rs),
-                    "iterations_mean": float(np.mean(rs[0]["iterations"])),
-                    "fuel_max_rel_diff_vs_cold": float(np.nanmax(np.abs(fuel - cold_fuel) / cold_fuel))}
+                    "iterations_mean": float(np.mean(rs[0]["iterations"])), "iterations": rs[0]["iterations"],
+                    "fuel_mj": rs[0]["fuel_mj"],
+                    f"fuel_max_rel_diff_vs_{against}": float(np.nanmax(np.abs(fuel - ref_fuel) / ref_fuel))}
         print(f"{how:5s}: {out[how]['ms_per_case_mean']:.0f} ms a case ({out[how]['cpu_ms_per_case_mean']:.0f} ms CPU), "
               f"{out[how]['iterations_mean']:.2f} "
-              f"iterations, fuel within {out[how]['fuel_max_rel_diff_vs_cold']:.1e} of cold")
+              f"iterations, fuel within {out[how][f'fuel_max_rel_diff_vs_{against}']:.1e} of {against}")
+    if args.versus:
+        out["versus"] = versus(args, Path(args.versus), ref_fuel)
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
     return 0
+
+
+def versus(args, site: Path, ref_fuel: np.ndarray) -> dict:
+    """The warm loop of this checkout's installed socp and of the one in ``site``, each in a
+    process of its own (whole-process wall time beside the loop's in-process figures),
+    alternating ``args.repeats`` times so that a drift of the machine's load cancels."""
+    import os
+    import subprocess
+    import tempfile
+
+    found: dict[str, list[dict]] = {"this": [], "site": []}
+    for rep in range(args.repeats):
+        for who in (("site", "this") if rep % 2 == 0 else ("this", "site")):
+            env = dict(os.environ)
+            env.pop("PYTHONPATH", None)
+            if who == "site":
+                env["PYTHONPATH"] = str(site)
+            with tempfile.TemporaryDirectory() as tmp:
+                out = Path(tmp) / "loop.json"
+                cmd = [sys.executable, str(Path(__file__).resolve()), "--ways", "warm", "--repeats", "1", "--scales", args.scales,
+                       "--ds", str(args.ds), "--out", str(out)]
+                begin = time.perf_counter()
+                subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL, cwd=tmp)
+                whole = time.perf_counter() - begin
+                got = json.loads(out.read_text())
+            found[who].append({"process_s": whole, "socp": got["socp"], **got["warm"]})
+            print(f"{who:4s} ({got['socp']}) repeat {rep + 1}: {got['warm']['ms_per_case_mean']:.0f} ms a case "
+                  f"({got['warm']['cpu_ms_per_case_mean']:.0f} ms CPU), process {whole:.1f} s", flush=True)
+    summary = {"site": str(site)}
+    for who, rs in found.items():
+        fuel = np.array(rs[0]["fuel_mj"])
+        summary[who] = {"socp": rs[0]["socp"],
+                        "ms_per_case_mean": statistics.mean(r["ms_per_case_mean"] for r in rs),
+                        "cpu_ms_per_case_mean": statistics.mean(r["cpu_ms_per_case_mean"] for r in rs),
+                        "process_s_mean": statistics.mean(r["process_s"] for r in rs),
+                        "process_s": [r["process_s"] for r in rs], "iterations": rs[0]["iterations"],
+                        "fuel_max_rel_diff_vs_fresh_here": float(np.nanmax(np.abs(fuel - ref_fuel) / ref_fuel))}
+    for key in ("ms_per_case_mean", "cpu_ms_per_case_mean", "process_s_mean"):
+        summary[f"{key}_ratio_this_over_site"] = summary["this"][key] / summary["site"][key]
+    print(f"this over site: {summary['ms_per_case_mean_ratio_this_over_site']:.2f} wall a case, "
+          f"{summary['cpu_ms_per_case_mean_ratio_this_over_site']:.2f} CPU a case, "
+          f"{summary['process_s_mean_ratio_this_over_site']:.2f} whole process")
+    return summary
 
 
 if __name__ == "__main__":

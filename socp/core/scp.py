@@ -27,6 +27,7 @@ from ..model.units import KWH_J
 from .acceleration import ReferenceAccelerator
 from .conic import FAST_SETTINGS, ConicSolver, keeping
 from .evaluate import Evaluation, evaluate_profile
+from .optima import Optima
 from .reference import check_schedule, initial_reference
 from .result import Iteration, Result
 from .screening import ScreenedSolver
@@ -54,7 +55,8 @@ LOOSE_UNTIL = 10.0
 # solves with 0.01 and 0.1; 1.0 slowed it).
 STALL_ITERATIONS = 3
 PROX_RHO = 0.05  # kJ per (m^2/s^2)^2
-# set_vehicle's default: start the next run from the last verified optimum
+# set_vehicle's default: start the next run from the verified optimum of the nearest vehicle
+# solved on this grid (the last one in a loop that moves one size one way)
 LAST_OPTIMUM = "last optimum"
 # the note of a run whose given reference made the first convex problem infeasible
 RESTART_NOTE = "the first convex problem was infeasible at the given reference; restarted from the automatic reference"
@@ -100,6 +102,7 @@ class ScpSolver:
         self.assembly_time_s = time.perf_counter() - begin
         self._weights = node_weights(grid)
         self.last_optimum_mps: np.ndarray | None = None  # of the last run that verified
+        self.optima = Optima()  # every verified optimum by vehicle: set_vehicle starts from the nearest
         self.warm = False  # the reference is the last optimum (set_vehicle): run() starts tight
         self._redrive_solvers: dict = {}  # the exact re-drive's Clarabel solver, kept across runs
 
@@ -119,9 +122,11 @@ class ScpSolver:
     def set_vehicle(self, vehicle: Vehicle, v_ref: np.ndarray | None | str = LAST_OPTIMUM) -> float:
         """Another vehicle on the same grid (sizing loops): values are re-assembled and
         pushed into the existing Clarabel solver in place; its structure (and the screened
-        row set) is reused. The next ``run()`` starts from the last verified optimum of this
-        solver (``v_ref`` left out; its first solve then already tight, as a sweep's warm
-        start: a neighbouring size needs one or two solves), from ``v_ref`` (m/s per node)
+        row set) is reused. The next ``run()`` starts from the verified optimum of the
+        nearest vehicle this solver has solved (``v_ref`` left out; the last one in a loop
+        that moves one size one way, a vehicle's own if solved before; the first solve then
+        already tight, as a sweep's warm start: a neighbouring size needs one or two
+        solves, a size met before one), from ``v_ref`` (m/s per node)
         if given, or from the automatic reference with ``v_ref=None`` (also when there is no
         optimum yet); the table's reference column is the automatic one. Returns the time
         taken. Raises PatternError if the pattern would change (e.g. the deceleration limit
@@ -131,7 +136,9 @@ class ScpSolver:
         t_min = check_schedule(self.grid, vehicle)
         warm = isinstance(v_ref, str) and v_ref == LAST_OPTIMUM
         if warm:
-            v_ref = self.last_optimum_mps
+            v_ref = self.optima.nearest(vehicle)
+            if v_ref is None:  # none comparable (another powertrain): the last, if any
+                v_ref = self.last_optimum_mps
         self.user_reference = v_ref is not None
         auto = initial_reference(self.grid, vehicle, t_min) if v_ref is None else None
         v0 = auto if v_ref is None else self._checked(v_ref)
@@ -299,6 +306,7 @@ class ScpSolver:
             "not converged" if not converged else "not verified")
         if status == "optimal":
             self.last_optimum_mps = v.copy()
+            self.optima.add(self.vehicle, v)
         return Result(
             grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference_v_mps=self.v_table, converged=converged,
             history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,

@@ -27,11 +27,6 @@ from .conic import ConicSolution, ConicSolver, same_structure
 
 # keep a limit row whose slack is below this fraction of max(|b|, 1) (units of the row)
 NEAR_FRACTION = 0.5
-# the same after a move to another vehicle (a sizing loop), judged at its first solution,
-# which starts from a neighbouring optimum: nearer its own optimum than a fresh solve's
-# first solution (measured, 12 battery scales 0.6-5 on a 12-interval line at 10 m: 15.5k
-# rows instead of 18.2k, 10 % less CPU a case; rows that bind later are put back)
-MOVED_NEAR_FRACTION = 0.1
 # a left-out row is violated when its slack is below -VIOLATION_TOL * max(|b|, 1): the
 # order of Clarabel's own feasibility tolerance, far inside the verification's 1e-5
 VIOLATION_TOL = 1e-7
@@ -68,7 +63,6 @@ class ScreenedSolver:
         self._entries: np.ndarray | None = None
         self.rebuilds = 0  # times the row set grew after a violation
         self._settled = False  # screened at an SCP solution (kept by later runs and vehicles)
-        self._near = NEAR_FRACTION  # the margin of the next screening at a solution
         self._overhead_s = 0.0
         if guess is not None:
             self._screen(guess, problem.layout.screenable(deceleration=False))
@@ -126,8 +120,6 @@ class ScreenedSolver:
             self.reduced = dataclasses.replace(red, P=problem.P, q=problem.q, A=A, b=problem.b[self.keep],
                                                layout=problem.layout, constant_kj=problem.constant_kj)
         self._inner.replace(self.reduced, same_pattern=True)
-        if self._near != MOVED_NEAR_FRACTION:  # the first move: judged again at its first solution
-            self._settled, self._near = False, MOVED_NEAR_FRACTION
         if not _same_update(before, problem.update):  # else the re-linearised entries are where they were
             self._changed = self._carried(problem.update.changed_entries())
 
@@ -154,13 +146,12 @@ class ScreenedSolver:
         return sol
 
     def settle(self, x: np.ndarray) -> None:
-        """At the first SCP solution (of each vehicle): from now on only the limit rows near
-        binding there; a row set already screened is kept unless this one is much smaller."""
+        """At the first SCP solution: from now on only the limit rows near binding there."""
         if self._settled:
             return
         self._settled = True
         start = time.perf_counter()
-        if self._screen(x, self.problem.screenable, self._near):
+        if self._screen(x, self.problem.screenable):
             self._rebuild()
         self._overhead_s += time.perf_counter() - start
 
@@ -178,11 +169,11 @@ class ScreenedSolver:
         f = self.problem
         return (f.b - f.A @ x) / np.maximum(np.abs(f.b), 1.0)
 
-    def _screen(self, x: np.ndarray, may_go: np.ndarray, near: float = NEAR_FRACTION) -> bool:
-        """Leave out the rows of ``may_go`` far from binding at ``x`` (slack at least ``near``),
-        starting afresh from the full problem. False if nothing changed, or too few rows
-        would go to pay for a new solver."""
-        keep = ~may_go | (self._scaled_slack(x) < near)
+    def _screen(self, x: np.ndarray, may_go: np.ndarray) -> bool:
+        """Leave out the rows of ``may_go`` far from binding at ``x``, starting afresh from
+        the full problem. False if nothing changed, or too few rows would go to pay for a
+        new solver."""
+        keep = ~may_go | (self._scaled_slack(x) < NEAR_FRACTION)
         if keep.sum() > WORTH_IT * keep.size:
             return False
         if self.keep is not None and keep.sum() > RESCREEN_GAIN * self.keep.sum():
@@ -200,7 +191,7 @@ class ScreenedSolver:
         if not violated.any():
             return False
         self.rebuilds += 1
-        self._use(self.keep | violated | (self.problem.screenable & (slack < self._near)))
+        self._use(self.keep | violated | (self.problem.screenable & (slack < NEAR_FRACTION)))
         return True
 
     def _use(self, keep: np.ndarray) -> None:
