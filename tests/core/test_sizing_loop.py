@@ -1,11 +1,13 @@
 """A sizing loop through the Python API: set_vehicle then run starts from the last optimum."""
 
 import numpy as np
+import pytest
 from conftest import TOL, rel
 
 import socp
 from socp import ScpSolver, Vehicle
 from socp.core.evaluate import figures
+from socp.core.optima import KEPT, Optima, vehicle_distance
 from socp.core.reference import initial_reference
 
 
@@ -51,3 +53,102 @@ def test_a_loop_keeps_the_redrive_solver(short_route, short_grid):
     solver.release()
     assert solver._redrive_solvers == {}
 
+
+
+def _objective(result) -> float:
+    """The exact re-drive's headline figure: fuel, or battery energy without a generator."""
+    s = result.summary(reference=False)
+    return s["fuel_mj"] if "fuel_mj" in s else s["battery_energy_used_kwh"]
+
+
+def _weighted_l1(grid, a, b) -> float:
+    """eq. (25)'s measure of two profiles' difference (m/s)."""
+    return float(np.sum(np.abs(a - b) * grid.node_weights_m) / grid.length_m)
+
+
+def test_a_loop_there_and_back_lands_on_each_fresh_optimum(short_route, short_grid):
+    """Battery scale 0.6 -> 5 -> 0.6 through one solver: every case converges and passes
+    the exact re-check, and is a fresh socp.solve's optimum (fuel to the SCP's tolerance,
+    speeds within eps); a size met before starts at its own optimum and needs one solve."""
+    base = Vehicle()
+    solver = ScpSolver(short_grid, base)
+    assert solver.run().ok
+    first: dict[float, socp.Result] = {}
+    for scale in (0.6, 2.0, 5.0, 2.0, 0.6):
+        bus = base.resized(battery_scale=scale)
+        solver.set_vehicle(bus)
+        result = solver.run()
+        fresh = socp.solve(short_route, bus, ds=10.0)
+        assert result.ok and result.optimum.verification.ok and fresh.ok
+        assert rel(_objective(result), _objective(fresh)) < TOL["scp_from_another_start"]
+        assert _weighted_l1(short_grid, result.speed_mps, fresh.speed_mps) <= result.eps_mps
+        if scale in first:  # the way back
+            assert result.iterations == 1
+            assert _weighted_l1(short_grid, result.speed_mps, first[scale].speed_mps) <= result.eps_mps
+        else:
+            first[scale] = result
+    # the loop moved the optimum a lot: far more than the stopping rule's eps
+    assert _weighted_l1(short_grid, first[0.6].speed_mps, first[5.0].speed_mps) > 20 * first[0.6].eps_mps
+
+
+def test_a_size_that_cannot_drive_the_route_then_one_that_can(short_route, short_grid):
+    """A pack too small (its first convex problem infeasible) and a generator too small (the
+    schedule refused by set_vehicle) leave the solver usable: the next size that can drive
+    starts from the nearest verified optimum and lands on the fresh solve's optimum."""
+    electric = socp.vehicle(powertrain="battery-electric", battery_energy_min_kwh=2, battery_energy_max_kwh=12,
+                            auxiliary_power_kw=10)
+    hybrid = Vehicle()
+    for base, too_small, feasible, error in (
+            (electric, {"battery_scale": 0.2}, {"battery_scale": 0.5}, socp.InfeasibleError),
+            (hybrid, {"battery_scale": 0.3, "generator_scale": 0.2}, {"battery_scale": 0.3, "generator_scale": 0.3},
+             socp.ScheduleError)):
+        solver = ScpSolver(short_grid, base)
+        assert solver.run().ok
+        with pytest.raises(error):
+            solver.set_vehicle(base.resized(**too_small))
+            solver.run()
+        bus = base.resized(**feasible)
+        solver.set_vehicle(bus)
+        assert np.array_equal(solver.v_ref, solver.optima.nearest(bus)) and solver.warm
+        result = solver.run()
+        fresh = socp.solve(short_route, bus, ds=10.0)
+        assert result.ok and fresh.ok
+        assert rel(_objective(result), _objective(fresh)) < TOL["scp_from_another_start"]
+        assert _weighted_l1(short_grid, result.speed_mps, fresh.speed_mps) <= result.eps_mps
+
+
+def test_the_nearest_optimum_is_that_of_the_nearest_vehicle():
+    """Distances over the vehicle's numeric fields; another powertrain is never near; a
+    vehicle solved again replaces its optimum; only the last KEPT are kept."""
+    base = Vehicle()
+    assert vehicle_distance(base, base) == 0.0
+    assert vehicle_distance(base, base.resized(battery_scale=2.0)) > vehicle_distance(base, base.resized(battery_scale=1.5)) > 0
+    assert vehicle_distance(base, socp.vehicle(powertrain="battery-electric")) == np.inf
+    store = Optima()
+    assert store.nearest(base) is None
+    for scale in (1.0, 2.0, 3.0):
+        store.add(base.resized(battery_scale=scale), np.full(3, scale))
+    assert store.nearest(base.resized(battery_scale=2.4))[0] == 2.0
+    assert store.nearest(base.resized(battery_scale=2.6))[0] == 3.0
+    assert store.nearest(socp.vehicle(powertrain="battery-electric")) is None
+    store.add(base.resized(battery_scale=2.0), np.full(3, 7.0))
+    assert len(store) == 3 and store.nearest(base.resized(battery_scale=2.0))[0] == 7.0
+    for scale in np.linspace(4.0, 9.0, KEPT):
+        store.add(base.resized(battery_scale=scale), np.full(3, scale))
+    assert len(store) == KEPT and store.nearest(base)[0] == 4.0
+
+
+def test_the_table_reference_of_a_warm_run_is_derived_on_first_use(short_grid):
+    """From the last optimum set_vehicle does not derive the automatic reference; the
+    result derives it when read (also after pickling, as a sweep's worker sends results)."""
+    import pickle
+
+    solver = ScpSolver(short_grid, Vehicle())
+    solver.run()
+    bigger = Vehicle().resized(battery_scale=1.5)
+    solver.set_vehicle(bigger)
+    assert callable(solver.v_table)
+    result = solver.run()
+    expected = initial_reference(short_grid, bigger)
+    assert np.array_equal(pickle.loads(pickle.dumps(result)).reference_v_mps, expected)
+    assert np.array_equal(result.reference_v_mps, expected) and not callable(result.__dict__["_table_reference_v"])
