@@ -11,8 +11,10 @@ import numpy as np
 
 from ..model import Vehicle
 
-# optima kept per solver (one profile each: 32 x 50 000 nodes is 13 MB)
+# optima kept per solver, and at most this many speeds in all (8 MB: a sweep's worker keeps
+# a solver per route; on 50 000 nodes 20 optima)
 KEPT = 32
+KEPT_VALUES = 1_000_000
 
 
 def vehicle_distance(a: Vehicle, b: Vehicle) -> float:
@@ -30,7 +32,8 @@ def vehicle_distance(a: Vehicle, b: Vehicle) -> float:
 
 
 class Optima:
-    """Node speeds of verified optima by vehicle (the most recent ``KEPT``)."""
+    """Node speeds of verified optima by vehicle (the most recent ``KEPT``, fewer on grids
+    of more than ``KEPT_VALUES / KEPT`` nodes)."""
 
     def __init__(self):
         self._items: list[tuple[Vehicle, np.ndarray]] = []
@@ -41,7 +44,7 @@ class Optima:
     def add(self, vehicle: Vehicle, v_mps: np.ndarray) -> None:
         self._items = [(w, v) for w, v in self._items if vehicle_distance(w, vehicle) > 0]
         self._items.append((vehicle, np.array(v_mps, dtype=float)))
-        del self._items[:-KEPT]
+        del self._items[:-max(1, min(KEPT, KEPT_VALUES // max(self._items[-1][1].size, 1)))]
 
     def nearest(self, vehicle: Vehicle) -> np.ndarray | None:
         """The optimum of the nearest vehicle (the later one of two as near), or None if none

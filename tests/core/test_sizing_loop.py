@@ -7,7 +7,7 @@ from conftest import TOL, rel
 import socp
 from socp import ScpSolver, Vehicle
 from socp.core.evaluate import figures
-from socp.core.optima import KEPT, Optima, vehicle_distance
+from socp.core.optima import KEPT, KEPT_VALUES, Optima, vehicle_distance
 from socp.core.reference import initial_reference
 
 
@@ -119,7 +119,8 @@ def test_a_size_that_cannot_drive_the_route_then_one_that_can(short_route, short
 
 def test_the_nearest_optimum_is_that_of_the_nearest_vehicle():
     """Distances over the vehicle's numeric fields; another powertrain is never near; a
-    vehicle solved again replaces its optimum; only the last KEPT are kept."""
+    vehicle solved again replaces its optimum; only the last KEPT are kept (fewer when
+    their speeds would exceed KEPT_VALUES)."""
     base = Vehicle()
     assert vehicle_distance(base, base) == 0.0
     assert vehicle_distance(base, base.resized(battery_scale=2.0)) > vehicle_distance(base, base.resized(battery_scale=1.5)) > 0
@@ -136,6 +137,8 @@ def test_the_nearest_optimum_is_that_of_the_nearest_vehicle():
     for scale in np.linspace(4.0, 9.0, KEPT):
         store.add(base.resized(battery_scale=scale), np.full(3, scale))
     assert len(store) == KEPT and store.nearest(base)[0] == 4.0
+    store.add(base, np.zeros(KEPT_VALUES // 2))  # on a large grid fewer
+    assert len(store) == 2
 
 
 def test_the_table_reference_of_a_warm_run_is_derived_on_first_use(short_grid):
