@@ -20,7 +20,7 @@ import numpy as np
 
 from ..assemble import build_scp_problem, relinearise
 from ..assemble.scp_problem import proximal_constant_kj
-from ..defaults import DEFAULT_EPS_MPS
+from ..defaults import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
 from ..errors import InfeasibleError, InputError, ReleasedError, SolverError
 from ..model import Grid, Vehicle
 from ..model.physics import segment_times_s
@@ -36,7 +36,6 @@ from .sensitivity import DualPoint
 from .start import Start
 from .verify import verify
 
-DEFAULT_MAX_ITERATIONS = 20
 # Interior-point settings: early SCP iterations only steer the reference, so they stop at
 # 1e-6; once eq. (25) is within LOOSE_UNTIL * eps, the remaining solves use Clarabel's
 # default 1e-8 tolerances. Both use conic.FAST_SETTINGS (no iterative refinement, no
