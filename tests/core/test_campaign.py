@@ -35,7 +35,7 @@ POWERTRAINS = ("series-hybrid", "fuel-cell", "plug-in-series", "battery-electric
 # 6 seeded examples (the same whatever is installed): 6 of 6 (with hypothesis's derandomized
 # draws, which move between its releases, 0.833: one signal window the timetable cannot
 # reach, a true refusal; the bar allows one such); -m slow, 200 hypothesis examples (3 min):
-# 0.975 of all (3 such signal refusals; 2 fuel-cell buses refused as infeasible, whose budgets,
+# 0.975 of all with hypothesis 6.175, 0.965 (7 refusals) with 6.177's draws (3 such signal refusals; 2 fuel-cell buses refused as infeasible, whose budgets,
 # 1.17-1.5x the battery-blind road minimum, a charge-sustaining 85 kW fuel cell cannot hold:
 # 1.2x those budgets solve), 1.000 of the solved. Before item 2, 4 of 300 battery-electric results at a limit
 # were refused "not verified" (1.3 %): the bar on the solved breaks at a regression that size.
