@@ -1,11 +1,21 @@
 """Sizing benchmark: ``socp size`` against a 7 x 5 sweep over the same bounds.
 
-Run (not part of the test suite; about 2-3 minutes on 2 idle cores):
+Run (not part of the test suite; about 2-3 minutes on 2 idle cores, each):
 
     python bench/bench_size.py
+    python bench/bench_size.py --process
 
 Options: --file (default examples/size.toml), --workers (default: every core),
---repeats (default 2), --out (default bench/results/size.json), --wait-idle S.
+--repeats (default 2), --out (default bench/results/size.json, with --process
+bench/results/size_process.json), --wait-idle S, --intervals N (--process: default 6).
+
+``--process`` (issue 28, item 3): the two as whole ``socp`` processes started from this
+script, start-up, imports and worker pools included, on a small line (the built-in line's
+first ``--intervals`` intervals, written to a temporary route file) with the bounds and prices
+of ``--file``: ``socp size --no-plot --workers W`` against ``socp sweep --workers W`` of the
+7 x 5 grid spanning the same bounds, its rows costed at the sizing's prices (the sweep's
+``[cost]`` for the energy, the sizing's cost model for the components). The target: the
+sizing at most half of the sweep's wall time, its cost at or below the best grid case.
 
 The sizing file's routes, bounds and prices, solved two ways on the same worker processes:
 
@@ -30,9 +40,11 @@ import functools
 import json
 import os
 import platform
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -47,6 +59,7 @@ from socp.apps.sizing.costs import component_costs, energy_cost_eur  # noqa: E40
 from socp.apps.sizing.spec import sizing_problem  # noqa: E402
 from socp.apps.sweep import prepare, run_case, sweep  # noqa: E402
 from socp.apps.pool import cores  # noqa: E402
+from socp.model import read_toml  # noqa: E402
 
 GRID_POINTS = {"battery_scale": 7, "generator_scale": 5}
 COLD = functools.partial(run_case, warm=False)
@@ -135,11 +148,155 @@ def run_size(spec: dict, workers: int) -> dict:
     return out
 
 
+def socp_process(args: list[str]) -> float:
+    """Wall time of one ``socp`` process: it must finish with 0, or 2 (a sweep with cases
+    that are not optimal, e.g. the grid's corner of small batteries)."""
+    begin = time.perf_counter()
+    done = subprocess.run([sys.executable, "-m", "socp", *args], stdout=subprocess.DEVNULL)
+    if done.returncode not in (0, 2):
+        raise SystemExit(f"socp {' '.join(args)} failed with exit status {done.returncode}")
+    return time.perf_counter() - begin
+
+
+def sweep_file(size_file: Path, folder: Path, points: dict[str, int]) -> Path:
+    """The sweep of the sizing file's sizes (``points`` per size, spanning its bounds) on its
+    routes or days, at its energy prices."""
+    from socp.model import read_toml
+
+    data = read_toml(size_file, "sizing")
+    base = size_file.resolve().parent
+    grid = {k: [round(float(v), 6) for v in np.linspace(*data["size"][k], n)] for k, n in points.items()}
+    energy = {k: v for k, v in data["cost"].items() if k.endswith(("_per_l", "_per_kg", "_per_kwh"))
+              and not k.startswith("battery")}
+    where = [f"{k} = {json.dumps([str(base / d) if (base / d).exists() else d for d in data[k]])}"
+             for k in ("routes", "days") if k in data]
+    lines = where + [f"ds = {data.get('ds', 10.0)}", "", "[grid]"] + [f"{k} = {json.dumps(v)}" for k, v in grid.items()] \
+        + ["", "[cost]"] + [f"{k} = {v}" for k, v in energy.items()]
+    if "vehicle" in data:
+        raise SystemExit(f"{size_file}: a sizing file with a vehicle is not supported here")
+    path = folder / "sweep.toml"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def grid_best(results_csv: Path, problem) -> dict:
+    """The cheapest grid case (every route optimal) at the sizing's cost model: the rows'
+    energy cost (weighted over the routes) plus the components'."""
+    import csv
+
+    with open(results_csv, newline="") as f:
+        rows = list(csv.DictReader(f))
+    weight = {spec.label: w for spec, w in zip(problem.routes, problem.weights)}
+    cases: dict[tuple, dict] = {}
+    keys = list(problem.bounds)
+    for r in rows:
+        sizes = {k: float(r[k]) for k in keys}
+        case = cases.setdefault(tuple(sizes.values()), {"sizes": sizes, "energy": 0.0, "ok": True})
+        if r["status"] != "optimal":
+            case["ok"] = False
+        else:
+            w = weight[r["route"]] if len(weight) > 1 else 1.0  # one route: its label may be written otherwise
+            case["energy"] += w * float(r["energy_cost_eur_per_100km"])
+    best = None
+    for case in cases.values():
+        if not case["ok"]:
+            continue
+        parts = component_costs(problem.vehicle, problem.prices, case["sizes"])
+        total = case["energy"] + sum(c["cost_eur_per_100km"] for c in parts.values())
+        if best is None or total < best["total_cost_eur_per_100km"]:
+            best = {"sizes": case["sizes"], "total_cost_eur_per_100km": total}
+    return {"best": best, "cases": len(rows), "optimal": sum(r["status"] == "optimal" for r in rows)}
+
+
+def short_line(folder: Path, intervals: int) -> Path:
+    """The built-in line's first ``intervals`` intervals as a route file (its limits and grade
+    up to the last stop kept)."""
+    import tomllib
+
+    data = tomllib.loads((REPO / "model" / "lines" / "example_line.toml").read_text())
+    stops = data["stops"][:intervals + 1]
+    end = stops[-1]["position_m"]
+    limit = [(p, v) for p, v in zip(data["speed_limit"]["position_m"], data["speed_limit"]["kmh"]) if p < end]
+    grade = list(zip(data["grade"]["position_m"], data["grade"]["percent"]))
+    grade = grade[:next(i for i, (p, _) in enumerate(grade) if p >= end) + 1]
+    lines = [f'name = "Example line, first {intervals} intervals"', ""]
+    for stop in stops:
+        lines += ["[[stops]]"] + [f"{k} = {v}" for k, v in stop.items()] + [""]
+    for table, pairs, unit in (("speed_limit", limit, "kmh"), ("grade", grade, "percent")):
+        lines += [f"[{table}]", f"position_m = {[p for p, _ in pairs]}", f"{unit} = {[v for _, v in pairs]}", ""]
+    path = folder / f"line{intervals}.toml"
+    path.write_text("\n".join(lines))
+    return path
+
+
+def compare_processes(size_file: Path, workers: int, repeats: int, points: dict[str, int], tmp: Path) -> dict:
+    """``socp size`` and ``socp sweep`` of ``points`` over its bounds, as whole processes, in
+    alternating order (a drift of the machine's load cancels in the means)."""
+    problem = sizing_problem(**load_size_file(size_file))
+    sweep_toml = sweep_file(size_file, tmp, points)
+    runs = {"size": [], "sweep": []}
+    for rep in range(repeats):
+        for what in (("size", "sweep") if rep % 2 == 0 else ("sweep", "size")):
+            out = tmp / f"{what}-{rep}"
+            if what == "size":
+                wall = socp_process(["size", str(size_file), "--out", str(out), "--no-plot", "--quiet", "--workers",
+                                     str(workers)])
+                d = json.loads((out / "size.json").read_text())
+                runs["size"].append({"wall_s": wall, "sizes": d["sizes"], "evaluations": d["evaluations"],
+                                     "scp_iterations": d["scp_iterations"], "method": d["method"],
+                                     "total_cost_eur_per_100km": d["cost"]["total_cost_eur_per_100km"]})
+            else:
+                wall = socp_process(["sweep", str(sweep_toml), "--out", str(out), "--workers", str(workers), "--quiet"])
+                runs["sweep"].append({"wall_s": wall, **grid_best(out / "results.csv", problem)})
+            print(f"  {what}: {wall:.1f} s: {json.dumps(runs[what][-1])}", flush=True)
+            shutil.rmtree(out, ignore_errors=True)
+    size_s = statistics.mean(r["wall_s"] for r in runs["size"])
+    sweep_s = statistics.mean(r["wall_s"] for r in runs["sweep"])
+    size_cost = max(r["total_cost_eur_per_100km"] for r in runs["size"])
+    grid_cost = min(r["best"]["total_cost_eur_per_100km"] for r in runs["sweep"])
+    return {"runs": runs, "size_wall_s": size_s, "sweep_wall_s": sweep_s, "time_ratio": size_s / sweep_s,
+            "size_cost_eur_per_100km": size_cost, "grid_best_cost_eur_per_100km": grid_cost}
+
+
+def process_main(args) -> int:
+    """``--process``: the sizing file's bounds and prices on a short line, as whole processes."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        line = short_line(tmp, args.intervals)
+        spec = read_toml(Path(args.file), "sizing")
+        body = [f"routes = [{json.dumps(str(line))}]", f"ds = {spec.get('ds', 10.0)}", "", "[size]"] + \
+            [f"{k} = {json.dumps(v)}" for k, v in spec["size"].items()] + ["", "[cost]"] + \
+            [f"{k} = {v}" for k, v in spec["cost"].items()]
+        size_file = tmp / "size.toml"
+        size_file.write_text("\n".join(body) + "\n")
+        print(f"Sizing against a {' x '.join(map(str, GRID_POINTS.values()))} sweep as whole processes: the built-in "
+              f"line's first {args.intervals} intervals, bounds and prices of {repo_path(args.file)}, {args.workers} "
+              f"workers", flush=True)
+        got = compare_processes(size_file, args.workers, args.repeats, GRID_POINTS, tmp)
+    ratio = got["time_ratio"]
+    met = {"time": ratio <= 0.5, "cost": got["size_cost_eur_per_100km"] <= got["grid_best_cost_eur_per_100km"]}
+    print(f"socp size {got['size_wall_s']:.2f} s, socp sweep ({got['runs']['sweep'][0]['cases']} cases, {args.workers} "
+          f"workers) {got['sweep_wall_s']:.2f} s: {ratio:.2f} of the sweep's time (target <= 0.5); cost "
+          f"{got['size_cost_eur_per_100km']:.4f} against the best grid case {got['grid_best_cost_eur_per_100km']:.4f} "
+          f"EUR/100 km (target: at or below)")
+    write_result(args.out or str(REPO / "bench" / "results" / "size_process.json"), "socp size against a 7 x 5 "
+                 "sweep, whole processes", " ".join(["python", "bench/bench_size.py", *sys.argv[1:]]),
+                 file=repo_path(args.file), intervals=args.intervals, workers=args.workers, grid_points=GRID_POINTS,
+                 **got, targets_met=met)
+    return 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     common_options(ap, "size.toml", "size.json")
     ap.add_argument("--workers", type=int, default=cores())
+    ap.add_argument("--process", action="store_true", help="whole processes on a short line (module docstring)")
+    ap.add_argument("--intervals", type=int, default=6)
     args = ap.parse_args()
+    if args.process:
+        if args.out == str(REPO / "bench" / "results" / "size.json"):
+            args.out = None
+        return process_main(args)
     idle_load, waited = wait_idle(args.wait_idle) if args.wait_idle > 0 else (other_load(), 0.0)
     spec = load_size_file(args.file)
     problem = sizing_problem(**spec)

@@ -27,69 +27,15 @@ best grid case, in at most half of the sweep's wall time.
 from __future__ import annotations
 
 import argparse
-import json
-import shutil
-import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
-
-import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 
-from bench_size import write_result  # noqa: E402
+from bench_size import compare_processes, write_result  # noqa: E402
 
-from socp.apps.sizing import load_size_file, sizing_problem  # noqa: E402
-from socp.apps.sizing.costs import component_costs  # noqa: E402
-from socp.model import read_toml  # noqa: E402
-
-POINTS = 4
-
-
-def _socp(args: list[str]) -> float:
-    """Wall time of one ``socp`` process: it must finish with 0, or 2 (a sweep with cases
-    that are not optimal: the grid's corner of small batteries and chargers cannot drive the day)."""
-    begin = time.perf_counter()
-    done = subprocess.run([sys.executable, "-m", "socp", *args], stdout=subprocess.DEVNULL)
-    if done.returncode not in (0, 2):
-        raise SystemExit(f"socp {' '.join(args)} failed with exit status {done.returncode}")
-    return time.perf_counter() - begin
-
-
-def sweep_file(size_file: Path, folder: Path) -> Path:
-    """The 4 x 4 sweep of the sizing file's two sizes on its day, at its energy prices."""
-    data = read_toml(size_file, "sizing")
-    base = size_file.resolve().parent
-    grid = {k: [round(float(v), 6) for v in np.linspace(*data["size"][k], POINTS)] for k in ("battery_scale", "charger_kw")}
-    energy = {k: v for k, v in data["cost"].items() if k.endswith(("_per_l", "_per_kg", "_per_kwh"))
-              and not k.startswith("battery")}
-    lines = [f"days = {json.dumps([str(base / d) for d in data['days']])}", f"ds = {data.get('ds', 10.0)}", "",
-             "[grid]"] + [f"{k} = {json.dumps(v)}" for k, v in grid.items()] + ["", "[cost]"] + \
-        [f"{k} = {v}" for k, v in energy.items()]
-    path = folder / "sweep_day.toml"
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-def grid_best(results_csv: Path, problem) -> dict:
-    """The cheapest optimal grid case at the sizing's cost model."""
-    import csv
-
-    with open(results_csv, newline="") as f:
-        rows = list(csv.DictReader(f))
-    best = None
-    for r in rows:
-        if r["status"] != "optimal":
-            continue
-        sizes = {"battery_scale": float(r["battery_scale"]), "charger_kw": float(r["charger_kw"])}
-        parts = component_costs(problem.vehicle, problem.prices, sizes)
-        total = float(r["energy_cost_eur_per_100km"]) + sum(c["cost_eur_per_100km"] for c in parts.values())
-        if best is None or total < best["total_cost_eur_per_100km"]:
-            best = {"sizes": sizes, "total_cost_eur_per_100km": total}
-    return {"best": best, "cases": len(rows), "optimal": sum(r["status"] == "optimal" for r in rows)}
+POINTS = {"battery_scale": 4, "charger_kw": 4}
 
 
 def main() -> int:
@@ -99,39 +45,14 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--out", default=str(REPO / "bench" / "results" / "size_day.json"))
     args = ap.parse_args()
-    size_file = Path(args.file)
-    problem = sizing_problem(**{k: v for k, v in load_size_file(size_file).items()})
-    runs = {"size": [], "sweep": []}
     with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        sweep_toml = sweep_file(size_file, tmp)
-        for rep in range(args.repeats):
-            for what in (("size", "sweep") if rep % 2 == 0 else ("sweep", "size")):
-                out = tmp / f"{what}-{rep}"
-                if what == "size":
-                    wall = _socp(["size", str(size_file), "--out", str(out), "--no-plot", "--quiet", "--workers",
-                                  str(args.workers)])
-                    d = json.loads((out / "size.json").read_text())
-                    runs["size"].append({"wall_s": wall, "sizes": d["sizes"], "evaluations": d["evaluations"],
-                                         "scp_iterations": d["scp_iterations"], "method": d["method"],
-                                         "total_cost_eur_per_100km": d["cost"]["total_cost_eur_per_100km"]})
-                else:
-                    wall = _socp(["sweep", str(sweep_toml), "--out", str(out), "--workers", str(args.workers),
-                                  "--quiet"])
-                    runs["sweep"].append({"wall_s": wall, **grid_best(out / "results.csv", problem)})
-                print(f"  {what}: {wall:.1f} s: {json.dumps(runs[what][-1])}", flush=True)
-                shutil.rmtree(out, ignore_errors=True)
-    size_s = statistics.mean(r["wall_s"] for r in runs["size"])
-    sweep_s = statistics.mean(r["wall_s"] for r in runs["sweep"])
-    size_cost = runs["size"][-1]["total_cost_eur_per_100km"]
-    grid_cost = runs["sweep"][-1]["best"]["total_cost_eur_per_100km"]
-    ratio = size_s / sweep_s
-    print(f"socp size {size_s:.1f} s, socp sweep (4 x 4, {args.workers} workers) {sweep_s:.1f} s: {ratio:.2f} of "
-          f"the sweep's time (target <= 0.5); cost {size_cost:.4f} against the best grid case {grid_cost:.4f} EUR/100 km "
-          f"(target: at or below)")
-    write_result(args.out, "size_day", " ".join(["python", "bench/bench_size_day.py", *sys.argv[1:]]),
-                 runs=runs, size_wall_s=size_s, sweep_wall_s=sweep_s, time_ratio=ratio,
-                 size_cost_eur_per_100km=size_cost, grid_best_cost_eur_per_100km=grid_cost,
+        got = compare_processes(Path(args.file), args.workers, args.repeats, POINTS, Path(tmp))
+    ratio = got["time_ratio"]
+    size_cost, grid_cost = got["size_cost_eur_per_100km"], got["grid_best_cost_eur_per_100km"]
+    print(f"socp size {got['size_wall_s']:.1f} s, socp sweep (4 x 4, {args.workers} workers) {got['sweep_wall_s']:.1f} s: "
+          f"{ratio:.2f} of the sweep's time (target <= 0.5); cost {size_cost:.4f} against the best grid case "
+          f"{grid_cost:.4f} EUR/100 km (target: at or below)")
+    write_result(args.out, "size_day", " ".join(["python", "bench/bench_size_day.py", *sys.argv[1:]]), **got,
                  targets_met={"time": ratio <= 0.5, "cost": size_cost <= grid_cost})
     return 0
 

@@ -151,3 +151,45 @@ def test_two_sizes_a_round_take_no_more_rounds():
     # after the parametrised kinks above (pytest runs a module's tests in order)
     assert len(rounds[1]) == len(rounds[2]) == 3
     assert sum(rounds[2]) <= sum(rounds[1]), rounds  # never more (examples/size_day.toml: fewer, README)
+
+
+class _Recording:
+    """Runs the jobs in this process and keeps them (what each evaluation was sent)."""
+
+    slots = 1
+
+    def __init__(self):
+        self.jobs = []
+
+    def map(self, jobs):
+        from socp.apps.sizing.routes import solve_job
+
+        self.jobs += jobs
+        return [solve_job(job) for job in jobs]
+
+
+def test_a_day_starts_from_its_trips_alone_and_reaches_the_optimum_a_neighbours_start_reaches(day_file):
+    """Each evaluation of a day starts from its trips driven alone at its own size, not from
+    another size's optimum (sent no start: the worker solves the trips); a start from the
+    other size's optimum reaches the same fixed point to the SCP's tolerance."""
+    from socp.apps.sizing.routes import RouteJob, solve_job
+    from socp.apps.sizing.search import _Evaluations
+    from socp.core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
+
+    problem = sizing_problem(None, {"battery_scale": [2.0, 2.6], "charger_kw": [5.0, 60.0]}, COST, days=[str(day_file)])
+    runner = _Recording()
+    evaluate = _Evaluations(problem, runner, DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, None)
+    other = evaluate({"battery_scale": 2.5})
+    here = evaluate({"battery_scale": 2.0})
+    assert other.feasible and here.feasible
+    assert [job.v_start for job in runner.jobs] == [None, None]
+    vehicle = problem.vehicle.resized(battery_scale=2.0)
+    warm = solve_job(RouteJob(0, problem.routes[0], problem.ds, vehicle, other.speeds[0], False, DEFAULT_EPS_MPS,
+                              DEFAULT_MAX_ITERATIONS))
+    assert warm["ok"]
+    for key in ("grid_energy_kwh", "battery_energy_used_kwh", "charger_power_kw"):
+        assert rel(warm["figures"][key], here.routes[0]["figures"][key]) < 1e-4, key
+    # the two optima's speeds: their mean gap (eq. (25)'s measure on a grid of equal steps)
+    # within the SCP's tolerance
+    gap = float(np.mean(np.abs(warm["v_mps"] - here.speeds[0])))
+    assert gap <= 2 * DEFAULT_EPS_MPS, gap

@@ -142,7 +142,7 @@ class _Evaluations:
         n = len(p.routes)
         vehicles = [p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized}) for sizes in many]
         # the profiles (keep=False) walk outwards, each from its neighbour's optimum (v_start)
-        starts = [self._nearest_speeds(sizes) if keep else list(self.v_start) for sizes in many]
+        starts = [self._own_starts(self._nearest_speeds(sizes) if keep else list(self.v_start)) for sizes in many]
         jobs = [RouteJob(k * n + i, spec, p.ds, vehicle, starts[k][i], gradient, self.eps_mps, self.max_iterations)
                 for k, vehicle in enumerate(vehicles) for i, spec in enumerate(p.routes)]
         answers = self.runner.map(jobs)
@@ -166,6 +166,16 @@ class _Evaluations:
                 self.progress(f"evaluation {len(self.history)}: {shown}: {what}")
             points.append(point)
         return points
+
+    def _own_starts(self, speeds: list) -> list:
+        """A day starts from its trips driven alone at the size evaluated (``None``: the
+        worker solves them, ``apps/day.trip_reference``), never from another size's optimum.
+        Measured on ``examples/size_day.toml`` (inline): 8 SCP iterations for 5 evaluations
+        against 15 from the nearest optimum, the same sizes: the battery's power limits and
+        loss move the optimum from one size to the next (a first delta of 0.01-0.38 m/s
+        from the nearest optimum, 2e-4 to 2.4e-3 from the trips alone), where the day's
+        coupling (the floor binding) moves the optimum little."""
+        return [None if spec.kind == "day" else v for spec, v in zip(self.problem.routes, speeds)]
 
     def _nearest_speeds(self, sizes: dict[str, float]) -> list:
         """Each route's start: the optimum of the feasible size evaluated nearest to ``sizes``
