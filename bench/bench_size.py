@@ -148,14 +148,19 @@ def run_size(spec: dict, workers: int) -> dict:
     return out
 
 
-def socp_process(args: list[str]) -> float:
-    """Wall time of one ``socp`` process: it must finish with 0, or 2 (a sweep with cases
-    that are not optimal, e.g. the grid's corner of small batteries)."""
-    begin = time.perf_counter()
+def socp_process(args: list[str]) -> tuple[float, float | None]:
+    """(wall time, the machine's busy cores over it: this process tree's and every other's) of
+    one ``socp`` process: it must finish with 0, or 2 (a sweep with cases that are not optimal,
+    e.g. the grid's corner of small batteries). A shared machine: at 2 busy cores the two runs
+    compete with others, and the wall times say less."""
+    from bench_sweep import _busy_s
+
+    begin, busy0 = time.perf_counter(), _busy_s()
     done = subprocess.run([sys.executable, "-m", "socp", *args], stdout=subprocess.DEVNULL)
     if done.returncode not in (0, 2):
         raise SystemExit(f"socp {' '.join(args)} failed with exit status {done.returncode}")
-    return time.perf_counter() - begin
+    wall = time.perf_counter() - begin
+    return wall, None if busy0 is None else (_busy_s() - busy0) / wall
 
 
 def sweep_file(size_file: Path, folder: Path, points: dict[str, int]) -> Path:
@@ -239,15 +244,16 @@ def compare_processes(size_file: Path, workers: int, repeats: int, points: dict[
         for what in (("size", "sweep") if rep % 2 == 0 else ("sweep", "size")):
             out = tmp / f"{what}-{rep}"
             if what == "size":
-                wall = socp_process(["size", str(size_file), "--out", str(out), "--no-plot", "--quiet", "--workers",
-                                     str(workers)])
+                wall, busy = socp_process(["size", str(size_file), "--out", str(out), "--no-plot", "--quiet",
+                                          "--workers", str(workers)])
                 d = json.loads((out / "size.json").read_text())
-                runs["size"].append({"wall_s": wall, "sizes": d["sizes"], "evaluations": d["evaluations"],
+                runs["size"].append({"wall_s": wall, "machine_busy_cores": busy, "sizes": d["sizes"], "evaluations": d["evaluations"],
                                      "scp_iterations": d["scp_iterations"], "method": d["method"],
                                      "total_cost_eur_per_100km": d["cost"]["total_cost_eur_per_100km"]})
             else:
-                wall = socp_process(["sweep", str(sweep_toml), "--out", str(out), "--workers", str(workers), "--quiet"])
-                runs["sweep"].append({"wall_s": wall, **grid_best(out / "results.csv", problem)})
+                wall, busy = socp_process(["sweep", str(sweep_toml), "--out", str(out), "--workers", str(workers),
+                                          "--quiet"])
+                runs["sweep"].append({"wall_s": wall, "machine_busy_cores": busy, **grid_best(out / "results.csv", problem)})
             print(f"  {what}: {wall:.1f} s: {json.dumps(runs[what][-1])}", flush=True)
             shutil.rmtree(out, ignore_errors=True)
     size_s = statistics.mean(r["wall_s"] for r in runs["size"])

@@ -131,12 +131,13 @@ class DaskRoutes:
 
 
 def route_runner(n_routes: int, workers: int | None, scheduler, jobs: int | None = None):
-    """Inline for ``workers=0`` (or one route without a scheduler or workers given), else
-    processes or Dask, for up to ``jobs`` route solves at once (default: one per route)."""
+    """Inline for ``workers=0`` or one job at a time (a worker process would only add its start
+    and its own imports to a solve this process can run), else processes or Dask, for up to
+    ``jobs`` route solves at once (default: one per route)."""
     jobs = n_routes if jobs is None else jobs
     if scheduler is not None:
         return DaskRoutes(scheduler, jobs, workers)
-    if workers == 0 or (workers is None and n_routes == 1):
+    if workers == 0 or jobs == 1:
         return InlineRoutes()
     return ProcessRoutes(jobs, workers or cores())
 
