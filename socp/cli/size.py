@@ -44,7 +44,8 @@ def add_parser(subparsers):
     p.add_argument("--out", default="socp-out", metavar="DIR", help="output folder (default ./socp-out)")
     p.add_argument("--json", action="store_true", help="print size.json to stdout instead of the table")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="worker processes for the routes (default: every core, at most one per route; 0: this process)")
+                   help="worker processes for the routes (default: every core, at most one per route; 0, or one "
+                        "route solve at a time: this process)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="solve the routes on a Dask cluster: scheduler address, or 'local-cluster'")
     p.add_argument("--no-plot", action="store_true", help="no figure")

@@ -9,7 +9,7 @@ from conftest import DATA, TOL, rel
 
 import socp
 from socp.apps.sizing.search import _Evaluations, size
-from socp.apps.sizing.routes import InlineRoutes
+from socp.apps.sizing.routes import InlineRoutes, ProcessRoutes, route_runner
 from socp.apps.sizing.spec import load_size_file, sizing_problem
 from socp.apps.sweep import sweep
 from socp.apps.sweep.worker import clear_cache
@@ -185,3 +185,16 @@ def test_process_workers_and_dask_match_inline(tmp_path):
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as c:
         on_dask = size([SHORT, "dp_line"], BOUNDS, COST, ds=DS, scheduler=c.scheduler_address)
     assert on_dask.ok and on_dask.best.total == pytest.approx(inline.best.total, rel=TOL["scp_from_another_start"])
+
+
+def test_one_route_solve_at_a_time_runs_in_this_process():
+    """A worker process would only add its start and imports: one job at a time (one route,
+    one size a round) runs here whatever ``workers`` says; two at once go to two workers."""
+    assert isinstance(route_runner(1, 2, None), InlineRoutes)
+    assert isinstance(route_runner(1, None, None), InlineRoutes)
+    assert isinstance(route_runner(2, 0, None), InlineRoutes)
+    runner = route_runner(1, 2, None, jobs=2)  # one day, two sizes a round
+    try:
+        assert isinstance(runner, ProcessRoutes) and runner.slots == 2
+    finally:
+        runner.close()

@@ -12,7 +12,8 @@ sizes enter that solve through power limits times speed and through mass, not co
 so the outer problem is solved by L-BFGS-B (``scipy.optimize``) in scales normalised to
 [0, 1], with the gradient from the solve's sensitivities (the derivative of the SCP's fixed
 point, ``core/sensitivity.py``; mass change included) at the sizing's prices. Each evaluation solves every route once, in
-parallel, each warm-started from that route's last optimum speed. A size at which some
+parallel, each warm-started from the optimum of the nearest size evaluated (a day: from its
+trips driven alone at the size evaluated, which is nearer). A size at which some
 route cannot be driven is a wall to the optimiser (a value above every feasible one, so
 its line search steps back); the start is the base vehicle's sizes within the bounds, or
 the largest sizes if those cannot drive every route. The answer is the cheapest size

@@ -3,8 +3,9 @@ cluster, all routes of one evaluation at once.
 
 Each route keeps its own place: route ``i`` always goes to the same worker process (or Dask
 worker, where it can), whose cached solver of that route moves to the next size with
-``ScpSolver.set_vehicle``; the warm start (the route's last optimum speed) travels with the
-job, so a job that lands elsewhere is only slower. A failure of the solve is the job's
+``ScpSolver.set_vehicle``; the warm start (a nearby size's optimum speed; none for a day,
+whose worker starts it from its trips driven alone) travels with the job, so a job that
+lands elsewhere is only slower. One job at a time runs in this process. A failure of the solve is the job's
 answer, never an exception: the optimiser treats the size as not feasible.
 """
 

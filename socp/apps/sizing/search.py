@@ -136,8 +136,8 @@ class _Evaluations:
 
     def batch(self, many: list[dict[str, float]], gradient: bool = True, keep: bool = True) -> list[Point]:
         """Several sizes at once, every route of each (size ``k`` of route ``i`` is job
-        ``k n + i``: on a worker of its own where the runner has one), each from the route's
-        last optimum."""
+        ``k n + i``: on a worker of its own where the runner has one), each from the nearest
+        size's optimum (a day from its trips alone, :meth:`_own_starts`)."""
         p = self.problem
         n = len(p.routes)
         vehicles = [p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized}) for sizes in many]
