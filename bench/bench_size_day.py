@@ -17,10 +17,11 @@ started from this script (start-up, imports and worker pools included):
    case is the cheapest optimal one;
 2. ``socp size --no-plot --workers 2``: the battery scale by cutting planes on the
    sensitivities (the first two sizes, the base and the largest, solved at once on the two
-   workers), the charger inside each day's solve.
+   workers), the charger inside each day's solve, each day from its trips driven alone.
 
 Each repeat runs size then sweep, and the next in the other order, so that a drift of the
-machine's load cancels in the means. The targets: the sizing's total cost at or below the
+machine's load cancels in the means (``bench_size.compare_processes``; each run records the
+machine's busy cores). The targets: the sizing's total cost at or below the
 best grid case, in at most half of the sweep's wall time.
 """
 
