@@ -3,8 +3,9 @@ cluster, all routes of one evaluation at once.
 
 Each route keeps its own place: route ``i`` always goes to the same worker process (or Dask
 worker, where it can), whose cached solver of that route moves to the next size with
-``ScpSolver.set_vehicle``; the warm start (the route's last optimum speed) travels with the
-job, so a job that lands elsewhere is only slower. A failure of the solve is the job's
+``ScpSolver.set_vehicle``; the warm start (a nearby size's optimum speed; none for a day,
+whose worker starts it from its trips driven alone) travels with the job, so a job that
+lands elsewhere is only slower. One job at a time runs in this process. A failure of the solve is the job's
 answer, never an exception: the optimiser treats the size as not feasible.
 """
 
@@ -131,12 +132,13 @@ class DaskRoutes:
 
 
 def route_runner(n_routes: int, workers: int | None, scheduler, jobs: int | None = None):
-    """Inline for ``workers=0`` (or one route without a scheduler or workers given), else
-    processes or Dask, for up to ``jobs`` route solves at once (default: one per route)."""
+    """Inline for ``workers=0`` or one job at a time (a worker process would only add its start
+    and its own imports to a solve this process can run), else processes or Dask, for up to
+    ``jobs`` route solves at once (default: one per route)."""
     jobs = n_routes if jobs is None else jobs
     if scheduler is not None:
         return DaskRoutes(scheduler, jobs, workers)
-    if workers == 0 or (workers is None and n_routes == 1):
+    if workers == 0 or jobs == 1:
         return InlineRoutes()
     return ProcessRoutes(jobs, workers or cores())
 
