@@ -26,6 +26,7 @@ from ..errors import InputError, SolverError
 from . import stops
 from .conic import solve_once
 from .polish import first_guess, polish
+from .tight_split import tightened_em_force_n
 from .verify import REL_TOL, Verification, limit_around, rated_power_w, verify
 
 
@@ -180,6 +181,7 @@ def drive_with_split(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, split) -> 
         if np.any(disc < 0):
             return None
         f_b = np.maximum(f_b, 2.0 * need / (1.0 + np.sqrt(disc)))
+    f_m = tightened_em_force_n(grid, vehicle, v, f_m, f_g, f_b, own)  # what the generator over-covers: friction
     check = verify(grid, vehicle, v, f_m, f_g, f_b, e0, own)
     if not check.ok:
         return None
@@ -259,6 +261,8 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
         split = (*lay.forces_n(sol.x), lay.battery_start_j(sol.x), lay.own_values(sol.x))
         note = (f"fixed-speed power split: Clarabel stopped with {sol.status_name} at a duality gap of "
                 f"{sol.gap * 1e3:.3g} J of fuel; kept because the split passed the exact re-check")
+    if split is not None:  # a slack loss cone's phantom loss to the friction brake (tight_split.py)
+        split = (tightened_em_force_n(grid, vehicle, v, *split[:3], split[4]), *split[1:])
     check = verify(grid, vehicle, v, *split) if split is not None else None
     if (check is None or not check.ok) and fallback is not None:
         repaired = drive_with_split(grid, vehicle, v, fallback)

@@ -60,6 +60,8 @@ class Verification:
     time_s: np.ndarray = field(repr=False)  # exact segment times
     battery_j: np.ndarray = field(default=None, repr=False)  # battery energy on arrival at each node
     battery_end_j: float = float("nan")  # after the last stop's dwell
+    # per segment: sources less EM demand, auxiliary load and battery loss at the faster node (N)
+    balance_slack_n: np.ndarray = field(default=None, repr=False)
 
     @property
     def ok(self) -> bool:
@@ -257,6 +259,12 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
         loss = veh.battery_resistance_ohm * vn * f_b**2 / veh.battery_voltage_v**2
         shortfall = np.maximum(shortfall, vn * (demand + loss - supply - f_b))
     add("power balance (generator + battery >= EM + auxiliary + loss)", shortfall, "W", rated, s_seg)
+    # ... and no more: what the sources give beyond the EM, the auxiliary load and the loss at
+    # the faster node (where the balance binds) would be energy booked nowhere, a battery loss
+    # on paper that physics books as friction braking (DESIGN.md sec. 2, relaxed to >=)
+    v_fast = np.maximum(v0, v1)
+    slack_n = supply + f_b - demand - veh.battery_resistance_ohm * v_fast * f_b**2 / veh.battery_voltage_v**2
+    add("power balance tight (no energy booked nowhere)", v_fast * slack_n, "W", rated, s_seg)
 
     # battery energy on arrival at every node (dE_B/ds = -F_B exactly, F_B constant on a
     # segment), less each stop's drain while standing; the window holds on arrival and after it
@@ -300,4 +308,5 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
             float(np.max(sig.cycle_s)), sig.position_m)
 
     fuel_j = accounting.fuel_j(c, f_g)
-    return Verification(checks=checks, fuel_j=fuel_j, time_s=dt, battery_j=e_b, battery_end_j=float(end))
+    return Verification(checks=checks, fuel_j=fuel_j, time_s=dt, battery_j=e_b, battery_end_j=float(end),
+                        balance_slack_n=slack_n)
