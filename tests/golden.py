@@ -6,16 +6,19 @@ house; the built-in line and the DP line changed when the EM limits started to a
 the road force's change along a segment (node grade instead of midpoint grade): built-in
 line 143.6917755 -> 143.6908419 MJ, DP line (SCP) 12.9085116 -> 12.9082767 MJ in 6 SCP
 iterations instead of 5, DP 12.9702368 -> 12.9698210 MJ; Braunschweig (flat) unchanged.
+Braking energy when the re-drive's slack battery-loss cones were tightened (core/tight_split.py:
+the phantom loss booked as friction, fuel and battery trajectory bit-identical): built-in line
+0.4730387 -> 0.5110478 kWh, Braunschweig 0.7022683 -> 0.7637495 kWh.
 """
 
 from conftest import TOL
 
 BUILTIN_LINE_10M = {  # socp run
-    "fuel_mj": 143.69084191513454, "iterations": 5, "braking_energy_kwh": 0.47303872486566817,
+    "fuel_mj": 143.69084191513454, "iterations": 5, "braking_energy_kwh": 0.511047817201296,
     "max_speed_kmh": 56.55817427057875, "driving_time_s": 2295.8961067117098,
 }
 BRAUNSCHWEIG_10M = {  # socp filter braunschweig
-    "fuel_mj": 100.8861936068791, "iterations": 4, "braking_energy_kwh": 0.7022682745408833,
+    "fuel_mj": 100.8861936068791, "iterations": 4, "braking_energy_kwh": 0.7637495172472705,
     "max_speed_kmh": 54.8013545771574, "driving_time_s": 1322.6286763922421,
     "original_unfollowable_samples": 86, "filtered_unfollowable_samples": 0,
 }
