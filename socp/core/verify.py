@@ -22,7 +22,7 @@ from ..model import Grid, Vehicle
 from ..model import InputError
 from . import stops
 from ..model.physics import (
-    drag_coefficient_n_per_m2s2, mean_road_force_n, road_force_at_n, segment_times_s,
+    drag_coefficient_n_per_m2s2, em_force_bounds_n, mean_road_force_n, road_force_at_n, segment_times_s,
 )
 
 # One table of tolerances, relative to the rating named with each (docs/method.md: a result the
@@ -261,10 +261,13 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     add("power balance (generator + battery >= EM + auxiliary + loss)", shortfall, "W", rated, s_seg)
     # ... and no more: what the sources give beyond the EM, the auxiliary load and the loss at
     # the faster node (where the balance binds) would be energy booked nowhere, a battery loss
-    # on paper that physics books as friction braking (DESIGN.md sec. 2, relaxed to >=)
+    # on paper that physics books as friction braking (DESIGN.md sec. 2, relaxed to >=); where
+    # the EM is at its upper limit no friction can take it (a full battery wasting energy
+    # ahead of a descent): that is left to balance_slack_n, not checked here
     v_fast = np.maximum(v0, v1)
     slack_n = supply + f_b - demand - veh.battery_resistance_ohm * v_fast * f_b**2 / veh.battery_voltage_v**2
-    add("power balance tight (no energy booked nowhere)", v_fast * slack_n, "W", rated, s_seg)
+    room = f_m < em_force_bounds_n(veh, grid, v)[1] - REL_TOL * f_scale
+    add("power balance tight (no energy booked nowhere)", np.where(room, v_fast * slack_n, 0.0), "W", rated, s_seg)
 
     # battery energy on arrival at every node (dE_B/ds = -F_B exactly, F_B constant on a
     # segment), less each stop's drain while standing; the window holds on arrival and after it

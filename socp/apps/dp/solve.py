@@ -109,6 +109,7 @@ from ...model.units import KWH_J
 
 from ...core.evaluate import Evaluation, evaluate_profile, figures
 from ...core.reference import check_schedule
+from ...core.tight_split import tightened_em_force_n
 from ...core.verify import verify
 from ...defaults import DEFAULT_DS_M
 from ...errors import InfeasibleError, InputError
@@ -643,12 +644,14 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
         e_start = vehicle.battery_start_j
         touched = bool((dp.artificial[0] and np.min(levels) <= dp.low * (1 - 1e-9))
                        or (dp.artificial[1] and np.max(levels) >= dp.high * (1 - 1e-9)))
-    own = verify(grid, vehicle, v, path.f_m, path.f_g, path.f_b, e_start)
+    # the DP's split with what its sources over-cover (quantised F_B, F_G) booked as friction
+    f_m = tightened_em_force_n(grid, vehicle, v, path.f_m, path.f_g, path.f_b, {})
+    own = verify(grid, vehicle, v, f_m, path.f_g, path.f_b, e_start)
     evaluation = evaluate_profile(grid, vehicle, v)
     fuel = evaluation.verification.fuel_j / 1e6 if evaluation.drivable else float("nan")
     stretched = evaluate_profile(grid, vehicle, stretch_to_budgets(grid, v))
     fuel_stretched = stretched.verification.fuel_j / 1e6 if stretched.drivable else float("nan")
-    own_ev = Evaluation(v_mps=v, drivable=True, reason="", f_m_n=path.f_m, f_g_n=path.f_g, f_b_n=path.f_b,
+    own_ev = Evaluation(v_mps=v, drivable=True, reason="", f_m_n=f_m, f_g_n=path.f_g, f_b_n=path.f_b,
                         battery_j=own.battery_j, verification=own)
     headline = words.of(vehicle).headline
     unit, kj = words.of(vehicle).objective_unit(vehicle)
@@ -660,7 +663,7 @@ def solve_dp(route_or_grid: Route | Grid, vehicle: Vehicle | None = None, ds: fl
         fuel_mj=fuel, fuel_own_split_mj=own.fuel_j / 1e6, value_mj=value_mj, fuel_stretched_mj=fuel_stretched,
         objective=objective(evaluation), objective_own_split=objective(own_ev), objective_stretched=objective(stretched),
         objective_key=headline.key, objective_label=headline.label, objective_unit=headline.unit, v_mps=v,
-        f_m_n=path.f_m, f_g_n=path.f_g, f_b_n=path.f_b, battery_j=own.battery_j,
+        f_m_n=f_m, f_g_n=path.f_g, f_b_n=path.f_b, battery_j=own.battery_j,
         interval_times_s=path.times, budget_s=grid.budget_s.copy(), mu_w=path.mu, n_speed=int(n_speed),
         n_battery=0 if dp.speed_only else dp.ne, battery_step_j=dp.dd, battery_range_j=dp.range_j,
         battery_low_j=dp.low, battery_high_j=dp.high, battery_state=not dp.speed_only, states_note=dp.states_note,
