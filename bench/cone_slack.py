@@ -2,7 +2,7 @@
 
 For each run: the largest and the total slack of the power balance
 ``supply + F_B >= demand(F_M) + aux + R v F_B^2 / V^2`` at each segment's faster node
-(the relaxed cone of DESIGN.md sec. 2, as socp/core/verify.py checks it), and the
+(the relaxed cone of docs/method.md section 6, as socp/core/verify.py checks it), and the
 reported braking energy. Run: python bench/cone_slack.py [--quick]
 """
 

@@ -1,7 +1,7 @@
 """The physical reading of a power split: every battery-loss cone tight.
 
 The fixed-speed problem relaxes the power balance ``supply + F_B = demand(F_M) + aux + loss``
-to ``>=`` (DESIGN.md sec. 2). Where the relaxation is slack (a braking segment at the
+to ``>=`` (docs/method.md, section 6). Where the relaxation is slack (a braking segment at the
 battery's charging limit or its full window, where nothing can take more energy) the split
 between the friction brake and the slack is free, and the interior-point method stops at an
 arbitrary point between them: energy the result books as battery loss but physics books as

@@ -261,7 +261,7 @@ def verify(grid: Grid, vehicle: Vehicle, v: np.ndarray, f_m: np.ndarray, f_g: np
     add("power balance (generator + battery >= EM + auxiliary + loss)", shortfall, "W", rated, s_seg)
     # ... and no more: what the sources give beyond the EM, the auxiliary load and the loss at
     # the faster node (where the balance binds) would be energy booked nowhere, a battery loss
-    # on paper that physics books as friction braking (DESIGN.md sec. 2, relaxed to >=); where
+    # on paper that physics books as friction braking (docs/method.md section 6: relaxed to >=); where
     # the EM is at its upper limit no friction can take it (a full battery wasting energy
     # ahead of a descent): that is left to balance_slack_n, not checked here
     v_fast = np.maximum(v0, v1)
