@@ -3,7 +3,7 @@
 
 A thin layer over the public API: errors of the package (and a file the system refuses)
 become a one-line message and exit code 1; a result that is not converged and verified
-exits with 2; Ctrl+C prints ``socp: interrupted`` and exits with 130; output piped into a
+exits with 2; Ctrl+C, at any moment, prints ``socp: interrupted`` and exits with 130 (``interrupt.py``); output piped into a
 reader that stops early (``| head``) ends quietly with exit code 0, in every command. Each
 sub-command module imports what it runs only when it runs, so ``--help`` stays fast."""
 
@@ -52,8 +52,11 @@ def _run(argv: list[str] | None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from .interrupt import InterruptGuard
+
     try:
-        return _run(argv)
+        with InterruptGuard():  # an interrupt that Python would lose comes back (interrupt.py)
+            return _run(argv)
     except KeyboardInterrupt:
         try:
             print("socp: interrupted", file=sys.stderr)

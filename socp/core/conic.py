@@ -6,6 +6,7 @@ talks to either the same way: ``push()`` the re-linearised entries, ``solve()``,
 
 from __future__ import annotations
 
+import signal
 import threading
 import time
 from contextlib import contextmanager, nullcontext
@@ -35,6 +36,48 @@ SOLVED = frozenset({Status.Solved, Status.AlmostSolved})
 INFEASIBLE = frozenset({Status.PrimalInfeasible, Status.AlmostPrimalInfeasible})
 RETRY = frozenset({Status.NumericalError, Status.MaxIterations, Status.InsufficientProgress,
                    Status.AlmostSolved, Status.MaxTime})
+
+
+class _Interruptible:
+    """Ctrl+C during Clarabel's solve. The solve runs in Rust without the GIL and checks no
+    signal: Python's SIGINT handler would run only once the whole solve is done (minutes on
+    a fine grid under load). Around each solve in the main thread, a handler that only
+    records the signal stands in for a Python one (Python's or the CLI's), and Clarabel's
+    termination callback, called at every interior-point iteration, stops the solve once it
+    has; the stood-in handler then runs, out of Rust (a KeyboardInterrupt raised in the
+    callback would be printed and dropped by the bindings, and the solve carried on). A
+    handler that is not Python's (ignored in pool workers, the default action) is left as is."""
+
+    def __init__(self, solver):
+        self.solver = solver
+        self.caught = None
+        self.previous = None
+
+    def _record(self, signum, frame):
+        self.caught = signum
+
+    def _stop(self, info) -> bool:
+        return self.caught is not None
+
+    def __enter__(self):
+        if threading.current_thread() is threading.main_thread() and callable(signal.getsignal(signal.SIGINT)):
+            self.previous = signal.signal(signal.SIGINT, self._record)
+            self.solver.set_termination_callback(self._stop)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.previous is None:
+            return
+        signal.signal(signal.SIGINT, self.previous)
+        self.solver.unset_termination_callback()
+        if self.caught is not None:
+            self.previous(self.caught, None)  # Python's handler raises KeyboardInterrupt
+
+
+def _solve(solver):
+    """``solver.solve()`` (a ``clarabel.DefaultSolver``), Ctrl+C stopping it (``_Interruptible``)."""
+    with _Interruptible(solver):
+        return solver.solve()
 
 
 def same_structure(a: ConicProblem, b: ConicProblem) -> bool:
@@ -232,7 +275,7 @@ class ConicSolver:
     def solve(self) -> ConicSolution:
         """Solve; a numerical failure is retried once with Clarabel's defaults, then reported."""
         start = time.perf_counter()
-        sol = self._solver.solve()
+        sol = _solve(self._solver)
         if sol.status in RETRY:
             self.retries += 1
             # a fresh solver with Clarabel's defaults (equilibration and refinement on) for
@@ -244,7 +287,7 @@ class ConicSolver:
             self._solver = clarabel.DefaultSolver(*self._scaled.matrices(p), cones(p), built)
             if self._held is not None:
                 self._hold(p)
-            sol = self._solver.solve()
+            sol = _solve(self._solver)
             self._apply(current)
         wall = time.perf_counter() - start
         return ConicSolution(
