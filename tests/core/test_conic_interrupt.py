@@ -14,7 +14,7 @@ from socp.core.conic import ConicSolver
 from socp.core.reference import initial_reference
 from socp.model import Vehicle, line_path, load_route, make_grid
 
-SIGNAL_AFTER_S = 0.05  # well inside the solve below (hundreds of interior-point iterations' worth of time)
+SIGNAL_AFTER_S = 0.05  # well inside the solve below (about a second, more under load)
 
 
 @pytest.fixture(scope="module")
