@@ -60,7 +60,10 @@ class _Interruptible:
         return self.caught is not None
 
     def __enter__(self):
-        if threading.current_thread() is threading.main_thread() and callable(signal.getsignal(signal.SIGINT)):
+        # a Clarabel without termination callbacks (the bindings before they had one) keeps
+        # the old behaviour: the interrupt is raised when the solve returns
+        if (threading.current_thread() is threading.main_thread() and callable(signal.getsignal(signal.SIGINT))
+                and hasattr(self.solver, "set_termination_callback")):
             self.previous = signal.signal(signal.SIGINT, self._record)
             self.solver.set_termination_callback(self._stop)
         return self
