@@ -19,12 +19,7 @@ from socp.core import evaluate
 
 def untightened(res):
     """The reported profile re-driven as before tight_split.py: Clarabel's split as it lands."""
-    keep = evaluate.tightened_em_force_n
-    evaluate.tightened_em_force_n = lambda grid, vehicle, v, f_m, *rest: np.asarray(f_m, float)
-    try:
-        return evaluate.evaluate_profile(res.grid, res.vehicle, res.optimum.v_mps)
-    finally:
-        evaluate.tightened_em_force_n = keep
+    return evaluate.evaluate_profile(res.grid, res.vehicle, res.optimum.v_mps, tighten=False)
 
 
 def line(ev, grid, vehicle) -> str:

@@ -219,7 +219,8 @@ def _polished(grid: Grid, vehicle: Vehicle, v: np.ndarray, split) -> tuple[Evalu
                       solve_time_s=time.perf_counter() - start, polish="accepted"), ""
 
 
-def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=None, polish_split: bool | None = None) -> Evaluation:
+def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=None, polish_split: bool | None = None,
+                     tighten: bool = True) -> Evaluation:
     """Drive node speeds ``v_mps`` exactly with the fuel-optimal power split.
 
     ``fallback = (f_m, f_g, f_b, battery_start_j[, own])`` (N, J; ``own`` the quantities of
@@ -227,7 +228,9 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
     convergence), kept if the fixed-speed solve fails and it passes the exact re-check; the
     evaluation's ``note`` then says so. ``polish_split`` (default ``POLISH``): first polish
     ``fallback`` into the optimum (``polish.py``); Clarabel solves only if that fails, and
-    the evaluation's ``polish`` and ``note`` say why."""
+    the evaluation's ``polish`` and ``note`` say why. ``tighten=False`` keeps Clarabel's split
+    as it lands, slack loss cones included (what the tests and bench/cone_slack.py compare
+    against; the exact re-check then refuses it where a cone is slack)."""
     start = time.perf_counter()
     v = np.asarray(v_mps, dtype=float).copy()
     if v.shape != (grid.n_nodes,):
@@ -261,7 +264,7 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
         split = (*lay.forces_n(sol.x), lay.battery_start_j(sol.x), lay.own_values(sol.x))
         note = (f"fixed-speed power split: Clarabel stopped with {sol.status_name} at a duality gap of "
                 f"{sol.gap * 1e3:.3g} J of fuel; kept because the split passed the exact re-check")
-    if split is not None:  # a slack loss cone's phantom loss to the friction brake (tight_split.py)
+    if split is not None and tighten:  # a slack loss cone's phantom loss to the friction brake (tight_split.py)
         split = (tightened_em_force_n(grid, vehicle, v, *split[:3], split[4]), *split[1:])
     check = verify(grid, vehicle, v, *split) if split is not None else None
     if (check is None or not check.ok) and fallback is not None:

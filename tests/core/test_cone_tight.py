@@ -16,12 +16,7 @@ from socp.model.units import KWH_J
 
 def _clarabel_split(result):
     """The reported profile re-driven with Clarabel's split as it lands (no tightening)."""
-    keep = evaluate.tightened_em_force_n
-    evaluate.tightened_em_force_n = lambda grid, vehicle, v, f_m, *rest: np.asarray(f_m, float)
-    try:
-        return evaluate.evaluate_profile(result.grid, result.vehicle, result.optimum.v_mps)
-    finally:
-        evaluate.tightened_em_force_n = keep
+    return evaluate.evaluate_profile(result.grid, result.vehicle, result.optimum.v_mps, tighten=False)
 
 
 def _balances(result):
