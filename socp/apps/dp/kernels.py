@@ -385,6 +385,24 @@ def _mix(row_a, row_b, w, out):
     return finite
 
 
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _next_levels(levels, nlev, k):
+    """Node k + 1's speed levels: (their count, the levels, the lowest and highest z = v^2)."""
+    n1 = nlev[k + 1]
+    lev1 = levels[k + 1]
+    return n1, lev1, lev1[0] * lev1[0], lev1[n1 - 1] * lev1[n1 - 1]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _exact_targets(v0, ds, froad_k, p, zmin, zmax, n1, use_targets, hold, tz):
+    """``targets`` from speed ``v0`` into ``tz`` when asked and node k + 1 has more than one
+    level; returns how many moves they add (0 or N_TARGETS)."""
+    if use_targets and n1 > 1:
+        targets(v0 * v0, ds, froad_k, p, zmin, zmax, hold, tz)
+        return N_TARGETS
+    return 0
+
+
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")  # in the hot loops
 def _candidate(j, n1, lev1, value_next, tz, mixed):
     """Move j to the next node: grid level j (j < n1), or exact target ``tz[j - n1]`` with
@@ -413,10 +431,7 @@ def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0,
     ds = ds_arr[k]
     drain = froad[k, DRAIN]
     cost_rate = p[A0] + mu_seg[k]
-    n1 = nlev[k + 1]
-    lev1 = levels[k + 1]
-    zmin = lev1[0] * lev1[0]
-    zmax = lev1[n1 - 1] * lev1[n1 - 1]
+    n1, lev1, zmin, zmax = _next_levels(levels, nlev, k)
     gbuf = np.empty(256)  # fuel per node offset; grown when a move's F_B range needs more
     mixed = np.empty(ne)
     tz = np.empty(N_TARGETS)
@@ -426,10 +441,7 @@ def backward_stage(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, ne, d0,
         for a in range(ne):
             out[a] = INF
         v0 = levels[k, i]
-        n_targets = 0
-        if use_targets and n1 > 1:
-            targets(v0 * v0, ds, froad[k], p, zmin, zmax, False, tz)
-            n_targets = N_TARGETS
+        n_targets = _exact_targets(v0, ds, froad[k], p, zmin, zmax, n1, use_targets, False, tz)
         for j in range(n1 + n_targets):
             usable, v1, vrow = _candidate(j, n1, lev1, value[k + 1], tz, mixed)
             if not usable:
@@ -480,14 +492,8 @@ def forward(levels, nlev, ds_arr, froad, mu_seg, p, ne, d0, dd, value, use_targe
             da = da - drain
             if not speed_only and da < d0 - 1e-9 * dd:
                 return k
-        n1 = nlev[k + 1]
-        lev1 = levels[k + 1]
-        zmin = lev1[0] * lev1[0]
-        zmax = lev1[n1 - 1] * lev1[n1 - 1]
-        n_targets = 0
-        if use_targets and n1 > 1:
-            targets(v0 * v0, ds, froad[k], p, zmin, zmax, True, tz)
-            n_targets = N_TARGETS
+        n1, lev1, zmin, zmax = _next_levels(levels, nlev, k)
+        n_targets = _exact_targets(v0, ds, froad[k], p, zmin, zmax, n1, use_targets, True, tz)
         best = INF
         best_v = -1.0
         best_f = 0.0
@@ -536,20 +542,14 @@ def backward_speed(k, i0, istep, levels, nlev, ds_arr, froad, mu_seg, p, value, 
     """
     ds = ds_arr[k]
     rate = p[A0] + mu_seg[k]
-    n1 = nlev[k + 1]
-    lev1 = levels[k + 1]
-    zmin = lev1[0] * lev1[0]
-    zmax = lev1[n1 - 1] * lev1[n1 - 1]
+    n1, lev1, zmin, zmax = _next_levels(levels, nlev, k)
     mixed = np.empty(1)
     tz = np.empty(N_TARGETS)
     n_ok = 0
     for i in range(i0, nlev[k], istep):
         best = INF
         v0 = levels[k, i]
-        n_targets = 0
-        if use_targets and n1 > 1:
-            targets(v0 * v0, ds, froad[k], p, zmin, zmax, False, tz)
-            n_targets = N_TARGETS
+        n_targets = _exact_targets(v0, ds, froad[k], p, zmin, zmax, n1, use_targets, False, tz)
         for j in range(n1 + n_targets):
             usable, v1, vrow = _candidate(j, n1, lev1, value[k + 1], tz, mixed)
             if not usable or not vrow[0] < INF:
