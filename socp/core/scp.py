@@ -101,11 +101,8 @@ class ScpSolver:
         self.v_ref = self.v_initial.copy()
         # with screening, from the first solution on (from the start, given forces expected
         # near the optimum) the solver sees only the limit rows near binding
-        if screen:
-            guess = None if start is None or start.forces_n is None else self.layout.point(self.v_ref, start.forces_n)
-            self.solver = ScreenedSolver(self.problem, guess=guess, **clarabel_settings)
-        else:
-            self.solver = ConicSolver(self.problem, **clarabel_settings)
+        guess = None if not screen or start is None or start.forces_n is None else self.layout.point(self.v_ref, start.forces_n)
+        self.solver = self._new_solver(guess)
         self.assembly_time_s = time.perf_counter() - begin
         self._weights = node_weights(grid)
         self.last_optimum_mps: np.ndarray | None = None  # of the last run that verified
@@ -359,12 +356,18 @@ class ScpSolver:
         self.problem.update.prox_rho = prox
         relinearise(self.problem, self.v_ref, use_numba=self.use_numba)
         self.layout = self.problem.layout
-        self.solver = (ScreenedSolver(self.problem, **self._settings) if self._screen
-                       else ConicSolver(self.problem, **self._settings))
+        self.solver = self._new_solver()
         stops = self.grid.route.stop_positions_m[new]
         return (f"the time cones were slack before the wait at {', '.join(f'{p:g} m' for p in stops)} "
                 f"({float(np.max(slack[new])):.3g} s: a wait shortened on paper); its driving time is counted on "
                 f"tangents from here on")
+
+    def _new_solver(self, guess: np.ndarray | None = None) -> ConicSolver | ScreenedSolver:
+        """A Clarabel solver of ``self.problem``: screened (from ``guess``, a point near the
+        optimum, if given) or of every row."""
+        if self._screen:
+            return ScreenedSolver(self.problem, guess=guess, **self._settings)
+        return ConicSolver(self.problem, **self._settings)
 
     def release(self) -> None:
         """Free the Clarabel solver (its KKT system and factors dominate the memory) and
