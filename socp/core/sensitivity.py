@@ -74,6 +74,11 @@ class Sensitivities:
     # sized common power's (its own price left out: the energy a kW more saves); none for a
     # minimised one (``--min-charger``) nor a sized one the battery floor fixes: no interior below
     per_common_charger_kw: float | None = None
+    # a sized common charger power: how the day's optimum moves it with the battery scale (kW
+    # per unit of scale; 0 where a bound holds it). Where the battery floor fixes it, it is the
+    # smallest power that battery allows: a sizing finds from it where the power reaches its
+    # bound, the kink of the cost (apps/sizing/search.py)
+    charger_kw_per_battery_scale: float | None = None
     # "fixed point"; "envelope" when asked for, or "envelope (why)" where the fixed point's
     # system could not be solved (the figures are then the last convex problem's)
     method: str = "fixed point"
@@ -130,7 +135,7 @@ class _Adjoint:
         return out
 
     def solve(self, rhs: np.ndarray) -> tuple[np.ndarray, int]:
-        lam, steps, converged = gmres(self.apply, self.kkt.solve, rhs, self.kkt.solve(rhs), GMRES_RTOL,
+        lam, steps, converged = gmres(self.apply, self.kkt.precondition, rhs, self.kkt.precondition(rhs), GMRES_RTOL,
                                       GMRES_MAX_STEPS)
         if not converged:
             raise SolverError(f"sensitivities: GMRES on the fixed point's KKT system did not converge in {steps} "
@@ -145,7 +150,8 @@ def fixed_point_adjoint(problem: ConicProblem, x: np.ndarray, y: np.ndarray, v_r
     return adjoint.solve(adjoint.g)
 
 
-def _held_power_slope(problem: ConicProblem, adjoint: _Adjoint | None, lam: np.ndarray, x, s, y) -> tuple[float | None, int]:
+def _held_power_slope(problem: ConicProblem, adjoint: _Adjoint | None, lam: np.ndarray, x, s, y
+                      ) -> tuple[float | None, np.ndarray | None, int]:
     """``dJ/dp`` (kJ per kW) of the problem with its common charger power column ``P`` held
     at ``p`` (its value at the fixed point), and GMRES steps. Where a bound row holds ``P``
     (it binds), that row's right-hand side is ``p``: ``-lambda' dF/dp`` there. Inside its
@@ -154,27 +160,29 @@ def _held_power_slope(problem: ConicProblem, adjoint: _Adjoint | None, lam: np.n
     of ``P``) gives ``mu = a_P / c_P`` for ``a = M^-1 g`` (``lam``) and ``c = M^-1 e``, and
     ``dJ/dp = mu`` (that row's residual ``P - p``). The envelope (``adjoint`` None): ``mu = 0``.
     None where the other binding rows fix ``P`` (``c_P`` vanishes): the power is the smallest
-    the problem allows (the battery floor binds), with no interior below it."""
+    the problem allows (the battery floor binds), with no interior below it. Also ``c``
+    (None where a bound holds ``P``): ``dP/dq = -c' dF/dq`` for any parameter ``q``, the
+    fixed point followed (``(K + C) du = -dF/dq``, its component ``P``)."""
     col, bounds = common_power_rows(problem)
     n = problem.n
     for row, sign in bounds:  # sign: d(right-hand side)/dp
         if y[row] > s[row]:  # binds
-            return float(lam[n + row] * sign), 0
+            return float(lam[n + row] * sign), None, 0
     if adjoint is None:
-        return 0.0, 0
+        return 0.0, None, 0
     e = np.zeros(n + problem.m)
     e[col] = 1.0
     c, steps = adjoint.solve(e)
     if abs(c[col]) < PINNED:  # the other binding rows fix P: the smallest power the day allows
-        return None, steps
-    return float(lam[col] / c[col]), steps
+        return None, c, steps
+    return float(lam[col] / c[col]), c, steps
 
 
-def _objective_and_residual(problem: ConicProblem, x, y, s, lam) -> float:
-    """``J - lambda' F`` of ``problem`` at ``(x, y, s)``."""
+def _objective_and_residual(problem: ConicProblem, x, y, s, lam, objective: bool = True) -> float:
+    """``J - lambda' F`` of ``problem`` at ``(x, y, s)`` (``-lambda' F`` without ``objective``)."""
     P = problem.P
     Px = P @ x + sp.triu(P, 1).T @ x
-    J = 0.5 * x @ Px + problem.q @ x + problem.constant_kj
+    J = 0.5 * x @ Px + problem.q @ x + problem.constant_kj if objective else 0.0
     n = problem.n
     return float(J - lam[:n] @ (Px + problem.q + problem.A.T @ y) - lam[n:] @ (problem.A @ x + s - problem.b))
 
@@ -201,28 +209,32 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
             adjoint, method = None, f"envelope ({exc})"
     here = _objective_and_residual(base, x, y, s, lam)
 
-    def value_at(moved_grid: Grid, moved: Vehicle) -> float:
+    def value_at(moved_grid: Grid, moved: Vehicle, weights: np.ndarray, objective: bool) -> float:
         problem = build_scp_problem(moved_grid, moved, v_ref, use_numba=point.use_numba,
                                     tangent_waits=point.tangent_waits)
         # the moved pack may have another battery-energy offset and window row scale
-        return _objective_and_residual(problem, *move_point(x, y, base, problem, s), lam)
+        return _objective_and_residual(problem, *move_point(x, y, base, problem, s), weights, objective)
 
-    def derivative(make, value: float, scale: float = 1.0) -> float:
-        """Central difference of ``J - lambda' F`` in the parameter, one-sided where one
-        side is not a valid input (``make(value)`` raises InputError)."""
+    def derivative(make, value: float, scale: float = 1.0, weights=None) -> float:
+        """Central difference of ``J - lambda' F`` in the parameter (of ``-weights' F``, in the
+        problem's own units, where ``weights`` are given), one-sided where one side is not a
+        valid input (``make(value)`` raises InputError)."""
         h = RELATIVE_STEP * max(abs(value), 1e-9)
+        objective = weights is None
+        weights = lam if objective else weights
         sides = []
         for v in (value + h, value - h):
             try:
-                sides.append(value_at(*make(v)))
+                sides.append(value_at(*make(v), weights, objective))
             except InputError:  # e.g. a window moved past a start charge given at its top
                 sides.append(None)
         up, down = sides
         if up is None and down is None:
             return float("nan")
+        at = here if objective else _objective_and_residual(base, x, y, s, weights, False)
         slope = (up - down) / (2 * h) if up is not None and down is not None else (
-            (up - here) / h if down is None else (here - down) / h)
-        return slope * scale / kj_per_unit
+            (up - at) / h if down is None else (at - down) / h)
+        return slope * scale / (kj_per_unit if objective else 1.0)
 
     n = base.n
     schedule = np.arange(base.m)[base.layout.block("schedule")]
@@ -238,10 +250,12 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
                ("per_mass_kg", "mass_kg", 1.0)]
     if vehicle.has_generator:
         entries += [("per_generator_scale", "generator_scale", 1.0), ("per_egu_power_max_kw", "egu_power_max_w", 1e3)]
+    def make_vehicle(f):
+        return lambda v: (grid, vehicle.replace(**{f: v}))
+
     for key, field, scale in entries:
         if keys is None or key in keys:
-            make = (lambda f: lambda v: (grid, vehicle.replace(**{f: v})))(field)
-            setattr(out, key, derivative(make, getattr(vehicle, field), scale))
+            setattr(out, key, derivative(make_vehicle(field), getattr(vehicle, field), scale))
     chargers = grid.route.chargers
     if chargers is not None and chargers.n and (keys is None or {"per_charger_kw", "per_common_charger_kw"} & set(keys)):
         if not chargers.common:
@@ -260,11 +274,15 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
                 out.per_common_charger_kw = derivative(*with_chargers(np.ones(chargers.n, bool)), 1e3)
         elif chargers.sizing is not None:
             try:
-                slope, more = _held_power_slope(base, adjoint, lam, x, s, y)
+                slope, c, more = _held_power_slope(base, adjoint, lam, x, s, y)
                 out.gmres_steps += more
                 col, _ = common_power_rows(base)
                 if slope is not None:  # its own price left out
                     out.per_common_charger_kw = (slope - float(base.q[col])) / kj_per_unit
+                if keys is None or "charger_kw_per_battery_scale" in keys:
+                    # P is in kW in its column (assemble/chargers.py): dP/dq = -c' dF/dq
+                    out.charger_kw_per_battery_scale = 0.0 if c is None else derivative(
+                        make_vehicle("battery_scale"), vehicle.battery_scale, weights=c)
             except SolverError:  # the bordered system not solved: no figure rather than a wrong one
                 pass
     return out

@@ -109,10 +109,11 @@ class _Cost:
         from socp.apps.sizing.search import Point
 
         self.Point, self.f, self.df, self.wall, self.history = Point, f, df, wall, []
-        self.runner, self.rounds = SimpleNamespace(slots=slots), 0
+        self.runner, self.rounds, self.per_round = SimpleNamespace(slots=slots), 0, []
 
     def batch(self, many, gradient=True, keep=True):
         self.rounds += 1
+        self.per_round.append(len(many))
         return [self(sizes, gradient, keep) for sizes in many]
 
     def __call__(self, sizes, gradient=True, keep=True):
@@ -151,6 +152,83 @@ def test_two_sizes_a_round_take_no_more_rounds():
     # after the parametrised kinks above (pytest runs a module's tests in order)
     assert len(rounds[1]) == len(rounds[2]) == 3
     assert sum(rounds[2]) <= sum(rounds[1]), rounds  # never more (examples/size_day.toml: fewer, README)
+
+
+KINK = 0.83  # where the charger of _ChargerCost reaches its lower bound
+
+
+class _ChargerCost(_Cost):
+    """``_Cost`` of a day with a sized charger: the smallest power the battery allows,
+    ``power(x)`` (convex, falling), held at ``[lo, hi]`` (above ``hi`` no size drives the day),
+    priced in the cost; each point carries the power and, where asked, its slope."""
+
+    def __init__(self, slots, with_slope=True, lo=20.0, hi=200.0):
+        power = lambda x: 20.0 + 250.0 * (KINK - x) + 100.0 * (KINK - x) ** 2  # noqa: E731 - 20 kW at KINK
+        dpower = lambda x: -250.0 - 200.0 * (KINK - x)  # noqa: E731
+        self.p, self.dp, self.lo, self.hi, self.with_slope = power, dpower, lo, hi, with_slope
+        held = lambda x: min(max(power(x), lo), hi)  # noqa: E731
+        f = lambda x: 10.0 * x + 0.05 * held(x) + 30.0  # noqa: E731
+        df = lambda x: 10.0 + (0.05 * dpower(x) if lo < power(x) < hi else 0.0)  # noqa: E731
+        wall = KINK - (-250.0 + np.sqrt(250.0 ** 2 + 400.0 * (hi - 20.0))) / 200.0  # where 200 kW no longer does
+        super().__init__(f, df, wall, slots)
+
+    def __call__(self, sizes, gradient=True, keep=True):
+        p = super().__call__(sizes, gradient, keep)
+        x = sizes["battery_scale"]
+        if p.feasible:
+            inside = self.lo < self.p(x) < self.hi
+            p.sizes["charger_kw"] = min(max(self.p(x), self.lo), self.hi)
+            slope = (self.dp(x) if inside else 0.0) if self.with_slope else None
+            p.routes = [{"sensitivities": {} if slope is None else {"charger_kw_per_battery_scale": slope}}]
+        return p
+
+
+@pytest.mark.parametrize("x0", [0.6, 1.2])
+def test_a_charger_reaching_its_bound_is_found_by_newton_steps_on_its_power(x0):
+    # the kink where the charger reaches its lower bound (KINK), from either side: the
+    # power's slope per unit of battery puts a size just short of it, the last round one
+    # size (a pair's second only where the Newton step is long), in no more rounds than the
+    # tangents alone take, with fewer sizes
+    from socp.apps.sizing.search import _cutting_planes
+
+    bounds = {"battery_scale": (0.5, 1.3), "charger_kw": (20.0, 200.0)}
+    problem = SimpleNamespace(sized=["battery_scale"], bounds=bounds, routes=["day"])
+    kink = KINK
+    runs = {}
+    for with_slope in (True, False):
+        cost = _ChargerCost(2, with_slope)
+        first = cost.batch([{"battery_scale": x0}, {"battery_scale": 1.3}])  # as _start: base and largest
+        _, message = _cutting_planes(problem, cost, next(q for q in first if q.feasible))
+        best = min((q for q in cost.history if q.feasible), key=lambda q: q.total)
+        assert best.total <= cost.f(kink) * (1 + FTOL_1D) and "LOWER BOUND" in message
+        runs[with_slope] = cost
+    newton, tangents = runs[True], runs[False]
+    assert newton.rounds <= tangents.rounds, (newton.rounds, tangents.rounds)
+    assert len(newton.history) < len(tangents.history)
+    assert newton.per_round[-1] == 1 and tangents.per_round[-1] == 2, (newton.per_round, tangents.per_round)
+    last = newton.history[-1].sizes["battery_scale"]
+    assert last < kink and kink - last < 2e-3 * 0.8  # just short of the kink, on the interior side
+
+
+def test_newton_steps_on_the_power_head_for_the_smallest_feasible_battery():
+    # the cost falls towards small batteries (the charger is cheap): the optimum is the
+    # smallest battery 200 kW still carries through the day, a wall below it; found to the
+    # search's step tolerance, in no more rounds than the tangents and halving alone take
+    from socp.apps.sizing.search import XTOL, _cutting_planes
+
+    bounds = {"battery_scale": (0.2, 1.3), "charger_kw": (20.0, 200.0)}
+    problem = SimpleNamespace(sized=["battery_scale"], bounds=bounds, routes=["day"])
+    rounds = {}
+    for with_slope in (True, False):
+        cost = _ChargerCost(2, with_slope)
+        cost.f = lambda x, c=cost: 40.0 * x + 0.001 * min(max(c.p(x), 20.0), 200.0)
+        cost.df = lambda x, c=cost: 40.0 + (0.001 * c.dp(x) if 20.0 < c.p(x) < 200.0 else 0.0)
+        first = cost.batch([{"battery_scale": 0.8}, {"battery_scale": 1.3}])
+        _cutting_planes(problem, cost, first[0])
+        best = min((q for q in cost.history if q.feasible), key=lambda q: q.total)
+        assert 0.0 < best.sizes["battery_scale"] - cost.wall <= 2 * XTOL * 1.1, (best.sizes, cost.wall)
+        rounds[with_slope] = cost.rounds
+    assert rounds[True] <= rounds[False], rounds
 
 
 class _Recording:

@@ -249,3 +249,35 @@ def test_sized_common_charger_power_of_a_day(tmp_path):
     fd = central(energy, power, 30.0) * 1e3
     assert fd < 0
     assert error(result.sensitivities.per_common_charger_kw, fd, 0.0) <= RTOL, (result.sensitivities.per_common_charger_kw, fd)
+
+
+@pytest.mark.parametrize("scale, lower_kw, where", [(1.5, 20.0, "inside"), (3.0, 40.0, "lower")])
+def test_sized_charger_power_per_battery_scale(tmp_path, scale, lower_kw, where):
+    # how the day's optimum moves its sized common power with the battery scale, against a
+    # central difference of full solves: at 1.5 the battery floor fixes the power (about 69 kW,
+    # test above) and a larger pack needs less; at 3 (about 34 kW) a lower bound of 40 kW holds
+    # it: 0 kW per unit of scale
+    from conftest import day_toml
+
+    from socp.model.day import load_day
+
+    path = tmp_path / "day.toml"
+    path.write_text(day_toml(3, 60.0, "sized day"))
+    day = load_day(path)
+    route = day.joined(sizing=ChargerSizing(lower_kw * 1e3, 200e3, 1.0)).route
+
+    def power_kw(x):
+        r = socp.solve(route, day.vehicle.resized(battery_scale=x), 10.0, eps_mps=TIGHT_EPS)
+        assert r.ok
+        return float(np.asarray(r.optimum.own["charger_power_w"]).reshape(-1)[0]) / 1e3, r
+
+    power, result = power_kw(scale)
+    slope = result.sensitivities.charger_kw_per_battery_scale
+    if where == "lower":
+        assert abs(power - lower_kw) < 1e-3 and slope == 0.0, (power, slope)
+        return
+    assert lower_kw + 1.0 < power < 199.0
+    h = 0.02
+    fd = (power_kw(scale + h)[0] - power_kw(scale - h)[0]) / (2 * h)
+    assert fd < 0  # a larger pack needs a weaker charger
+    assert rel(slope, fd) <= RTOL, (slope, fd)

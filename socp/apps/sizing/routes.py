@@ -63,7 +63,7 @@ def solve_job(job: RouteJob) -> dict:
         if job.gradient:
             # the sizes a sizing chooses; a day's sized charger: the energy a kW more saves
             sized = ("per_battery_scale", "per_generator_scale") + (
-                ("per_common_charger_kw",) if job.route.chargers is not None else ())
+                ("per_common_charger_kw", "charger_kw_per_battery_scale") if job.route.chargers is not None else ())
             sens = result.sensitivities_of(sized).as_dict()
             out["sensitivities"] = {k: v for k, v in sens.items() if k in sized}
     else:

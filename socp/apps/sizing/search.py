@@ -326,13 +326,17 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
         x, bound = _lowest_of_tangents(tangents, a, b)
         if best.total - bound <= FTOL_1D * abs(best.total):
             return iterations, f"WITHIN {FTOL_1D:g} OF THE TANGENTS' LOWER BOUND"
-        if walls and x <= a + XTOL * width:  # the tangents point at the wall: halfway to the nearest feasible size
+        kink = _charger_kink(problem, evaluate.history, walls, _possible(tangents, a, b, best.total)) if (
+            key == "battery_scale") else None
+        if kink is not None:  # where a day's sized charger reaches its bound (the cost's kink)
+            x = kink[0]
+        elif walls and x <= a + XTOL * width:  # the tangents point at the wall: halfway to the nearest feasible size
             x = 0.5 * (a + min(t[0] for t in tangents if t[0] > a))
         if min(abs(x - t[0]) for t in tangents) < XTOL * width:
             return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
         iterations += 1
         trial = [x]
-        if pair:  # a second worker: the farther half of where the optimum can still be
+        if pair and not (kink is not None and kink[1]):  # a second worker: the farther half of where the optimum can still be
             second = _second_size(tangents, a, b, best.total, x, best.sizes[key])
             if second is not None and min(abs(second - t[0]) for t in tangents) >= XTOL * width:
                 trial.append(second)
@@ -345,6 +349,72 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
     return iterations, "EVALUATION LIMIT"
 
 
+# a kink predicted this close to the interior size it is predicted from (a share of the
+# bounds) is one Newton step from converged: its error is second order, about this share
+# squared times the power's relative curvature, and one size serves the round
+KINK_NEAR = 0.05
+
+
+def _charger_kink(problem: SizingProblem, history: list[Point], walls: list[float],
+                  possible: tuple[float, float]) -> tuple[float, bool] | None:
+    """Where a day's sized charger power reaches its bound, as the battery scale moves: the
+    cost's kink (left of it the power follows the battery, the charger's price in the cost's
+    slope; right of it the power is held at its bound), often the optimum (the cheapest pair
+    trades a kW of charger against a kWh of battery until the charger's bound). A Newton step
+    on the power from the evaluated size nearest to the kink whose power is inside its
+    bounds (its ``charger_kw_per_battery_scale``), towards a size whose power is at that
+    bound; the next size is a little short of it on the interior side (the tangent there is
+    the kink's left one). A size that could not drive the day counts as one whose power
+    would exceed its upper bound: the step then heads for the smallest feasible battery.
+    ``(x, one)``, ``one`` when the step is short (``KINK_NEAR``): the
+    prediction is then close enough for one size a round; None where no kink is bracketed,
+    or where it lies outside where the optimum can still be (``possible``). Only a sizing
+    of one route, a day with a sized charger."""
+    if len(problem.routes) != 1 or "charger_kw" not in problem.bounds:
+        return None
+    lo_kw, hi_kw = problem.bounds["charger_kw"]
+    tol_kw = 1e-6 * (hi_kw - lo_kw)
+    width = problem.bounds["battery_scale"][1] - problem.bounds["battery_scale"][0]
+    done = [q for q in history if q.feasible]
+    inside, held = [], []
+    for q in done:
+        power = q.sizes["charger_kw"]
+        slope = q.routes[0].get("sensitivities", {}).get("charger_kw_per_battery_scale")
+        if lo_kw + tol_kw < power < hi_kw - tol_kw:
+            if slope is not None and np.isfinite(slope) and slope != 0.0:
+                inside.append((q.sizes["battery_scale"], power, slope))
+        else:
+            held.append((q.sizes["battery_scale"], lo_kw if power <= lo_kw + tol_kw else hi_kw))
+    held += [(x, hi_kw) for x in walls]
+    lo_x, hi_x = possible
+    found = None
+    for x_held, bound in held:
+        # interior sizes whose Newton step on the power heads for this held size
+        side = [t for t in inside if (bound - t[1]) / t[2] * (x_held - t[0]) > 0]
+        if not side:
+            continue
+        x0, power, slope = min(side, key=lambda t: abs(t[0] - x_held))  # the interior size nearest the held one
+        step = (bound - power) / slope
+        if abs(step) >= abs(x_held - x0):  # past the held size (the power bends the other way): halfway
+            step = 0.5 * (x_held - x0)
+        x = x0 + step - np.sign(step) * XTOL * width  # a little short: on the interior side
+        if lo_x <= x <= hi_x and (found is None or abs(step) < abs(found[2])):
+            found = (float(x), abs(step) <= KINK_NEAR * width, step)
+    return None if found is None else found[:2]
+
+
+def _possible(tangents: list[tuple[float, float, float]], a: float, b: float, best: float) -> tuple[float, float]:
+    """Where the optimum can still be within ``[a, b]``: every tangent ``f + g (t - x0)`` at
+    most the ``best`` cost (convexity)."""
+    lo, hi = a, b
+    for x0, f, g in tangents:
+        if g > 0:
+            hi = min(hi, x0 + (best - f) / g)
+        elif g < 0:
+            lo = max(lo, x0 + (best - f) / g)
+    return lo, hi
+
+
 def _second_size(tangents: list[tuple[float, float, float]], a: float, b: float, best: float, x: float,
                  best_x: float) -> float | None:
     """Where a second size evaluated beside ``x`` (the tangents' lowest point) helps most: the
@@ -353,12 +423,7 @@ def _second_size(tangents: list[tuple[float, float, float]], a: float, b: float,
     tangent already bounds the side towards it. On a kink (a sized charger reaching a bound)
     this puts a tangent on each side of it in one round, where one size a round took two
     rounds to bracket it."""
-    lo, hi = a, b
-    for x0, f, g in tangents:  # f + g (t - x0) <= best
-        if g > 0:
-            hi = min(hi, x0 + (best - f) / g)
-        elif g < 0:
-            lo = max(lo, x0 + (best - f) / g)
+    lo, hi = _possible(tangents, a, b, best)
     far = hi if x >= best_x else lo
     return None if far == x else 0.5 * (x + far)
 
