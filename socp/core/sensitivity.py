@@ -209,23 +209,30 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
             adjoint, method = None, f"envelope ({exc})"
     here = _objective_and_residual(base, x, y, s, lam)
 
-    def value_at(moved_grid: Grid, moved: Vehicle, weights: np.ndarray, objective: bool) -> float:
-        problem = build_scp_problem(moved_grid, moved, v_ref, use_numba=point.use_numba,
-                                    tangent_waits=point.tangent_waits)
-        # the moved pack may have another battery-energy offset and window row scale
-        return _objective_and_residual(problem, *move_point(x, y, base, problem, s), weights, objective)
+    built = {}  # (field, value) -> the problem re-assembled there and the point in its units
 
-    def derivative(make, value: float, scale: float = 1.0, weights=None) -> float:
+    def value_at(make, v: float, field: str | None, weights: np.ndarray, objective: bool) -> float:
+        if (field, v) not in built:
+            problem = build_scp_problem(*make(v), v_ref, use_numba=point.use_numba, tangent_waits=point.tangent_waits)
+            # the moved pack may have another battery-energy offset and window row scale
+            moved = (problem, *move_point(x, y, base, problem, s))
+            if field is None:
+                return _objective_and_residual(*moved, weights, objective)
+            built[(field, v)] = moved
+        return _objective_and_residual(*built[(field, v)], weights, objective)
+
+    def derivative(make, value: float, scale: float = 1.0, weights=None, field: str | None = None) -> float:
         """Central difference of ``J - lambda' F`` in the parameter (of ``-weights' F``, in the
         problem's own units, where ``weights`` are given), one-sided where one side is not a
-        valid input (``make(value)`` raises InputError)."""
+        valid input (``make(value)`` raises InputError). With ``field``, the re-assembled
+        problems are kept for another derivative in that parameter."""
         h = RELATIVE_STEP * max(abs(value), 1e-9)
         objective = weights is None
         weights = lam if objective else weights
         sides = []
         for v in (value + h, value - h):
             try:
-                sides.append(value_at(*make(v), weights, objective))
+                sides.append(value_at(make, v, field, weights, objective))
             except InputError:  # e.g. a window moved past a start charge given at its top
                 sides.append(None)
         up, down = sides
@@ -255,7 +262,7 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
 
     for key, field, scale in entries:
         if keys is None or key in keys:
-            setattr(out, key, derivative(make_vehicle(field), getattr(vehicle, field), scale))
+            setattr(out, key, derivative(make_vehicle(field), getattr(vehicle, field), scale, field=field))
     chargers = grid.route.chargers
     if chargers is not None and chargers.n and (keys is None or {"per_charger_kw", "per_common_charger_kw"} & set(keys)):
         if not chargers.common:
@@ -282,7 +289,7 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
                 if keys is None or "charger_kw_per_battery_scale" in keys:
                     # P is in kW in its column (assemble/chargers.py): dP/dq = -c' dF/dq
                     out.charger_kw_per_battery_scale = 0.0 if c is None else derivative(
-                        make_vehicle("battery_scale"), vehicle.battery_scale, weights=c)
+                        make_vehicle("battery_scale"), vehicle.battery_scale, weights=c, field="battery_scale")
             except SolverError:  # the bordered system not solved: no figure rather than a wrong one
                 pass
     return out
