@@ -33,6 +33,7 @@ from ..core.chargers import charger_stops
 from ..core.reference import check_schedule
 from ..core.result import Result
 from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ..core.start import Start
 
 BISECTION_TOLERANCE = 0.01  # the fallback's: within 1 % of the power
 
@@ -201,12 +202,15 @@ def _day_error(exc: InfeasibleError, day: Day, joined: JoinedDay, vehicle: Vehic
 
 
 def trip_reference(day: Day, joined: JoinedDay, vehicle: Vehicle, ds: float, eps_mps: float,
-                   max_iterations: int) -> tuple[np.ndarray | None, float | None, float, list[str]]:
+                   max_iterations: int) -> tuple[Start | None, float | None, float, list[str]]:
     """The day's first reference: each distinct trip's optimum driven alone, one after the
-    other on the joined grid (its nodes are the trips' nodes, a terminal shared). Returns
-    (speeds or None, the first trip's solve time, the time of all, notes); a trip that
-    cannot be driven alone leaves the automatic reference to the day."""
-    speeds, first_time, total = {}, None, 0.0
+    other on the joined grid (its nodes are the trips' nodes, a terminal shared), with the
+    trips' segment forces, so that the day's first solve is already screened (the limit
+    rows far from binding there left out, as a coarser level's start does; a row the day's
+    optimum violates is put back). Returns (that start or None, the first trip's solve
+    time, the time of all, notes); a trip that cannot be driven alone leaves the automatic
+    reference to the day."""
+    speeds, forces, first_time, total = {}, {}, None, 0.0
     for i, trip in enumerate(day.trips):
         if id(trip.route) in speeds:
             continue
@@ -220,12 +224,16 @@ def trip_reference(day: Day, joined: JoinedDay, vehicle: Vehicle, ds: float, eps
         total += alone.solve_time_s
         first_time = alone.solve_time_s if first_time is None else first_time
         speeds[id(trip.route)] = alone.speed_mps
+        ev = alone.optimum
+        forces[id(trip.route)] = [np.zeros(ev.f_m_n.size) if f is None else f for f in (ev.f_m_n, ev.f_g_n, ev.f_b_n)]
     parts = [speeds[id(t.route)] if i == 0 else speeds[id(t.route)][1:] for i, t in enumerate(day.trips)]
     v = np.concatenate(parts)
-    if v.size != make_grid(joined.route, ds).n_nodes:
+    grid = make_grid(joined.route, ds)
+    if v.size != grid.n_nodes:
         return None, first_time, total, ["the trips' grids do not join node for node; the day starts from the "
                                          "automatic reference"]
-    return v, first_time, total, []
+    joined_forces = tuple(np.concatenate([forces[id(t.route)][j] for t in day.trips]) for j in range(3))
+    return Start(v, joined_forces if joined_forces[0].size == grid.n_segments else None), first_time, total, []
 
 
 def _solve_joined(day: Day, joined: JoinedDay, vehicle: Vehicle, ds: float, **kwargs) -> Result:
@@ -233,10 +241,10 @@ def _solve_joined(day: Day, joined: JoinedDay, vehicle: Vehicle, ds: float, **kw
     day's) the first solve already uses the final tolerances (``ScpSolver.run``'s
     ``tight_start``), so a reference that is the optimum ends the SCP at once."""
     try:
-        v_ref = kwargs.pop("v_ref", None)
-        if v_ref is None:
+        start = kwargs.pop("start", None)
+        if start is None:
             return solve(joined.route, vehicle, ds, **kwargs)
-        solver = ScpSolver(make_grid(joined.route, ds), vehicle, v_ref=v_ref)
+        solver = ScpSolver(make_grid(joined.route, ds), vehicle, start=start)
         return solver.run(eps_mps=kwargs["eps_mps"], max_iterations=kwargs["max_iterations"], release=True,
                           progress=kwargs.get("progress"), tight_start=True)
     except InfeasibleError as exc:
@@ -268,11 +276,11 @@ def solve_day(day: Day, vehicle: Vehicle | None = None, ds: float | None = None,
     if not vehicle.kind.grid_charged and day.charger_count():
         notes.append(f"a {vehicle.powertrain} bus takes no grid energy: the day's chargers are not used")
     begin = time.perf_counter()
-    v_ref, one_trip_s, reference_s, said = (None, None, 0.0, []) if not reference_trips else trip_reference(
+    start, one_trip_s, reference_s, said = (None, None, 0.0, []) if not reference_trips else trip_reference(
         day, day.joined(), vehicle, ds, eps_mps, max_iterations)
     notes += said
-    if v_ref is not None:
-        kwargs["v_ref"] = v_ref
+    if start is not None:
+        kwargs["start"] = start
     if min_charger:
         out = _min_charger(day, vehicle, ds, notes, kwargs)
     else:

@@ -120,6 +120,28 @@ def test_a_day_chains_the_battery_and_its_energy_balance_closes(day_result):
     assert s["converged"] and s["verified"]
 
 
+def test_the_trips_forces_screen_the_days_first_solve(day_result):
+    # from its trips driven alone the day's first solve already leaves out the limit rows far
+    # from binding (their forces screen it, as a coarser level's do): fewer rows than the
+    # full problem, the same optimum as the day started from the trips' speeds alone
+    from socp.apps.day import _solve_joined, trip_reference
+
+    day = _day()
+    start, _, _, notes = trip_reference(day, day.joined(), day.vehicle, 10.0, 1e-3, 30)
+    assert start is not None and start.forces_n is not None and not notes
+    grid = make_grid(day.joined().route, 10.0)
+    assert start.forces_n[0].shape == (grid.n_segments,)
+    full = build_scp_problem(grid, day.vehicle, start.v_ref_mps).m
+    first = day_result.result.history[0]
+    assert first.rows < 0.8 * full, (first.rows, full)
+    speeds_only = _solve_joined(day, day.joined(), day.vehicle, 10.0, eps_mps=1e-3, max_iterations=30,
+                                start=dataclasses.replace(start, forces_n=None))
+    assert speeds_only.history[0].rows == full
+    used = [r.summary(reference=False)["battery_energy_used_kwh"] for r in (day_result.result, speeds_only)]
+    assert rel(used[0], used[1]) < 1e-6, used
+    assert np.max(np.abs(day_result.result.speed_mps - speeds_only.speed_mps)) < 1e-2
+
+
 def test_a_day_the_battery_cannot_carry_names_the_trip():
     day = _without_stop_chargers(_day(repeat=3, charger_kw=0.0, vehicle={**SMALL, "battery_energy_max_kwh": 4.0}))
     with pytest.raises(InfeasibleError, match=r"day 'test day': the battery cannot carry the day: even driving for "

@@ -33,6 +33,7 @@ from ...model import InputError, Vehicle
 from ...core.conic import keeping_solvers
 from ...core.result import Result
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
+from ...core.start import Start
 from ...errors import InfeasibleError, PatternError, SolverError
 from .cases import (
     WORKER_FAILED, RouteSpec, Task, blank_row, case_vehicle, distance as _distance, failed_row, prepare,
@@ -158,7 +159,10 @@ def nearest_optimum(entry: _Entry, params: dict) -> np.ndarray | None:
     return None if best is None else best[1]
 
 
-def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | None = None) -> tuple[ScpSolver, bool]:
+def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | None = None,
+            start: Start | None = None) -> tuple[ScpSolver, bool]:
+    """The route's solver moved to ``vehicle`` (``reuse``), else a new one; from ``v_start``,
+    or ``start`` (its speeds, and forces that screen a new solver's first solve)."""
     v_ref = entry.v_ref if v_start is None else v_start
     if reuse and entry.solver is not None:
         try:
@@ -166,7 +170,7 @@ def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | 
             return entry.solver, True
         except PatternError:  # the sparsity pattern changed: assemble afresh
             entry.solver = None
-    solver = ScpSolver(entry.grid, vehicle, v_ref=v_ref)
+    solver = ScpSolver(entry.grid, vehicle, v_ref=v_ref) if start is None else ScpSolver(entry.grid, vehicle, start=start)
     if reuse:
         entry.solver = solver
     return solver, False
@@ -185,10 +189,12 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
         from ..signals.cases import solve_signal_case  # a route with signals only
 
         return solve_signal_case(entry, vehicle, ds, eps_mps=eps_mps, max_iterations=max_iterations)
+    start = None
     if v_start is None and route.kind == "day":
-        v_start = _day_reference(route, ds, vehicle, eps_mps, max_iterations)
+        start = _day_reference(route, ds, vehicle, eps_mps, max_iterations)
+        v_start = None if start is None else start.v_ref_mps
     try:
-        solver, _ = _solver(entry, vehicle, True, v_start)
+        solver, _ = _solver(entry, vehicle, True, v_start, start)
         return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, tight_start=v_start is not None)
     except Exception as exc:
         if not isinstance(exc, InfeasibleError):
@@ -197,7 +203,7 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
 
 
 def _day_reference(route: RouteSpec, ds: float, vehicle: Vehicle, eps_mps: float, max_iterations: int):
-    """A day's first reference: its distinct trips solved alone, joined (None: the automatic one)."""
+    """A day's first start: its distinct trips solved alone, joined (None: the automatic reference)."""
     from ..day import trip_reference
     from .cases import load_day_of
 
