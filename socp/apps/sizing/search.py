@@ -311,7 +311,10 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
     two tangents either side find it at once, where a quasi-Newton line search zigzags.
     A size that cannot drive every route moves the lower end of the search above it (a
     smaller battery is no more feasible); the next size is then halfway to the nearest
-    feasible one. Returns (iterations, message)."""
+    feasible one. Where a day's sized charger is inside its bounds at one size and at a
+    bound at another, the next size is a Newton step on its power instead
+    (:func:`_charger_kink`), alone in its round when the step is short. Returns
+    (iterations, message)."""
     key = problem.sized[0]
     lo, hi = problem.bounds[key]
     width = hi - lo
