@@ -12,6 +12,7 @@ solver object and asks the problem's layout for the speeds and forces of a solut
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from contextlib import nullcontext
 from functools import partial
@@ -177,6 +178,37 @@ class ScpSolver:
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
             evaluate: bool = True, release: bool = False, progress=None, tight_start: bool | None = None,
             accelerate: bool = True) -> Result:
+        """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
+        when ``result.reference`` is first read). Where eq. (25) holds but the exact re-check
+        refuses the optimum by a hair (a limit binding where the battery loss is still
+        linearised at a reference up to eps away: measured on a day with the battery floor
+        binding, 11.91 kN demanded against 11.90 kN at one node after one tight solve), the
+        SCP goes on from that optimum within ``max_iterations`` (a solver released for the
+        re-drive is assembled afresh there), and its notes say so.
+        The rest as :meth:`_run_once`."""
+        result = self._run_once(eps_mps, max_iterations, evaluate, release, progress, tight_start, accelerate)
+        left = int(max_iterations) - result.iterations
+        if result.status != "not verified" or not result.converged or not evaluate or left < 1:
+            return result
+        ev = result.optimum
+        why = ev.reason or ", ".join(c.name for c in (ev.verification.checks if ev.verification else ()) if not c.ok)
+        solver = self
+        if self.solver is None:  # released before the re-drive
+            solver = ScpSolver(self.grid, self.vehicle, v_ref=result.speed_mps, use_numba=self.use_numba,
+                               table_reference=self.v_table, screen=self._screen, **self._settings)
+        else:
+            solver.set_reference(result.speed_mps)
+        again = solver._run_once(eps_mps, left, evaluate, release, progress, True, accelerate)
+        first = len(result.history)
+        again.history = result.history + [dataclasses.replace(h, iteration=first + h.iteration) for h in again.history]
+        again.notes = [*result.notes, f"eq. (25) held after {first} SCP solves but the exact re-check refused the "
+                       f"optimum ({why}); the SCP went on from it", *again.notes]
+        again.solve_time_s += result.solve_time_s
+        return again
+
+    def _run_once(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+                  evaluate: bool = True, release: bool = False, progress=None, tight_start: bool | None = None,
+                  accelerate: bool = True) -> Result:
         """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
         when ``result.reference`` is first read). ``evaluate=False`` (a continuation level,
         only its speed is used) skips that step and the result is never ``ok``.

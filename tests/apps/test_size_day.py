@@ -210,6 +210,37 @@ def test_a_charger_reaching_its_bound_is_found_by_newton_steps_on_its_power(x0):
     assert last < kink and kink - last < 2e-3 * 0.8  # just short of the kink, on the interior side
 
 
+class _RefusedBand(_ChargerCost):
+    """``_ChargerCost`` whose solves fail inside ``band`` (no wall: sizes above and below drive)."""
+
+    band = (KINK - 0.03, KINK - 1e-4)
+
+    def __call__(self, sizes, gradient=True, keep=True):
+        if self.band[0] < sizes["battery_scale"] < self.band[1]:
+            point = self.Point(dict(sizes), [], False)
+            self.history.append(point)
+            return point
+        return super().__call__(sizes, gradient, keep)
+
+
+def test_a_size_that_fails_where_newton_points_is_never_evaluated_again():
+    # a failure that is no wall (a solve refused, as by its exact re-check) just short of the
+    # kink, where the Newton step lands: the search moves above it, never asks the same size
+    # twice, and ends
+    from socp.apps.sizing.search import XTOL, _cutting_planes
+
+    bounds = {"battery_scale": (0.5, 1.3), "charger_kw": (20.0, 200.0)}
+    problem = SimpleNamespace(sized=["battery_scale"], bounds=bounds, routes=["day"])
+    cost = _RefusedBand(2)
+    first = cost.batch([{"battery_scale": 0.6}, {"battery_scale": 1.3}])
+    _, message = _cutting_planes(problem, cost, first[0])
+    xs = sorted(q.sizes["battery_scale"] for q in cost.history)
+    assert all(b - a >= XTOL * 0.8 for a, b in zip(xs, xs[1:])), xs
+    assert len(cost.history) < 20, (len(cost.history), message)
+    best = min((q for q in cost.history if q.feasible), key=lambda q: q.total)
+    assert best.total < cost.f(0.6)
+
+
 def test_newton_steps_on_the_power_head_for_the_smallest_feasible_battery():
     # the cost falls towards small batteries (the charger is cheap): the optimum is the
     # smallest battery 200 kW still carries through the day, a wall below it; found to the

@@ -344,7 +344,7 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
             x = kink[0]
         elif walls and x <= a + XTOL * width:  # the tangents point at the wall: halfway to the nearest feasible size
             x = 0.5 * (a + min(t[0] for t in tangents if t[0] > a))
-        if min(abs(x - t[0]) for t in tangents) < XTOL * width:
+        if min(abs(x - e) for e in [*(t[0] for t in tangents), *walls]) < XTOL * width:  # never a size again
             return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
         iterations += 1
         trial = [x]
@@ -410,7 +410,7 @@ def _charger_kink(problem: SizingProblem, history: list[Point], walls: list[floa
         if abs(step) >= abs(x_held - x0):  # past the held size (the power bends the other way): halfway
             step = 0.5 * (x_held - x0)
         x = x0 + step - np.sign(step) * XTOL * width  # a little short: on the interior side
-        if lo_x <= x <= hi_x and (found is None or abs(step) < abs(found[2])):
+        if lo_x < x <= hi_x and (found is None or abs(step) < abs(found[2])):  # above a wall (lo_x >= it)
             found = (float(x), abs(step) <= KINK_NEAR * width, step)
     return None if found is None else found[:2]
 
