@@ -302,28 +302,3 @@ def test_a_day_starts_from_its_trips_alone_and_reaches_the_optimum_a_neighbours_
     # within the SCP's tolerance
     gap = float(np.mean(np.abs(warm["v_mps"] - here.speeds[0])))
     assert gap <= 2 * DEFAULT_EPS_MPS, gap
-
-
-def test_a_day_starts_from_its_trips_alone_plus_the_nearest_days_coupling(day_file):
-    """The next size's day starts from its own trips driven alone plus the nearest size's day
-    optimum less that size's trips alone (the coupling of the day, which moves little between
-    sizes where the battery floor binds): the same fixed point as from its trips alone, in
-    no more SCP solves."""
-    from socp.apps.sizing.search import _Evaluations
-    from socp.core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
-
-    problem = sizing_problem(None, {"battery_scale": [1.0, 2.0], "charger_kw": [5.0, 200.0]}, COST,
-                             days=[str(day_file)])
-    runner = _Recording()
-    coupled = _Evaluations(problem, runner, DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, None)
-    first = coupled({"battery_scale": 1.5})
-    here = coupled({"battery_scale": 1.6})
-    alone = _Evaluations(problem, _Recording(), DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, None)({"battery_scale": 1.6})
-    assert first.feasible and here.feasible and alone.feasible
-    assert runner.jobs[0].coupling is None and runner.jobs[1].coupling is not None
-    assert np.array_equal(runner.jobs[1].coupling, first.couplings[0])
-    assert 5.0 + 1.0 < here.sizes["charger_kw"] < 199.0  # the floor fixes the power: the coupling matters
-    for key in ("grid_energy_kwh", "battery_energy_used_kwh", "charger_power_kw"):
-        assert rel(here.routes[0]["figures"][key], alone.routes[0]["figures"][key]) < 1e-4, key
-    assert float(np.mean(np.abs(here.speeds[0] - alone.speeds[0]))) <= 2 * DEFAULT_EPS_MPS
-    assert here.routes[0]["iterations"] <= alone.routes[0]["iterations"], (here.routes[0], alone.routes[0])

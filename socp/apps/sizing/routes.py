@@ -11,7 +11,6 @@ answer, never an exception: the optimiser treats the size as not feasible.
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -22,7 +21,7 @@ from ...model import InputError, Vehicle
 from ...errors import InfeasibleError, SocpError, SolverError, WorkerLost
 from ..pool import DaskClient, cores, process_pool, stop_pool
 from ..sweep.cases import RouteSpec
-from ..sweep.worker import day_start, solve_on_route
+from ..sweep.worker import solve_on_route
 
 # the figures of a route's answer (Result.summary keys), where the powertrain has them
 FIGURES = ("distance_m", "fuel_mj", "fuel_l_per_100km", "hydrogen_kg", "battery_energy_used_kwh", "electricity_kwh",
@@ -41,27 +40,14 @@ class RouteJob:
     gradient: bool  # also the sensitivities (an optimiser step; not the figure's points)
     eps_mps: float
     max_iterations: int
-    # a day's: the nearest size's day optimum less its trips driven alone, added to this
-    # size's trips alone as the day's start (the day's coupling moves little from one size to
-    # the next, the trips' optima much: examples/size_day.toml at 0.38 from 0.3, one SCP solve
-    # instead of two, first delta 4.3e-4 m/s against 2.3e-3)
-    coupling: np.ndarray | None = None
 
 
 def solve_job(job: RouteJob) -> dict:
     """Solve one route; a failed solve is the answer (``ok`` False with ``error``)."""
     cpu = time.process_time()
     out = {"index": job.index, "route": job.route.label, "ok": False, "status": None, "iterations": 0, "error": ""}
-    trips = None
     try:
-        start = None
-        if job.route.kind == "day" and job.v_start is None:  # its trips driven alone at this size
-            start = day_start(job.route, job.ds, job.vehicle, job.eps_mps, job.max_iterations)
-            if start is not None:
-                trips = start.v_ref_mps
-                if job.coupling is not None and job.coupling.shape == trips.shape:
-                    start = dataclasses.replace(start, v_ref_mps=np.maximum(trips + job.coupling, 0.0))
-        result = solve_on_route(job.route, job.ds, job.vehicle, job.v_start, start=start, eps_mps=job.eps_mps,
+        result = solve_on_route(job.route, job.ds, job.vehicle, job.v_start, eps_mps=job.eps_mps,
                                 max_iterations=job.max_iterations)
     except (InfeasibleError, InputError, SolverError) as exc:
         out.update(status="infeasible" if isinstance(exc, InfeasibleError) else "invalid" if isinstance(
@@ -74,8 +60,6 @@ def solve_job(job: RouteJob) -> dict:
                figures={k: summary[k] for k in FIGURES if k in summary})
     if result.ok:
         out["v_mps"] = result.speed_mps.copy()
-        if trips is not None:
-            out["coupling_mps"] = result.speed_mps - trips
         if job.gradient:
             # the sizes a sizing chooses; a day's sized charger: the energy a kW more saves
             sized = ("per_battery_scale", "per_generator_scale") + (

@@ -44,9 +44,6 @@ class Point:
     components: dict | None = None
     gradient: dict | None = None  # d total / d scale, EUR/100 km per unit of each size
     speeds: list = field(default_factory=list, repr=False)  # each route's optimum speed (warm starts)
-    # a day's optimum less its trips driven alone (m/s per node; None for a route): the next
-    # size's day starts from its own trips plus this (``_Evaluations.batch``)
-    couplings: list = field(default_factory=list, repr=False)
 
     @property
     def total(self) -> float:
@@ -131,7 +128,6 @@ class _Evaluations:
         self.problem, self.runner, self.progress = problem, runner, progress
         self.eps_mps, self.max_iterations = eps_mps, max_iterations
         self.v_start = [None] * len(problem.routes)
-        self.coupling_start = [None] * len(problem.routes)
         self.history: list[Point] = []
         self.solves = self.scp_iterations = 0
 
@@ -141,17 +137,14 @@ class _Evaluations:
     def batch(self, many: list[dict[str, float]], gradient: bool = True, keep: bool = True) -> list[Point]:
         """Several sizes at once, every route of each (size ``k`` of route ``i`` is job
         ``k n + i``: on a worker of its own where the runner has one), each from the nearest
-        size's optimum (a day from its trips alone, :meth:`_own_starts`, plus the nearest
-        size's day coupling)."""
+        size's optimum (a day from its trips alone, :meth:`_own_starts`)."""
         p = self.problem
         n = len(p.routes)
         vehicles = [p.vehicle.resized(**{k: v for k, v in sizes.items() if k in p.sized}) for sizes in many]
         # the profiles (keep=False) walk outwards, each from its neighbour's optimum (v_start)
-        near = [self._nearest(sizes) if keep else None for sizes in many]
-        starts = [self._own_starts(list(self.v_start) if q is None else list(q.speeds)) for q in near]
-        couplings = [list(self.coupling_start) if q is None else list(q.couplings) for q in near]
-        jobs = [RouteJob(k * n + i, spec, p.ds, vehicle, starts[k][i], gradient, self.eps_mps, self.max_iterations,
-                         couplings[k][i]) for k, vehicle in enumerate(vehicles) for i, spec in enumerate(p.routes)]
+        starts = [self._own_starts(self._nearest_speeds(sizes) if keep else list(self.v_start)) for sizes in many]
+        jobs = [RouteJob(k * n + i, spec, p.ds, vehicle, starts[k][i], gradient, self.eps_mps, self.max_iterations)
+                for k, vehicle in enumerate(vehicles) for i, spec in enumerate(p.routes)]
         answers = self.runner.map(jobs)
         self.solves += len(answers)
         self.scp_iterations += sum(a["iterations"] for a in answers)
@@ -159,10 +152,8 @@ class _Evaluations:
         for k, (sizes, vehicle) in enumerate(zip(many, vehicles)):
             own = answers[k * n:(k + 1) * n]
             speeds = [a.pop("v_mps", None) for a in own]
-            coupled = [a.pop("coupling_mps", None) for a in own]
             self.v_start = [v if v is not None else old for v, old in zip(speeds, self.v_start)]
-            self.coupling_start = [c if c is not None else old for c, old in zip(coupled, self.coupling_start)]
-            point = Point(dict(sizes), own, all(a["ok"] for a in own), speeds=speeds, couplings=coupled)
+            point = Point(dict(sizes), own, all(a["ok"] for a in own), speeds=speeds)
             if point.feasible and "charger_kw" in p.bounds:  # chosen by the day's own solve
                 point.sizes["charger_kw"] = own[0]["figures"]["charger_power_kw"]
             if point.feasible:
@@ -178,8 +169,7 @@ class _Evaluations:
 
     def _own_starts(self, speeds: list) -> list:
         """A day starts from its trips driven alone at the size evaluated (``None``: the
-        worker solves them, ``apps/day.trip_reference``; the job's coupling added, the nearest
-        size's day optimum less its trips alone), never from another size's optimum.
+        worker solves them, ``apps/day.trip_reference``), never from another size's optimum.
         Measured on ``examples/size_day.toml`` (inline): 8 SCP iterations for 5 evaluations
         against 15 from the nearest optimum, the same sizes: the battery's power limits and
         loss move the optimum from one size to the next (a first delta of 0.01-0.38 m/s
@@ -187,16 +177,17 @@ class _Evaluations:
         coupling (the floor binding) moves the optimum little."""
         return [None if spec.kind == "day" else v for spec, v in zip(self.problem.routes, speeds)]
 
-    def _nearest(self, sizes: dict[str, float]) -> Point | None:
-        """The feasible size evaluated nearest to ``sizes`` (relative to the bounds; the
-        search jumps, so the last size is often far) with every route's optimum, if any:
-        each route starts from it (else from its last optimum, ``v_start``)."""
+    def _nearest_speeds(self, sizes: dict[str, float]) -> list:
+        """Each route's start: the optimum of the feasible size evaluated nearest to ``sizes``
+        (relative to the bounds; the search jumps, so the last size is often far), else the
+        route's last optimum (``v_start``)."""
         p = self.problem
         done = [q for q in self.history if q.feasible and q.speeds and all(v is not None for v in q.speeds)]
         if not done:
-            return None
+            return list(self.v_start)
         width = {k: p.bounds[k][1] - p.bounds[k][0] for k in p.sized}
-        return min(done, key=lambda q: sum(((q.sizes[k] - sizes[k]) / width[k]) ** 2 for k in p.sized))
+        near = min(done, key=lambda q: sum(((q.sizes[k] - sizes[k]) / width[k]) ** 2 for k in p.sized))
+        return list(near.speeds)
 
     def _cost(self, point: Point, vehicle, gradient: bool) -> None:
         p = self.problem

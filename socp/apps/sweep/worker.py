@@ -177,13 +177,11 @@ def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | 
 
 
 def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.ndarray | None = None, *,
-                   start: Start | None = None, eps_mps: float = DEFAULT_EPS_MPS,
-                   max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
+                   eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
     """Solve ``vehicle`` on ``route`` with this worker thread's solver of that route (moved
     with ``set_vehicle``), from ``v_start`` (m/s per node; e.g. the optimum of a nearby
-    size), or ``start`` (speeds and segment forces: a new solver's first solve screened), or
-    else the route's automatic reference (a day's: its trips driven alone, :func:`day_start`).
-    From a given start the first solve is tight (as a sweep's
+    size) or else the route's automatic reference (a day's: its trips driven alone,
+    ``apps/day.trip_reference``). From a given start the first solve is tight (as a sweep's
     warm-started case): where that start is the optimum, eq. (25) holds after one solve.
     Raises what the solve raises."""
     entry = _route_entry(route, ds)
@@ -191,10 +189,10 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
         from ..signals.cases import solve_signal_case  # a route with signals only
 
         return solve_signal_case(entry, vehicle, ds, eps_mps=eps_mps, max_iterations=max_iterations)
-    if v_start is None and start is None and route.kind == "day":
-        start = day_start(route, ds, vehicle, eps_mps, max_iterations)
-    if start is not None:
-        v_start = start.v_ref_mps
+    start = None
+    if v_start is None and route.kind == "day":
+        start = _day_reference(route, ds, vehicle, eps_mps, max_iterations)
+        v_start = None if start is None else start.v_ref_mps
     try:
         solver, _ = _solver(entry, vehicle, True, v_start, start)
         return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, tight_start=v_start is not None)
@@ -204,7 +202,7 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
         raise
 
 
-def day_start(route: RouteSpec, ds: float, vehicle: Vehicle, eps_mps: float, max_iterations: int) -> Start | None:
+def _day_reference(route: RouteSpec, ds: float, vehicle: Vehicle, eps_mps: float, max_iterations: int):
     """A day's first start: its distinct trips solved alone, joined (None: the automatic reference)."""
     from ..day import trip_reference
     from .cases import load_day_of
@@ -314,4 +312,4 @@ def _day_row(task: Task, row: dict, vehicle: Vehicle, params: dict, cpu: float) 
     return row
 
 
-__all__ = ["WORKER_FAILED", "clear_cache", "day_start", "failed_row", "nearest_optimum", "run_case", "solve_on_route"]
+__all__ = ["WORKER_FAILED", "clear_cache", "failed_row", "nearest_optimum", "run_case", "solve_on_route"]
