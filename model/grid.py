@@ -120,6 +120,27 @@ def make_grid(route: Route, ds_m: float, interval_ds_m=None) -> Grid:
         s = np.empty(interval.size + 1)
         s[:-1] = stops[interval] + local * step[interval]
         s[-1] = stops[-1]
+    return _grid_at(route, s, interval, n_seg, signals)
+
+
+def grid_on_nodes(route: Route, s_m: np.ndarray) -> Grid:
+    """The grid on given node positions ``s_m`` (from the first stop, increasing; every stop
+    and signal among them), e.g. a subset of another grid's nodes (a coarse continuation
+    level that keeps a fine grid's nodes near the stops)."""
+    s = np.asarray(s_m, dtype=float)
+    stops = route.stop_positions_m - route.stop_positions_m[0]
+    signals = np.zeros(0) if route.signals is None else route.signals.position_m - route.stop_positions_m[0]
+    if s.ndim != 1 or s[0] != 0.0 or s[-1] != stops[-1] or np.any(np.diff(s) <= 0):
+        raise InputError(f"route '{route.name}': grid nodes must increase from 0 to {stops[-1]:g} m")
+    if not np.all(np.isin(stops, s)) or not np.all(np.isin(signals, s)):
+        raise InputError(f"route '{route.name}': every stop and signal must be a grid node")
+    interval = np.searchsorted(stops, s[:-1], side="right") - 1
+    return _grid_at(route, s, interval, np.bincount(interval, minlength=stops.size - 1), signals)
+
+
+def _grid_at(route: Route, s: np.ndarray, interval: np.ndarray, n_seg: np.ndarray, signals: np.ndarray) -> Grid:
+    """The grid on nodes ``s`` (segment ``k`` in interval ``interval[k]``, ``n_seg`` per
+    interval): conservative speed limits, grades, budgets."""
     first = np.concatenate(([0], np.cumsum(n_seg)))
     ds = np.diff(s)
     is_stop = np.zeros(s.size, dtype=bool)

@@ -5,6 +5,8 @@ Grids with more than ``CONTINUATION_MIN_NODES`` nodes first solve a grid
 :class:`~socp.core.start.Start`: the coarse speeds as first reference and the coarse
 segment forces, at which the fine grid's first solve is already screened. The fine grid
 then needs fewer SCP iterations; the stopping rule and the tight tolerance are met on it.
+The level handed to the fine grid keeps the fine grid's own nodes near every stop
+(``graded_coarse_grid``), where a uniformly coarse grid's optimum differs most.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import numpy as np
 
 from ..errors import ScheduleError
 from ..model import Grid, Route, Vehicle, make_grid
+from ..model.grid import grid_on_nodes
 from .minimum_time import minimum_time_profile
 from .result import Result
 from .scp import ScpSolver
@@ -34,6 +37,14 @@ COARSE_BUDGET_SLACK = 1.02
 # 0.081 -> 0.0815 and 0.034 -> 0.033 m/s, the fine grid's iterations the same, its optimum
 # the same fixed point to eps (fuel 3e-8 apart); Braunschweig at 1 m unchanged.
 COARSE_EPS_FACTOR = 30.0
+# The level handed to the fine grid keeps every fine node within this many coarse spacings
+# of a stop. A uniformly coarse optimum brakes into a stop (and leaves it) over its long
+# last segments, loses time there and makes it up by cruising faster: measured on the
+# built-in line at 2 m, its 8 m optimum lands 0.082 m/s (eq. (25)'s delta) from the fine
+# one, +0.054 m/s of it a uniform offset; keeping the fine nodes within 8, 16, 32, 64 m of the
+# stops (+6, +12, +23, +47 % nodes) lands it 0.019, 0.011, 0.0072, 0.0054 m/s away, so that
+# the fine grid meets eq. (25) on its second solve (it contracts by ~0.045 a solve).
+NEAR_STOP_COARSE_SEGMENTS = 4.0
 
 
 def wants_continuation(grid: Grid) -> bool:
@@ -41,7 +52,11 @@ def wants_continuation(grid: Grid) -> bool:
 
 
 def _coarse_grid(route: Route, vehicle: Vehicle, ds: float) -> Grid:
-    grid = make_grid(route, ds)
+    return _relaxed(make_grid(route, ds), vehicle)
+
+
+def _relaxed(grid: Grid, vehicle: Vehicle) -> Grid:
+    """``grid`` with each budget (and arrive-by) it cannot meet relaxed (COARSE_BUDGET_SLACK)."""
     _, t_min = minimum_time_profile(grid, vehicle)
     if not np.all(np.isfinite(t_min)):
         raise ScheduleError("continuation: a coarse interval cannot be driven", [])
@@ -52,13 +67,43 @@ def _coarse_grid(route: Route, vehicle: Vehicle, ds: float) -> Grid:
     return dataclasses.replace(grid, budget_s=budget, drive_by_s=drive_by)
 
 
+def graded_nodes(fine: Grid, factor: int, near_m: float) -> np.ndarray:
+    """A subset of ``fine``'s node positions: every stop and signal, every node within
+    ``near_m`` of a stop, and elsewhere every ``factor``-th node of each piece between two
+    of those breakpoints (counted from the piece's start)."""
+    k = np.arange(fine.n_nodes)
+    brk = np.zeros(fine.n_nodes, dtype=bool)
+    brk[fine.stop_nodes] = True
+    if fine.signal_nodes is not None and fine.signal_nodes.size:
+        brk[fine.signal_nodes] = True
+    piece_start = np.maximum.accumulate(np.where(brk, k, 0))
+    stops = fine.s_m[fine.stop_nodes]
+    nxt = np.clip(np.searchsorted(stops, fine.s_m), 0, stops.size - 1)
+    near = np.minimum(np.abs(fine.s_m - stops[nxt]), np.abs(fine.s_m - stops[np.maximum(nxt - 1, 0)]))
+    keep = brk | (near <= near_m * (1 + 1e-12)) | ((k - piece_start) % factor == 0)
+    return fine.s_m[keep]
+
+
+def graded_coarse_grid(fine: Grid, vehicle: Vehicle, factor: float = CONTINUATION_FACTOR) -> Grid:
+    """The coarse level handed to ``fine``: its nodes, ``factor`` times sparser away from
+    the stops, all of them within ``NEAR_STOP_COARSE_SEGMENTS`` coarse spacings of a stop;
+    budgets relaxed as on every coarse level."""
+    near = NEAR_STOP_COARSE_SEGMENTS * factor * float(np.mean(fine.ds_m))
+    return _relaxed(grid_on_nodes(fine.route, graded_nodes(fine, int(round(factor)), near)), vehicle)
+
+
 def coarse_start(route: Route, vehicle: Vehicle, fine: Grid, eps_mps: float, max_iterations: int,
                  clarabel_settings: dict, progress=None) -> Start:
     """Solve the coarser levels (SCP only, no exact evaluation) and hand ``fine`` its start;
-    raises :class:`SocpError` if a coarse level fails."""
-    coarse = _level(route, vehicle, CONTINUATION_FACTOR * float(np.mean(fine.ds_m)), eps_mps, max_iterations,
-                    clarabel_settings, progress)
-    return _start_on(coarse, fine)
+    raises :class:`SocpError` if a coarse level fails. The level next to ``fine`` is graded
+    (``graded_coarse_grid``); the levels below it, only its start, are uniform."""
+    ds = CONTINUATION_FACTOR * float(np.mean(fine.ds_m))
+    grid = graded_coarse_grid(fine, vehicle)
+    start = None
+    if wants_continuation(make_grid(route, ds)):  # as many levels as uniform grids would have
+        start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
+                                 clarabel_settings, progress), grid)
+    return _start_on(_solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress), fine)
 
 
 def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
@@ -67,6 +112,10 @@ def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progr
     if wants_continuation(grid):
         start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
                                  clarabel_settings, progress), grid)
+    return _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress)
+
+
+def _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
     result = ScpSolver(grid, vehicle, start=start, **clarabel_settings).run(
         COARSE_EPS_FACTOR * eps_mps, max_iterations, evaluate=False, release=True, progress=progress)
     if start is not None:

@@ -179,7 +179,7 @@ def test_continuation_same_optimum_and_falls_back(short_route, monkeypatch):
         def failing(*args):
             raise ScheduleError("coarse level failed", [])
 
-        monkeypatch.setattr(api, "_coarse_grid", failing)
+        monkeypatch.setattr(api, "_relaxed", failing)  # every coarse grid is relaxed
         res = socp.solve(tight, ds=fine)
         assert res.ok and res.coarse is None and any("continuation skipped" in n for n in res.notes)
     finally:
