@@ -23,7 +23,9 @@ single-threaded run is stretched by the load, its CPU time much less).
 ``--compare CHECKOUT`` runs every project case a second time with the package of another
 checkout of this repository (first on ``PYTHONPATH``, through a temporary folder that lays
 out ``socp`` with its ``model`` and ``assemble`` as the installed package does), the two
-interleaved case by case, and reports their ratios (wall and CPU).
+interleaved case by case, and reports their ratios (wall and CPU). ``--base SITE`` does the
+same with a package installed into a folder (``pip install --no-deps --target SITE <checkout>``),
+put first on ``PYTHONPATH`` as it is.
 """
 
 from __future__ import annotations
@@ -195,10 +197,11 @@ def main(argv=None) -> int:
     ap.add_argument("--ds", type=float, nargs="+", help=f"node spacings (default {DS})")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "scaling.json"))
     ap.add_argument("--compare", help="another checkout: each project case again with its package")
+    ap.add_argument("--base", help="a folder with another installed socp (pip install --target): as --compare")
     ap.add_argument("--routes", nargs="+", choices=ROUTES, default=list(ROUTES))
     ap.add_argument("--repeat", type=int, default=1, help="project cases: the best of this many runs each")
     args = ap.parse_args(argv)
-    base = _package_dir(Path(args.compare)) if args.compare else None
+    base = _package_dir(Path(args.compare)) if args.compare else (Path(args.base) if args.base else None)
     if args.case:
         impl, route, ds = args.case
         rec = (case_project if impl == "project" else case_peer)(route, float(ds))
@@ -251,6 +254,7 @@ def main(argv=None) -> int:
         "command": "python bench/bench_scaling.py" + (" --quick" if args.quick else "")
         + (" --ds " + " ".join(f"{d:g}" for d in args.ds) if args.ds else "")
         + (f" --compare {args.compare}" if args.compare else "")
+        + (f" --base {args.base}" if args.base else "")
         + (" --routes " + " ".join(args.routes) if args.routes != list(ROUTES) else "")
         + (f" --repeat {args.repeat}" if args.repeat > 1 else ""),
         "load_average": __import__("os").getloadavg(),

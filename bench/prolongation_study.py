@@ -3,6 +3,13 @@
 Run (not part of the test suite; about a minute on 2 idle cores):
 
     python bench/prolongation_study.py [--ds 2] [--out bench/results/prolongation_study.txt]
+    python bench/prolongation_study.py --graded [--route builtin|CYCLE] [--ds 2]
+                                       # bench/results/prolongation_graded.txt
+
+``--graded``: the graded level the continuation hands the fine grid
+(``continuation.graded_coarse_grid``, solved as the continuation solves it), for several widths
+of the zone kept at the fine spacing around each stop (in coarse spacings; 0: the uniform 4x
+level), and the fine solves of ``socp.solve`` from it.
 
 The built-in line: the coarse levels the continuation would solve (``continuation._coarse_grid``,
 SCP only) at 2, 4, 8 and 16 times the fine spacing, and the fine optimum (``socp.solve``).
@@ -38,8 +45,13 @@ REPO = Path(__file__).resolve().parents[1]
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ds", type=float, default=2.0)
-    ap.add_argument("--out", default=str(REPO / "bench" / "results" / "prolongation_study.txt"))
+    ap.add_argument("--out", default=None)
+    ap.add_argument("--graded", action="store_true", help="the graded level, several near-stop widths")
+    ap.add_argument("--route", default="builtin", help="builtin or a cycle name (with --graded)")
     args = ap.parse_args(argv)
+    if args.graded:
+        return _graded(args)
+    args.out = args.out or str(REPO / "bench" / "results" / "prolongation_study.txt")
     import socp
     from socp.core.continuation import _coarse_grid, interpolate_speed
     from socp.core.scp import ScpSolver, node_weights
@@ -62,7 +74,7 @@ def main(argv=None) -> int:
             f"{time.perf_counter() - begin:.1f} s")
     begin = time.perf_counter()
     result = socp.solve(route, vehicle, h)
-    say(f"fine {h:g} m: {fine.n_nodes} nodes, {result.iterations} SCP solves from the 4x level, "
+    say(f"fine {h:g} m: {fine.n_nodes} nodes, {result.iterations} SCP solves after the continuation's coarse level, "
         f"{time.perf_counter() - begin:.1f} s, deltas {[round(i.delta_mps, 4) for i in result.history]}")
     v_fine, w = result.speed_mps, node_weights(fine)
 
@@ -87,6 +99,48 @@ def main(argv=None) -> int:
             f"best r = {best:g}, delta {sweep[best]:.4f} m/s (r = 0, the interpolation: {sweep[0.0]:.4f})")
     _second_reference(route, vehicle, fine, v_fine, w, say)
     Path(args.out).write_text("\n".join(lines) + "\n")
+    return 0
+
+
+def _graded(args) -> int:
+    import socp
+    import socp.core.continuation as cont
+    from socp.core.scp import ScpSolver, node_weights
+    from socp.model import cycles_to_route, make_grid, resolve_cycle
+
+    route = socp.builtin_route() if args.route == "builtin" else cycles_to_route([resolve_cycle(args.route)]).route
+    vehicle, h = socp.Vehicle(), args.ds
+    fine = make_grid(route, h)
+    out = args.out or str(REPO / "bench" / "results" / "prolongation_graded.txt")
+    lines = [f"python bench/prolongation_study.py --graded --route {args.route} --ds {h:g}  "
+             f"({time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())})"]
+
+    def say(text):
+        print(text, flush=True)
+        lines.append(text)
+
+    begin, cpu = time.perf_counter(), time.process_time()
+    result = socp.solve(route, vehicle, h)
+    say(f"socp.solve at {h:g} m: {fine.n_nodes} nodes, {time.perf_counter() - begin:.1f} s "
+        f"({time.process_time() - cpu:.1f} s CPU), fine deltas {[round(i.delta_mps, 5) for i in result.history]}, "
+        f"coarse level {result.coarse.grid.n_nodes if result.coarse is not None else None} nodes, "
+        f"{result.coarse.iterations if result.coarse is not None else 0} solves, fuel {result.summary()['fuel_mj']:.7f} MJ")
+    v_fine, w = result.speed_mps, node_weights(fine)
+    width = cont.NEAR_STOP_COARSE_SEGMENTS
+    try:
+        for near in (0.0, 1.0, 2.0, 4.0, 8.0):
+            cont.NEAR_STOP_COARSE_SEGMENTS = near
+            grid = cont.graded_coarse_grid(fine, vehicle)
+            begin = time.process_time()
+            level = ScpSolver(grid, vehicle, screen=False).run(cont.COARSE_EPS_FACTOR * 1e-3, 30, evaluate=False)
+            cpu = time.process_time() - begin
+            v = cont.interpolate_speed(level, fine)
+            say(f"fine nodes within {near:g} coarse spacings ({near * cont.CONTINUATION_FACTOR * h:g} m) of a stop: "
+                f"{grid.n_nodes} nodes, {level.iterations} solves, {cpu:.2f} s CPU, delta to the fine optimum "
+                f"{float(np.sum(np.abs(v - v_fine) * w) / fine.length_m):.4f} m/s")
+    finally:
+        cont.NEAR_STOP_COARSE_SEGMENTS = width
+    Path(out).write_text("\n".join(lines) + "\n")
     return 0
 
 

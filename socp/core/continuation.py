@@ -103,7 +103,11 @@ def coarse_start(route: Route, vehicle: Vehicle, fine: Grid, eps_mps: float, max
     if wants_continuation(make_grid(route, ds)):  # as many levels as uniform grids would have
         start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
                                  clarabel_settings, progress), grid)
-    return _start_on(_solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress), fine)
+    # from the automatic reference unscreened: its first solution is far from the optimum, and
+    # rows screened there bind later near the stops (a deceleration row 4 m before one on the
+    # built-in line at 2 m, one more solve): 2.26 against 2.48 s CPU, mean of 3
+    return _start_on(_solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress,
+                                  screen=start is not None), fine)
 
 
 def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
@@ -115,8 +119,8 @@ def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progr
     return _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress)
 
 
-def _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
-    result = ScpSolver(grid, vehicle, start=start, **clarabel_settings).run(
+def _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress, screen=True) -> Result:
+    result = ScpSolver(grid, vehicle, start=start, screen=screen, **clarabel_settings).run(
         COARSE_EPS_FACTOR * eps_mps, max_iterations, evaluate=False, release=True, progress=progress)
     if start is not None:
         result.coarse = start.source
