@@ -41,9 +41,10 @@ COARSE_EPS_FACTOR = 30.0
 # of a stop. A uniformly coarse optimum brakes into a stop (and leaves it) over its long
 # last segments, loses time there and makes it up by cruising faster: measured on the
 # built-in line at 2 m, its 8 m optimum lands 0.082 m/s (eq. (25)'s delta) from the fine
-# one, +0.054 m/s of it a uniform offset; keeping the fine nodes within 8, 16, 32, 64 m of the
-# stops (+6, +12, +23, +47 % nodes) lands it 0.019, 0.011, 0.0072, 0.0054 m/s away, so that
-# the fine grid meets eq. (25) on its second solve (it contracts by ~0.045 a solve).
+# one, +0.054 m/s of it a uniform offset; a subset of the fine nodes keeping those within 0,
+# 8, 16, 32, 64 m of the stops (+0, +6, +12, +23, +47 % nodes) lands it 0.040, 0.016, 0.0099,
+# 0.0065, 0.0049 m/s away (bench/results/prolongation_graded.txt): from 32 m on within 10 eps,
+# so that the fine grid's second solve is tight and meets eq. (25) (it contracts by ~0.045).
 NEAR_STOP_COARSE_SEGMENTS = 4.0
 
 
