@@ -1,4 +1,5 @@
-"""The search: L-BFGS-B over the sizes, each evaluation every route solved once (the
+"""The search: cutting planes for one size, else the model descent (``descent.py``) over the
+sizes, each evaluation every route solved once (the
 package's docstring says how)."""
 
 from __future__ import annotations
@@ -14,22 +15,22 @@ from ...core.api import DEFAULT_DS_M
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
 from ...errors import InfeasibleError
 from .costs import COMPONENTS, component_costs, energy_cost_eur, eur_per_objective_unit
+from .descent import METHOD, descend
 from .routes import RouteJob, route_runner
 from .spec import SizingProblem, sizing_problem
 
-# L-BFGS-B on the cost divided by the start's: stop when an iteration gains less than
-# FTOL of it (the SCP tolerance leaves about 1e-5 of noise in the energy), when the
-# projected gradient is below GTOL per unit of the normalised sizes, or when a step would
-# move every size by less than XTOL of its bounds from the best size yet: the
-# sensitivities' few per cent of error would otherwise keep the line search shrinking its
-# step, one full evaluation per trial, for gains far below the noise.
+# the descent (descent.py): stop when a step's predicted gain is below FTOL of the cost
+# (the SCP tolerance leaves about 1e-5 of noise in the energy), when the projected gradient
+# is below GTOL per unit of the normalised sizes, or when a step would move every size by
+# less than XTOL of its bounds from the best size yet: the sensitivities' few per cent of
+# error would otherwise keep it shrinking its step, one full evaluation per trial, for
+# gains far below the noise.
 FTOL, GTOL, XTOL = 1e-5, 1e-4, 1e-3
 # one size (_cutting_planes): stop when the best cost is within this share of the tangents'
 # lower bound; the sensitivities' few per cent of error make a tighter bound cost solves
 # for gains below them
 FTOL_1D = 1e-3
-MAX_ITERATIONS, MAX_EVALUATIONS = 30, 60
-WALL = 1.1  # an infeasible size costs this times the dearest feasible one seen
+MAX_EVALUATIONS = 60
 PROFILE_POINTS = 5  # per size in the figure, across its bounds (the optimum added)
 
 
@@ -75,7 +76,7 @@ class SizeResult:
     profiles: dict[str, list[dict]] = field(default_factory=dict)  # size -> [{value, total, feasible}]
     profile_time_s: float = 0.0
     profile_solves: int = 0
-    method: str = "L-BFGS-B"  # or "cutting planes" (one size), "none" (charger_kw alone)
+    method: str = METHOD  # or "cutting planes" (one size), "none" (charger_kw alone)
 
     @property
     def sizes(self) -> dict[str, float]:
@@ -241,51 +242,17 @@ def _start(problem: SizingProblem, evaluate: _Evaluations, both: bool = False) -
     return point
 
 
-class _SmallStep(Exception):
-    """Raised out of L-BFGS-B when its next trial is within XTOL of the best size."""
-
-
 def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]:
-    """L-BFGS-B over the sizes normalised to [0, 1]; returns (iterations, message)."""
-    from scipy.optimize import minimize
-
+    """Cutting planes for one size, else the model descent (``descent.py``) over the sizes'
+    bounds; returns (iterations, message)."""
     keys = problem.sized
-    lo = np.array([problem.bounds[k][0] for k in keys])
-    width = np.array([problem.bounds[k][1] for k in keys]) - lo
     start = _start(problem, evaluate, both=len(keys) == 1 and evaluate.runner.slots >= 2 * len(problem.routes))
     if not keys:  # charger_kw alone: the day's solve chose it
         return 0, "THE DAY'S SOLVE CHOSE THE CHARGER POWER (NOTHING ELSE SIZED)"
     if len(keys) == 1:
         return _cutting_planes(problem, evaluate, start)
-    scale = start.total
-    seen = {tuple(start.sizes[k] for k in keys): start}
-    iterations = 0
-
-    def cost_and_gradient(u):
-        x = lo + np.clip(u, 0.0, 1.0) * width
-        point = seen.get(tuple(x))
-        if point is None:
-            best = min((p for p in evaluate.history if p.feasible), key=lambda p: p.total)
-            if iterations and np.all(np.abs(x - [best.sizes[k] for k in keys]) < XTOL * width):
-                raise _SmallStep
-            point = seen[tuple(x)] = evaluate(dict(zip(keys, map(float, x))))
-        if not point.feasible:  # a wall: the line search steps back towards the last size
-            dearest = max(p.total for p in evaluate.history if p.feasible)
-            return WALL * dearest / scale, np.zeros(len(keys))
-        return point.total / scale, np.array([point.gradient[k] for k in keys]) * width / scale
-
-    def count(_):
-        nonlocal iterations
-        iterations += 1
-
-    u0 = (np.array([start.sizes[k] for k in keys]) - lo) / width
-    try:
-        res = minimize(cost_and_gradient, u0, jac=True, method="L-BFGS-B", bounds=[(0.0, 1.0)] * len(keys),
-                       callback=count, options={"ftol": FTOL, "gtol": GTOL, "maxiter": MAX_ITERATIONS,
-                                                "maxfun": MAX_EVALUATIONS})
-    except _SmallStep:
-        return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM THE BEST SIZE"
-    return int(res.nit), str(res.message)
+    lo, hi = ([problem.bounds[k][j] for k in keys] for j in (0, 1))
+    return descend(evaluate, start, keys, lo, hi, FTOL, GTOL, XTOL, MAX_EVALUATIONS)
 
 
 def _lowest_of_tangents(tangents: list[tuple[float, float, float]], a: float, b: float) -> tuple[float, float]:
@@ -446,7 +413,7 @@ def size(routes=("braunschweig",), bounds=None, cost=None, *, days=(), weights=N
         aborted = False
     finally:
         runner.close(abort=aborted)
-    method = {0: "none", 1: "cutting planes"}.get(len(problem.sized), "L-BFGS-B")
+    method = {0: "none", 1: "cutting planes"}.get(len(problem.sized), METHOD)
     return SizeResult(problem, best, evaluate.history, iterations, message, solves, scp_iterations, wall, profiles,
                       time.perf_counter() - begin - wall, evaluate.solves - solves, method)
 
