@@ -7,14 +7,19 @@ Run (not part of the test suite; about 2-3 minutes on 2 idle cores, each):
 
 Options: --file (default examples/size.toml), --workers (default: every core),
 --repeats (default 2), --out (default bench/results/size.json, with --process
-bench/results/size_process.json), --wait-idle S, --intervals N (--process: default 6).
+bench/results/size_process.json), --wait-idle S, --intervals N (--process: default 6),
+--no-plot and --base-site DIR (--process, below).
 
 ``--process`` (issue 28, item 3): the two as whole ``socp`` processes started from this
 script, start-up, imports and worker pools included, on a small line (the built-in line's
 first ``--intervals`` intervals, written to a temporary route file) with the bounds and prices
-of ``--file``: ``socp size --no-plot --workers W`` against ``socp sweep --workers W`` of the
-7 x 5 grid spanning the same bounds, its rows costed at the sizing's prices (the sweep's
-``[cost]`` for the energy, the sizing's cost model for the components). The target: the
+of ``--file``: ``socp size --workers W`` against ``socp sweep --workers W`` of the 7 x 5 grid
+spanning the same bounds, its rows costed at the sizing's prices (the sweep's ``[cost]`` for
+the energy, the sizing's cost model for the components). Each does its whole default work:
+its results and its figures (the sweep always draws two; ``--no-plot`` drops the sizing's
+one, as this benchmark did before). ``--base-site DIR``: a third process between them, ``socp
+size`` of another commit installed in DIR (``pip install --no-deps --target DIR``), on
+PYTHONPATH. Each run's process-tree CPU time is recorded beside its wall time. The target: the
 sizing at most half of the sweep's wall time, its cost at or below the best grid case.
 
 The sizing file's routes, bounds and prices, solved two ways on the same worker processes:
@@ -148,19 +153,23 @@ def run_size(spec: dict, workers: int) -> dict:
     return out
 
 
-def socp_process(args: list[str]) -> tuple[float, float | None]:
-    """(wall time, the machine's busy cores over it: this process tree's and every other's) of
-    one ``socp`` process: it must finish with 0, or 2 (a sweep with cases that are not optimal,
-    e.g. the grid's corner of small batteries). A shared machine: at 2 busy cores the two runs
-    compete with others, and the wall times say less."""
+def socp_process(args: list[str], cwd: Path, env: dict | None = None) -> tuple[float, float | None, float | None]:
+    """(wall time, the machine's busy cores over it: this process tree's and every other's,
+    the CPU time of the command's process tree: bench_sweep_peer._timed) of one ``socp``
+    process run in ``cwd`` (not this checkout, whose ``socp/`` would shadow the ``env``'s
+    PYTHONPATH for ``-m``). It must finish with 0 (a sweep: every case optimal). A shared
+    machine: at 2 busy cores the two runs compete with others, and the wall times say less
+    than the CPU times."""
     from bench_sweep import _busy_s
+    from bench_sweep_peer import _timed
 
-    begin, busy0 = time.perf_counter(), _busy_s()
-    done = subprocess.run([sys.executable, "-m", "socp", *args], stdout=subprocess.DEVNULL)
-    if done.returncode not in (0, 2):
-        raise SystemExit(f"socp {' '.join(args)} failed with exit status {done.returncode}")
-    wall = time.perf_counter() - begin
-    return wall, None if busy0 is None else (_busy_s() - busy0) / wall
+    busy0, here = _busy_s(), os.getcwd()
+    os.chdir(cwd)
+    try:
+        wall, cpu = _timed([sys.executable, "-m", "socp", *args], env=env)
+    finally:
+        os.chdir(here)
+    return wall, None if busy0 is None else (_busy_s() - busy0) / wall, cpu
 
 
 def sweep_file(size_file: Path, folder: Path, points: dict[str, int]) -> Path:
@@ -234,34 +243,56 @@ def short_line(folder: Path, intervals: int) -> Path:
     return path
 
 
-def compare_processes(size_file: Path, workers: int, repeats: int, points: dict[str, int], tmp: Path) -> dict:
+def compare_processes(size_file: Path, workers: int, repeats: int, points: dict[str, int], tmp: Path,
+                      plot: bool = True, base_site: str | None = None) -> dict:
     """``socp size`` and ``socp sweep`` of ``points`` over its bounds, as whole processes, in
-    alternating order (a drift of the machine's load cancels in the means)."""
+    alternating order (a drift of the machine's load cancels in the means); ``plot``: the
+    sizing draws its figure as the sweep draws its own (both do their whole default work);
+    ``base_site``: also ``socp size`` of the install in that folder (another commit), between
+    the two."""
     problem = sizing_problem(**load_size_file(size_file))
     sweep_toml = sweep_file(size_file, tmp, points)
     runs = {"size": [], "sweep": []}
+    kinds = ["size", "sweep"]
+    if base_site:
+        runs["base_size"] = []
+        kinds.insert(1, "base_size")
+        base_env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [base_site, os.environ.get("PYTHONPATH")]))}
+    size_args = ["--quiet", "--workers", str(workers)] + ([] if plot else ["--no-plot"])
     for rep in range(repeats):
-        for what in (("size", "sweep") if rep % 2 == 0 else ("sweep", "size")):
+        for what in (kinds if rep % 2 == 0 else kinds[::-1]):
             out = tmp / f"{what}-{rep}"
-            if what == "size":
-                wall, busy = socp_process(["size", str(size_file), "--out", str(out), "--no-plot", "--quiet",
-                                          "--workers", str(workers)])
+            if what != "sweep":
+                wall, busy, cpu = socp_process(["size", str(size_file), "--out", str(out), *size_args], tmp,
+                                               env=base_env if what == "base_size" else None)
                 d = json.loads((out / "size.json").read_text())
-                runs["size"].append({"wall_s": wall, "machine_busy_cores": busy, "sizes": d["sizes"], "evaluations": d["evaluations"],
-                                     "scp_iterations": d["scp_iterations"], "method": d["method"],
-                                     "total_cost_eur_per_100km": d["cost"]["total_cost_eur_per_100km"]})
+                runs[what].append({"wall_s": wall, "process_tree_cpu_s": cpu, "machine_busy_cores": busy,
+                                   "sizes": d["sizes"], "evaluations": d["evaluations"],
+                                   "scp_iterations": d["scp_iterations"], "method": d["method"],
+                                   "optimiser_message": d["optimiser_message"],
+                                   "figure": (out / "size_cost.png").exists(),
+                                   "total_cost_eur_per_100km": d["cost"]["total_cost_eur_per_100km"]})
             else:
-                wall, busy = socp_process(["sweep", str(sweep_toml), "--out", str(out), "--workers", str(workers),
-                                          "--quiet"])
-                runs["sweep"].append({"wall_s": wall, "machine_busy_cores": busy, **grid_best(out / "results.csv", problem)})
-            print(f"  {what}: {wall:.1f} s: {json.dumps(runs[what][-1])}", flush=True)
+                wall, busy, cpu = socp_process(["sweep", str(sweep_toml), "--out", str(out), "--workers", str(workers),
+                                                "--quiet"], tmp)
+                runs["sweep"].append({"wall_s": wall, "process_tree_cpu_s": cpu, "machine_busy_cores": busy,
+                                      "figures": sorted(p.name for p in out.glob("*.png")),
+                                      **grid_best(out / "results.csv", problem)})
+            print(f"  {what}: {wall:.2f} s: {json.dumps(runs[what][-1])}", flush=True)
             shutil.rmtree(out, ignore_errors=True)
-    size_s = statistics.mean(r["wall_s"] for r in runs["size"])
-    sweep_s = statistics.mean(r["wall_s"] for r in runs["sweep"])
+    mean = {k: statistics.mean(r["wall_s"] for r in v) for k, v in runs.items()}
     size_cost = max(r["total_cost_eur_per_100km"] for r in runs["size"])
     grid_cost = min(r["best"]["total_cost_eur_per_100km"] for r in runs["sweep"])
-    return {"runs": runs, "size_wall_s": size_s, "sweep_wall_s": sweep_s, "time_ratio": size_s / sweep_s,
-            "size_cost_eur_per_100km": size_cost, "grid_best_cost_eur_per_100km": grid_cost}
+    out = {"size_args": size_args, "runs": runs, "size_wall_s": mean["size"], "sweep_wall_s": mean["sweep"],
+           "time_ratio": mean["size"] / mean["sweep"], "size_cost_eur_per_100km": size_cost,
+           "grid_best_cost_eur_per_100km": grid_cost,
+           **{f"{k}_process_tree_cpu_s": statistics.mean(r["process_tree_cpu_s"] or 0.0 for r in v)
+              for k, v in runs.items()}}
+    if base_site:
+        out.update(base_site=base_site, base_size_wall_s=mean["base_size"],
+                   base_time_ratio=mean["base_size"] / mean["sweep"],
+                   base_size_cost_eur_per_100km=max(r["total_cost_eur_per_100km"] for r in runs["base_size"]))
+    return out
 
 
 def process_main(args) -> int:
@@ -278,13 +309,18 @@ def process_main(args) -> int:
         print(f"Sizing against a {' x '.join(map(str, GRID_POINTS.values()))} sweep as whole processes: the built-in "
               f"line's first {args.intervals} intervals, bounds and prices of {repo_path(args.file)}, {args.workers} "
               f"workers", flush=True)
-        got = compare_processes(size_file, args.workers, args.repeats, GRID_POINTS, tmp)
+        got = compare_processes(size_file, args.workers, args.repeats, GRID_POINTS, tmp, plot=not args.no_plot,
+                                base_site=args.base_site)
     ratio = got["time_ratio"]
     met = {"time": ratio <= 0.5, "cost": got["size_cost_eur_per_100km"] <= got["grid_best_cost_eur_per_100km"]}
     print(f"socp size {got['size_wall_s']:.2f} s, socp sweep ({got['runs']['sweep'][0]['cases']} cases, {args.workers} "
           f"workers) {got['sweep_wall_s']:.2f} s: {ratio:.2f} of the sweep's time (target <= 0.5); cost "
           f"{got['size_cost_eur_per_100km']:.4f} against the best grid case {got['grid_best_cost_eur_per_100km']:.4f} "
           f"EUR/100 km (target: at or below)")
+    if args.base_site:
+        print(f"socp size of {args.base_site}: {got['base_size_wall_s']:.2f} s, {got['base_time_ratio']:.2f} of the "
+              f"sweep's time, cost {got['base_size_cost_eur_per_100km']:.6f} (this commit's "
+              f"{got['size_cost_eur_per_100km']:.6f})")
     write_result(args.out or str(REPO / "bench" / "results" / "size_process.json"), "socp size against a 7 x 5 "
                  "sweep, whole processes", " ".join(["python", "bench/bench_size.py", *sys.argv[1:]]),
                  file=repo_path(args.file), intervals=args.intervals, workers=args.workers, grid_points=GRID_POINTS,
@@ -298,6 +334,11 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=cores())
     ap.add_argument("--process", action="store_true", help="whole processes on a short line (module docstring)")
     ap.add_argument("--intervals", type=int, default=6)
+    ap.add_argument("--no-plot", action="store_true",
+                    help="--process: socp size without its figure (the sweep draws its own regardless)")
+    ap.add_argument("--base-site", metavar="DIR",
+                    help="--process: also socp size of another commit's install in DIR (pip install --target), "
+                         "side by side")
     args = ap.parse_args()
     if args.process:
         if args.out == str(REPO / "bench" / "results" / "size.json"):
