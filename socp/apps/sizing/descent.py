@@ -7,9 +7,13 @@ at a falling rate, so each size's ``-e`` is modelled as a power of the scale,
 differs from it in that size alone (``p`` from the two; before there are two, ``P_START``): the model's optimum ``-e(x) = c`` is where
 the step goes. Where ``e >= 0`` (a bigger component costs energy too: the generator's idle
 fuel) the size goes to its lower bound. A size at a bound whose gradient points out of the
-bounds stays there. The step has the sign of ``-g`` in every size, so it descends; a trial
-that does not lower the cost (or cannot drive every route) is a wall: the next step, from the
-best size with the model refitted through the trial, is at most half as long.
+bounds stays there. The step has the sign of ``-g`` in every size, so it descends; after a
+trial that does not lower the cost, the next step, from the best size with the model refitted
+through the trial, is at most half as long. Once a trial could not drive every route (a
+wall), steps move one size at a time, the one that can gain most first: which size ran into
+the wall is not known, and a size the wall does not concern should not shrink its step with
+the one it does. A wall met moving one size bounds that size (a smaller component is no
+more feasible, as for the cutting planes): a step beyond it goes halfway to it instead.
 
 Against L-BFGS-B (the method before): its first step is ``-g`` in sizes normalised to their
 bounds, blind to the scale of the cost; its quasi-Newton secants span the whole first jump,
@@ -81,11 +85,16 @@ def descend(evaluate, start, keys, lo, hi, ftol: float, gtol: float, xtol: float
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     width = hi - lo
     best, iterations, reach = start, 0, math.inf  # reach: the longest step allowed (normalised, max-norm)
+    walled, tried = False, set()  # a wall seen; the sizes moved alone since the last step taken
+    floor, ceiling = np.full(lo.size, -math.inf), np.full(lo.size, math.inf)  # walls met moving one size
     while len(evaluate.history) < max_evaluations:
         prices = [best.components[COMPONENTS[k][0]]["per_scale_eur_per_100km"] for k in keys]
         others = [q for q in evaluate.history if q is not best]
         d, g = model_step(best, others, keys, lo, hi, prices)
         x = np.array([best.sizes[k] for k in keys])
+        # a size no more feasible beyond a wall it met: halfway to it instead
+        t = np.where(x + d <= floor, 0.5 * (floor + x), np.where(x + d >= ceiling, 0.5 * (ceiling + x), x + d))
+        d = np.where(d != 0, t - x, 0.0)
         free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
         if not np.any(free) or np.max(np.abs(g[free]) * width[free]) <= gtol * abs(best.total):
             return iterations, f"PROJECTED GRADIENT BELOW {gtol:g} OF THE COST"
@@ -96,11 +105,27 @@ def descend(evaluate, start, keys, lo, hi, ftol: float, gtol: float, xtol: float
             return iterations, f"STEP BELOW {xtol:g} OF THE BOUNDS FROM THE BEST SIZE"
         if -float(g @ d) <= ftol * abs(best.total):
             return iterations, f"THE STEP CAN GAIN LESS THAN {ftol:g} OF THE COST"
+        untried = [i for i in np.flatnonzero(d) if i not in tried]
+        if walled and np.count_nonzero(d) > 1 and untried:
+            # which size ran into the wall is not known: one size at a time, the one whose
+            # step can gain most first (a size the wall does not concern then reaches its
+            # own optimum instead of shrinking with the one it does)
+            i = max(untried, key=lambda j: -g[j] * d[j])
+            d = np.where(np.arange(d.size) == i, d, 0.0)
+            tried.add(i)
         trial = evaluate(dict(zip(keys, map(float, np.clip(x + d, lo, hi)))))
         if trial.feasible and trial.total < best.total:
-            best, reach = trial, math.inf
+            best, reach, tried = trial, math.inf, set()
             iterations += 1
-        else:  # a wall: back towards the best size, the model refitted through the trial
+        elif not trial.feasible and np.count_nonzero(d) == 1:  # this size's wall (the others held)
+            walled = True
+            i = int(np.flatnonzero(d)[0])
+            if d[i] < 0:
+                floor[i] = max(floor[i], x[i] + d[i])
+            else:
+                ceiling[i] = min(ceiling[i], x[i] + d[i])
+        else:  # back towards the best size, the model refitted through the trial
+            walled |= not trial.feasible
             reach = 0.5 * np.max(np.abs(d) / width)
     return iterations, "EVALUATION LIMIT"
 
