@@ -1,5 +1,6 @@
 """``socp size SIZE.toml``: the battery and generator sizes that minimise the total cost
-per 100 km over the file's routes, by L-BFGS-B on the solves' sensitivities.
+per 100 km over the file's routes, searched on the solves' sensitivities (two sizes: a
+projected descent on a model of each size's energy saving; one size: cutting planes).
 
 The file::
 
@@ -38,7 +39,7 @@ def add_parser(subparsers):
 
     p = subparsers.add_parser("size", help="choose battery and generator sizes for the least cost per 100 km",
                               description="Choose the battery and generator sizes that minimise the total cost "
-                                          "per 100 km over the file's routes (L-BFGS-B on the solves' sensitivities).",
+                                          "per 100 km over the file's routes (searched on the solves' sensitivities).",
                               parents=[quiet_option()])
     p.add_argument("file", metavar="SIZE.toml", help="sizing file: routes, [size] bounds, [cost]")
     p.add_argument("--out", default="socp-out", metavar="DIR", help="output folder (default ./socp-out)")

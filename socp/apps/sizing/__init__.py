@@ -9,13 +9,15 @@ vehicle's component) within ``[lower, upper]``::
 ``E_r(x)`` is the energy cost of route ``r`` (length ``L_r``) driven by the fuel-optimal
 profile and power split of the vehicle at ``x``: one full solve, exactly verified. The
 sizes enter that solve through power limits times speed and through mass, not convexly,
-so the outer problem is solved by L-BFGS-B (``scipy.optimize``) in scales normalised to
-[0, 1], with the gradient from the solve's sensitivities (the derivative of the SCP's fixed
-point, ``core/sensitivity.py``; mass change included) at the sizing's prices. Each evaluation solves every route once, in
+so the outer problem is searched with the gradient from the solve's sensitivities (the
+derivative of the SCP's fixed point, ``core/sensitivity.py``; mass change included) at the
+sizing's prices: two sizes by a projected descent whose step goes to the optimum of each
+size's model of its energy saving, a power of its scale (:mod:`.descent`), one size by
+cutting planes. Each evaluation solves every route once, in
 parallel, each warm-started from the optimum of the nearest size evaluated (a day: from its
 trips driven alone at the size evaluated, which is nearer). A size at which some
-route cannot be driven is a wall to the optimiser (a value above every feasible one, so
-its line search steps back); the start is the base vehicle's sizes within the bounds, or
+route cannot be driven is a wall to the search (the descent steps back and moves one size
+at a time; the cutting planes search above it); the start is the base vehicle's sizes within the bounds, or
 the largest sizes if those cannot drive every route. The answer is the cheapest size
 evaluated, every route's solve there converged and verified.
 
@@ -29,7 +31,7 @@ re-chosen).
 
 Modules: :mod:`.spec` (what a sizing is asked; the sizing file), :mod:`.costs` (what a size
 and its energy cost per 100 km), :mod:`.routes` (where the route solves run), :mod:`.search`
-(the optimiser, :func:`size`).
+(the evaluations, the start, the cutting planes, :func:`size`), :mod:`.descent` (two sizes).
 """
 
 from .costs import COMPONENTS, Prices
