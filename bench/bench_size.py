@@ -28,7 +28,7 @@ The sizing file's routes, bounds and prices, solved two ways on the same worker 
    once more cold, as the sweep was before warm starts), each case's total cost per 100 km
    computed with the sizing's own cost model; the best grid case is the cheapest one at
    which every route is optimal;
-2. the sizing: ``socp.size`` (L-BFGS-B on the sensitivities), without the figure's solves.
+2. the sizing: ``socp.size`` (searched on the sensitivities), without the figure's solves.
 
 Each is run ``--repeats`` times, in the order sweep, size, cold sweep, then the reverse,
 so that a drift of the machine's load cancels in the means; wall times include starting the worker processes.

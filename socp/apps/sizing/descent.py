@@ -95,6 +95,8 @@ def descend(evaluate, start, keys, lo, hi, ftol: float, gtol: float, xtol: float
         # a size no more feasible beyond a wall it met: halfway to it instead
         t = np.where(x + d <= floor, 0.5 * (floor + x), np.where(x + d >= ceiling, 0.5 * (ceiling + x), x + d))
         d = np.where(d != 0, t - x, 0.0)
+        if not np.all(np.isfinite(g)):  # a sensitivity the solve could not give: no direction to go
+            return iterations, "NO FINITE GRADIENT AT THE BEST SIZE"
         free = ~(((x <= lo) & (g > 0)) | ((x >= hi) & (g < 0)))
         if not np.any(free) or np.max(np.abs(g[free]) * width[free]) <= gtol * abs(best.total):
             return iterations, f"PROJECTED GRADIENT BELOW {gtol:g} OF THE COST"
