@@ -297,6 +297,7 @@ def compare_processes(size_file: Path, workers: int, repeats: int, points: dict[
 
 def process_main(args) -> int:
     """``--process``: the sizing file's bounds and prices on a short line, as whole processes."""
+    idle_load, waited = wait_idle(args.wait_idle) if args.wait_idle > 0 else (other_load(), 0.0)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         line = short_line(tmp, args.intervals)
@@ -316,15 +317,16 @@ def process_main(args) -> int:
     print(f"socp size {got['size_wall_s']:.2f} s, socp sweep ({got['runs']['sweep'][0]['cases']} cases, {args.workers} "
           f"workers) {got['sweep_wall_s']:.2f} s: {ratio:.2f} of the sweep's time (target <= 0.5); cost "
           f"{got['size_cost_eur_per_100km']:.4f} against the best grid case {got['grid_best_cost_eur_per_100km']:.4f} "
-          f"EUR/100 km (target: at or below)")
+          f"EUR/100 km (target: at or below); process-tree CPU {got['size_process_tree_cpu_s']:.2f} s against "
+          f"{got['sweep_process_tree_cpu_s']:.2f} s; other processes used {idle_load or 0:.2f} cores at the start")
     if args.base_site:
         print(f"socp size of {args.base_site}: {got['base_size_wall_s']:.2f} s, {got['base_time_ratio']:.2f} of the "
-              f"sweep's time, cost {got['base_size_cost_eur_per_100km']:.6f} (this commit's "
-              f"{got['size_cost_eur_per_100km']:.6f})")
+              f"sweep's time, process-tree CPU {got['base_size_process_tree_cpu_s']:.2f} s, cost "
+              f"{got['base_size_cost_eur_per_100km']:.6f} (this commit's {got['size_cost_eur_per_100km']:.6f})")
     write_result(args.out or str(REPO / "bench" / "results" / "size_process.json"), "socp size against a 7 x 5 "
                  "sweep, whole processes", " ".join(["python", "bench/bench_size.py", *sys.argv[1:]]),
                  file=repo_path(args.file), intervals=args.intervals, workers=args.workers, grid_points=GRID_POINTS,
-                 **got, targets_met=met)
+                 other_processes_cores_at_start=idle_load, waited_for_idle_s=waited, **got, targets_met=met)
     return 0
 
 
