@@ -1,5 +1,6 @@
 """``socp size SIZE.toml``: the battery and generator sizes that minimise the total cost
-per 100 km over the file's routes, by L-BFGS-B on the solves' sensitivities.
+per 100 km over the file's routes, searched on the solves' sensitivities (two sizes: a
+projected descent on a model of each size's energy saving; one size: cutting planes).
 
 The file::
 
@@ -38,7 +39,7 @@ def add_parser(subparsers):
 
     p = subparsers.add_parser("size", help="choose battery and generator sizes for the least cost per 100 km",
                               description="Choose the battery and generator sizes that minimise the total cost "
-                                          "per 100 km over the file's routes (L-BFGS-B on the solves' sensitivities).",
+                                          "per 100 km over the file's routes (searched on the solves' sensitivities).",
                               parents=[quiet_option()])
     p.add_argument("file", metavar="SIZE.toml", help="sizing file: routes, [size] bounds, [cost]")
     p.add_argument("--out", default="socp-out", metavar="DIR", help="output folder (default ./socp-out)")
@@ -101,6 +102,10 @@ def run(args) -> int:
     check_workers(args.workers)
     out = check_out_dir(args.out, writes="size")
     spec = load_size_file(args.file)
+    if not args.no_plot:  # the figure's import overlaps the solves
+        from ..io import matplotlib_preload
+
+        matplotlib_preload.start()
     with Progress(wanted(args), "socp size") as progress:
         try:
             result = size(**spec, workers=args.workers, scheduler=args.scheduler, progress=progress.say,
