@@ -46,14 +46,33 @@ class Triplets:
         self.n_entries += rows.size
         return ids
 
-    def build(self) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
-        """Return ``(A, b, position)`` where ``A.data[position[e]]`` holds entry ``e``."""
+    def build(self, like: tuple[sp.csc_matrix, np.ndarray] | None = None) -> tuple[sp.csc_matrix, np.ndarray, np.ndarray]:
+        """Return ``(A, b, position)`` where ``A.data[position[e]]`` holds entry ``e``.
+        ``like = (A, position)`` of an earlier build: where these triplets are that build's
+        entries in the same order (another vehicle on the same grid), its ``position`` is
+        reused without the sort (checked entry by entry, else sorted afresh)."""
         rows = np.concatenate(self._rows) if self._rows else np.zeros(0, np.int64)
         cols = np.concatenate(self._cols) if self._cols else np.zeros(0, np.int64)
         vals = np.concatenate(self._vals) if self._vals else np.zeros(0)
         b = np.concatenate(self._b) if self._b else np.zeros(0)
-        A, position = csc_from_triplets(rows, cols, vals, (self.n_rows, self.n_cols))
+        shape = (self.n_rows, self.n_cols)
+        if like is not None and same_entries(like, rows, cols, shape):
+            old, position = like
+            data = np.empty(vals.size)
+            data[position] = vals
+            return sp.csc_matrix((data, old.indices.copy(), old.indptr.copy()), shape=shape), b, position
+        A, position = csc_from_triplets(rows, cols, vals, shape)
         return A, b, position
+
+
+def same_entries(like: tuple[sp.csc_matrix, np.ndarray], rows: np.ndarray, cols: np.ndarray, shape) -> bool:
+    """Entry ``e`` at ``(rows[e], cols[e])`` lands where ``like = (A, position)`` put its
+    entry ``e``: the same pattern, built in the same order (so sorted, without duplicates)."""
+    A, position = like
+    if A.shape != shape or position.size != rows.size or A.nnz != rows.size:
+        return False
+    col_of_entry = np.repeat(np.arange(shape[1], dtype=np.int64), np.diff(A.indptr))
+    return bool(np.array_equal(A.indices[position], rows) and np.array_equal(col_of_entry[position], cols))
 
 
 def csc_from_triplets(rows, cols, vals, shape) -> tuple[sp.csc_matrix, np.ndarray]:

@@ -8,7 +8,7 @@ then ``n_soc`` three-dimensional second-order cones, in that row order.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import scipy.sparse as sp
@@ -50,15 +50,41 @@ class UpdateSpec:
     prox_col: np.ndarray | None = None  # column of each z
     prox_weight: np.ndarray | None = None  # w: the node's distance weight over the route length
     prox_rho: float = 0.0  # kJ per (m^2/s^2)^2; 0: off
+    # changed_entries(), once asked (a solver, the energy offset and a screened solver each
+    # ask; a sizing loop's next vehicle takes it over: ``share_positions``)
+    _changed: tuple | None = field(default=None, init=False, repr=False, compare=False)
 
     def changed_entries(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Every value a re-linearisation rewrites: (positions in A.data, rows of b,
         positions in P.data), each sorted and unique."""
-        a, b = [self.t_pos_a, self.l_pos], [self.t_pos_b]
-        for spec in self.time_tangents():
-            a.append(spec.pos_a)
-            b.append(spec.row)
-        return np.unique(np.concatenate(a)), np.unique(np.concatenate(b)), np.unique(self.f_pos)
+        if self._changed is None:
+            a, b = [self.t_pos_a, self.l_pos], [self.t_pos_b]
+            for spec in self.time_tangents():
+                a.append(spec.pos_a)
+                b.append(spec.row)
+            self._changed = (np.unique(np.concatenate(a)), np.unique(np.concatenate(b)), np.unique(self.f_pos))
+        return self._changed
+
+    def same_positions(self, other: "UpdateSpec") -> bool:
+        """The same re-linearised entries and rows as ``other`` (its problem's pattern)."""
+        fields = ("t_pos_a", "l_pos", "t_pos_b", "f_pos")
+        if not all(np.array_equal(getattr(self, f), getattr(other, f)) for f in fields):
+            return False
+        for sa, sb in ((self.signal, other.signal), (self.wait, other.wait)):
+            if sa is None or sb is None:
+                if sa is not sb:
+                    return False
+            elif not (np.array_equal(sa.pos_a, sb.pos_a) and np.array_equal(sa.row, sb.row)):
+                return False
+        return True
+
+    def share_positions(self, other: "UpdateSpec") -> bool:
+        """Take over ``other``'s ``changed_entries()`` where the positions are the same
+        (another vehicle on the same grid); True if they are."""
+        if other._changed is None or not self.same_positions(other):
+            return False
+        self._changed = other._changed
+        return True
 
     def time_tangents(self) -> list["TimeTangentSpec"]:
         """The rows with driving times bounded below by tangents: the signals', the waits'."""
@@ -100,6 +126,9 @@ class ConicProblem:
     constant_kj: float  # objective terms that do not depend on x (kJ)
     update: UpdateSpec | None = None
     screenable: np.ndarray | None = None  # bool per row: a limit row that may be left out (screening)
+    # where each assembled triplet landed in A.data (``csc.Triplets.build``), so that a problem
+    # of the same pattern (another vehicle: ``build_scp_problem(like=...)``) skips the sort
+    entry_position: np.ndarray | None = None
 
     @property
     def n(self) -> int:

@@ -38,7 +38,8 @@ from .stops import StopEnergy, stop_energy
 
 
 def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba: bool = True,
-                      elastic: bool = False, battery_floor: bool = True, tangent_waits=None) -> ConicProblem:
+                      elastic: bool = False, battery_floor: bool = True, tangent_waits=None,
+                      like: ConicProblem | None = None) -> ConicProblem:
     """Assemble the convex problem linearised at node speeds ``v_ref`` (m/s, shape (N+1,)).
 
     ``elastic``: each interval may take ``extra_s >= 0`` more than its budget, at a cost that
@@ -48,7 +49,10 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     column ``floor_slack``, which the objective makes small, chargers counted).
     ``tangent_waits`` (bool per stop, None: none): the waits whose driving time is a lower
     bound by tangents (``wait_rows``) instead of the sum of dt (the SCP's choice where it
-    found the time cones slack before a wait, ``core/scp.py``)."""
+    found the time cones slack before a wait, ``core/scp.py``).
+    ``like``: a problem assembled before on this grid (a sizing loop's last vehicle): where
+    the new one has its pattern, its CSC order and re-linearised positions are reused
+    (checked entry by entry; the values are the new vehicle's either way)."""
     sources = powertrains.of(vehicle)  # the powertrain's block: its battery end and sources
     energy = stop_energy(grid, vehicle, sources.sources)  # what standing at the stops costs, the waits on dt
     lay = ScpLayout.of(grid.is_stop, grid.ds_m, grid.n_intervals, energy, sources, elastic,
@@ -188,7 +192,7 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
     sources_rows(ctx, "cone_rows", "sources_cone")
     n_soc = (t.n_rows - n_zero - n_nonneg) // 3
 
-    A, b, position = t.build()
+    A, b, position = t.build(None if like is None or like.entry_position is None else (like.A, like.entry_position))
     q, P, f_pos, f_seg, f_coef, constant, prox_pos = objective(ctx, energy)
     if elastic:  # a second of lateness costs more than any fuel or energy
         q[lay.extra_s] = 1e3 * max(vehicle.fuel_a0_w / 1e3, 1.0)
@@ -220,7 +224,10 @@ def build_scp_problem(grid: Grid, vehicle: Vehicle, v_ref: np.ndarray, use_numba
             setattr(spec, name, entries)
     lay.m = A.shape[0]
     problem = ConicProblem(P=P, q=q, A=A, b=b, n_zero=n_zero, n_nonneg=n_nonneg, n_soc=n_soc,
-                           layout=lay, constant_kj=constant, update=spec, screenable=lay.screenable())
+                           layout=lay, constant_kj=constant, update=spec, screenable=lay.screenable(),
+                           entry_position=position)
+    if like is not None and like.update is not None:
+        spec.share_positions(like.update)
     offset_battery_energy(problem, vehicle)  # E - E_ref, window rows scaled: units independent of the pack
     relinearise(problem, v_ref, use_numba=use_numba)
     return problem

@@ -146,7 +146,8 @@ class ScpSolver:
         self.user_reference = v_ref is not None
         auto = initial_reference(self.grid, vehicle, t_min) if v_ref is None else None
         v0 = auto if v_ref is None else self._checked(v_ref)
-        problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba, tangent_waits=self.tangent_waits)
+        problem = build_scp_problem(self.grid, vehicle, v0, use_numba=self.use_numba, tangent_waits=self.tangent_waits,
+                                    like=self.problem)  # the pattern's order and positions reused
         solver.replace(problem)
         self.problem, self.layout, self.vehicle, self.v_initial, self.v_ref = problem, problem.layout, vehicle, v0, v0.copy()
         # the table's reference column is the automatic reference; from the last optimum the

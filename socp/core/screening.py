@@ -36,20 +36,6 @@ WORTH_IT = 0.85
 RESCREEN_GAIN = 0.9
 
 
-def _same_update(a, b) -> bool:
-    """Two problems' re-linearised entries are the same positions (same rows and entries)."""
-    fields = ("t_pos_a", "l_pos", "t_pos_b", "f_pos")
-    if not all(np.array_equal(getattr(a, f), getattr(b, f)) for f in fields):
-        return False
-    for sa, sb in ((a.signal, b.signal), (a.wait, b.wait)):
-        if sa is None or sb is None:
-            if sa is not sb:
-                return False
-        elif not (np.array_equal(sa.pos_a, sb.pos_a) and np.array_equal(sa.row, sb.row)):
-            return False
-    return True
-
-
 class ScreenedSolver:
     """A Clarabel solver for a subset of the rows of ``problem`` (the problem of record,
     which the caller keeps re-linearising in place). With ``guess``, a point expected near
@@ -123,7 +109,7 @@ class ScreenedSolver:
             self.reduced = dataclasses.replace(red, P=problem.P, q=problem.q, A=A, b=problem.b[self.keep],
                                                layout=problem.layout, constant_kj=problem.constant_kj)
         self._inner.replace(self.reduced, same_pattern=True)
-        if not _same_update(before, problem.update):  # else the re-linearised entries are where they were
+        if not problem.update.same_positions(before):  # else the re-linearised entries are where they were
             self._changed = self._carried(problem.update.changed_entries())
 
     def solve(self) -> ConicSolution:
