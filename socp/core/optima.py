@@ -46,6 +46,10 @@ class Optima:
         self._items.append((vehicle, np.array(v_mps, dtype=float)))
         del self._items[:-max(1, min(KEPT, KEPT_VALUES // max(self._items[-1][1].size, 1)))]
 
+    def has(self, vehicle: Vehicle) -> bool:
+        """This very vehicle's optimum is kept."""
+        return any(vehicle_distance(w, vehicle) == 0 for w, _ in self._items)
+
     def nearest(self, vehicle: Vehicle) -> np.ndarray | None:
         """The optimum of the nearest vehicle (the later one of two as near), or None if none
         is comparable."""

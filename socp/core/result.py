@@ -25,7 +25,7 @@ class Iteration:
     ipm_iterations: int
     solve_time_s: float  # Clarabel solve()
     update_time_s: float  # re-linearisation and in-place solver update before this solve
-    tolerance: str = "final"  # "loose" (1e-6, steering) or "final" (Clarabel's 1e-8)
+    tolerance: str = "final"  # "loose" (steering: 1e-6; a sizing loop's first solve 1e-5) or "final" (1e-8)
     rows: int = 0  # constraint rows Clarabel saw (screening leaves out limit rows far from binding)
     # how the reference was chosen: "plain" (the last solution), "accelerated" (extrapolated,
     # core/acceleration.py), "plain, extrapolation failed" (its problem failed: solved again)

@@ -45,6 +45,13 @@ from .verify import verify
 # iterations and the SCP settled at a fixed point 1e-4 worse: 1e-6 stays.
 LOOSE_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
 LOOSE_UNTIL = 10.0
+# A sizing loop (set_vehicle's default start) whose last case moved the optimum by more than
+# eps: the first solve from the nearest vehicle's optimum cannot meet eq. (25), so it only
+# steers, at these tolerances; the next solves are tight. Measured, 12 battery scales 0.6-5
+# on the 12-interval line at 10 m: 656 interior-point iterations in all against 701, the
+# same 28 solves, fuel within 1e-8; at 1e-4 687 iterations and 30 solves (a steering
+# solution too far off for the next to meet eq. (25))
+STEER_SETTINGS = {**FAST_SETTINGS, "tol_gap_abs": 1e-5, "tol_gap_rel": 1e-5, "tol_feas": 1e-5, "tol_ktratio": 1e-3}
 # A flat optimum (e.g. a battery-electric bus on a downhill route, where many profiles use
 # the same energy to 1e-7) lets each convex solve land elsewhere on it, and eq. (25) is never
 # met (measured: deltas of 0.01-0.08 m/s for 30 solves, objective equal to 1e-6). After
@@ -108,6 +115,8 @@ class ScpSolver:
         self.last_optimum_mps: np.ndarray | None = None  # of the last run that verified
         self.optima = Optima()  # every verified optimum by vehicle: set_vehicle starts from the nearest
         self.warm = False  # the reference is the last optimum (set_vehicle): run() starts tight
+        self.steer_first = False  # ... but its first solve only steers (STEER_SETTINGS)
+        self._moved = False  # the last warm run's first delta was above eps
         self._redrive_solvers: dict = {}  # the exact re-drive's Clarabel solver, kept across runs
 
     @property
@@ -139,8 +148,9 @@ class ScpSolver:
         solver = self._live_solver()
         t_min = check_schedule(self.grid, vehicle)
         warm = isinstance(v_ref, str) and v_ref == LAST_OPTIMUM
+        own = False  # the start is this vehicle's own optimum
         if warm:
-            v_ref = self.optima.nearest(vehicle)
+            v_ref, own = self.optima.nearest(vehicle), self.optima.has(vehicle)
             if v_ref is None:  # none comparable (another powertrain): the last, if any
                 v_ref = self.last_optimum_mps
         self.user_reference = v_ref is not None
@@ -154,6 +164,7 @@ class ScpSolver:
         # run does not need it, so the result derives it on first use (a fifth of set_vehicle)
         self.v_table = v0 if auto is not None or not warm else partial(initial_reference, self.grid, vehicle, t_min)
         self.warm = warm and v_ref is not None  # run() then starts tight
+        self.steer_first = self.warm and self._moved and not own
         self.assembly_time_s = time.perf_counter() - begin
         return self.assembly_time_s
 
@@ -189,7 +200,9 @@ class ScpSolver:
         start): the first solve already uses the final tolerances, so eq. (25) can be met by
         it; if its delta is above ``LOOSE_UNTIL * eps`` (or the reference is replaced by the
         automatic one) the loop steers with the loose tolerances as usual. Left out: True
-        when ``set_vehicle`` started this run from the last optimum.
+        when ``set_vehicle`` started this run from the last optimum; then, where the last such
+        run's first delta was above ``eps`` and the start is another vehicle's optimum, the
+        first solve only steers (``STEER_SETTINGS``) and the following ones are tight.
         ``accelerate``: safeguarded Anderson acceleration of the reference where the plain
         iteration contracts slowly (``acceleration.py``; the fixed point is the same)."""
         if not eps_mps > 0:
@@ -203,15 +216,18 @@ class ScpSolver:
         sol = v = None
         notes: list[str] = []
         # loose interior-point tolerances until the SCP is close (from a nearby optimum: tight)
-        # a start from set_vehicle's last optimum stays tight even when its first delta is
-        # above LOOSE_UNTIL * eps (measured, 12 battery scales 0.6-5 on a 12-interval line at
-        # 10 m: 31 solves and 772 interior-point iterations against 38 and 910 when loosened:
-        # a tight solve costs there about what a loose one does, and a loose one costs a
-        # third solve)
+        # a start from set_vehicle's last optimum stays tight after its first solve even when
+        # that one's delta is above LOOSE_UNTIL * eps (measured, 12 battery scales 0.6-5 on a
+        # 12-interval line at 10 m: 31 solves and 772 interior-point iterations against 38 and
+        # 910 when loosened: a loose second solve costs a third); only its first may steer
         final = bool(self.warm if tight_start is None else tight_start)
+        # a sizing loop's first solve from another vehicle's optimum, where the last moved it
+        # by more than eps, steers (STEER_SETTINGS); every later one is tight
+        steering = tight_start is None and self.steer_first
+        warm_run, final = self.warm and tight_start is None, final and not steering
         stalled, smallest = 0, np.inf  # solves since the smallest delta, and it
         solver = self._live_solver()
-        solver.set_settings(FAST_SETTINGS if final else LOOSE_SETTINGS)
+        solver.set_settings(STEER_SETTINGS if steering else FAST_SETTINGS if final else LOOSE_SETTINGS)
         acc = ReferenceAccelerator(self._weights) if accelerate else None
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
@@ -228,8 +244,8 @@ class ScpSolver:
                 # the paper's warning: a poor reference can make the first problem infeasible
                 # (tangents cut speeds above sqrt(3) v_r); restart from the derived reference
                 notes.append(RESTART_NOTE)
-                if final:  # the automatic reference is far from the optimum: steer loosely
-                    final = False
+                if final or steering:  # the automatic reference is far from the optimum: steer loosely
+                    final = steering = False
                     solver.set_settings(LOOSE_SETTINGS)
                 update_s = self.set_reference(initial_reference(self.grid, self.vehicle, check_schedule(self.grid, self.vehicle)))
                 sol, v_new = self.solve_convex()
@@ -272,7 +288,10 @@ class ScpSolver:
             # binding there (on the built-in line and the cycles tried, none far from binding
             # at the first solution bound later; one that does costs one more solve)
             solver.settle(sol.x)
-            if not final and delta <= LOOSE_UNTIL * eps_mps:
+            if steering:  # the steering solve is done: eq. (25) is judged on tight ones
+                steering, final = False, True
+                solver.set_settings(FAST_SETTINGS)
+            elif not final and delta <= LOOSE_UNTIL * eps_mps:
                 final = True  # the stopping rule is only ever met by a tight solve
                 solver.set_settings(FAST_SETTINGS)
             elif final and it == 1 and tight_start and delta > LOOSE_UNTIL * eps_mps:
@@ -280,6 +299,8 @@ class ScpSolver:
                 solver.set_settings(LOOSE_SETTINGS)
             if acc is not None:
                 v_next = acc.next_reference(self.v_ref, v, delta)
+        if warm_run and history:  # does the loop move the optimum by more than eps a case?
+            self._moved = history[0].delta_mps > eps_mps
         setup_s = solver.take_setup_s()  # each result reports the set-ups since the last
         del solver  # so that release() really frees the KKT system before the exact re-drive
         if release:

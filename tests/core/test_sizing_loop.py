@@ -155,3 +155,33 @@ def test_the_table_reference_of_a_warm_run_is_derived_on_first_use(short_grid):
     expected = initial_reference(short_grid, bigger)
     assert np.array_equal(pickle.loads(pickle.dumps(result)).reference_v_mps, expected)
     assert np.array_equal(result.reference_v_mps, expected) and not callable(result.__dict__["_table_reference_v"])
+
+
+def test_a_loop_that_moves_the_optimum_steers_its_first_solves(short_route, short_grid):
+    """Once a loop has moved the optimum by more than eps a case, the next case's first
+    solve from another vehicle's optimum only steers (loose, never the stopping solve) and
+    the rest are tight; the optimum is a fresh solve's. A size met before starts at its own
+    optimum: tight from its first solve, which meets eq. (25)."""
+    base = Vehicle()
+    solver = ScpSolver(short_grid, base)
+    assert solver.run().ok
+    solver.set_vehicle(base.resized(battery_scale=0.6))
+    first = solver.run()
+    assert first.ok and first.history[0].tolerance == "final"  # nothing known yet: tight
+    assert first.history[0].delta_mps > first.eps_mps  # it moved the optimum
+    bus = base.resized(battery_scale=0.4)
+    solver.set_vehicle(bus)
+    assert solver.steer_first
+    steered = solver.run()
+    fresh = socp.solve(short_route, bus, ds=10.0)
+    assert steered.ok and fresh.ok and steered.optimum.verification.ok
+    assert steered.history[0].tolerance == "loose" and steered.iterations >= 2
+    assert all(h.tolerance == "final" for h in steered.history[1:])
+    assert rel(_objective(steered), _objective(fresh)) < TOL["scp_from_another_start"]
+    assert _weighted_l1(short_grid, steered.speed_mps, fresh.speed_mps) <= steered.eps_mps
+    solver.set_vehicle(base.resized(battery_scale=0.6))  # met before
+    assert not solver.steer_first
+    again = solver.run()
+    assert again.ok and again.iterations == 1 and again.history[0].tolerance == "final"
+    solver.set_vehicle(bus)
+    assert not solver.steer_first  # the last case did not move the optimum
