@@ -116,6 +116,7 @@ class ScpSolver:
         self.optima = Optima()  # every verified optimum by vehicle: set_vehicle starts from the nearest
         self.warm = False  # the reference is the last optimum (set_vehicle): run() starts tight
         self.steer_first = False  # ... but its first solve only steers (STEER_SETTINGS)
+        self.relaxed_rows = 0  # left-out rows the last solution violates (``solve_convex``)
         self._moved = False  # the last warm run's first delta was above eps
         self._redrive_solvers: dict = {}  # the exact re-drive's Clarabel solver, kept across runs
 
@@ -180,11 +181,24 @@ class ScpSolver:
             solver.push()
         return time.perf_counter() - begin
 
-    def solve_convex(self):
+    def solve_convex(self, steers_above: float | None = None):
         """One convex solve at the current reference; returns (solution, node speeds), the
-        speeds None if it failed. With screening, the solution is one of the full problem."""
-        sol = self._live_solver().solve()
+        speeds None if it failed. With screening, the solution is one of the full problem,
+        except with ``steers_above`` (m/s): a solution that violates left-out rows with a
+        delta above it (it only steers: eq. (25) cannot hold) is kept as it is, the rows put
+        back for the next solve (``relaxed_rows`` says how many it violates)."""
+        solver = self._live_solver()
+        if steers_above is None or not isinstance(solver, ScreenedSolver):
+            sol = solver.solve()
+            self.relaxed_rows = 0
+        else:
+            sol = solver.solve(lambda x: self._delta(self.layout.speeds_mps(x)) > steers_above)
+            self.relaxed_rows = solver.relaxed
         return sol, (self.layout.speeds_mps(sol.x) if sol.solved else None)
+
+    def _delta(self, v: np.ndarray) -> float:
+        """eq. (25)'s measure of ``v`` from the reference (m/s)."""
+        return float(np.sum(np.abs(v - self.v_ref) * self._weights) / self.grid.length_m)
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
             evaluate: bool = True, release: bool = False, progress=None, tight_start: bool | None = None,
@@ -232,7 +246,8 @@ class ScpSolver:
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v if acc is None else v_next)
-            sol, v_new = self.solve_convex()
+            # a sizing loop's solve that only steers is not repeated for a row it violates
+            sol, v_new = self.solve_convex(eps_mps if warm_run else None)
             step = "accelerated" if acc is not None and acc.accelerated else "plain"
             if v_new is None and step == "accelerated":  # safeguard: the plain step instead
                 step, failed = "plain, extrapolation failed", sol
@@ -251,18 +266,22 @@ class ScpSolver:
                 sol, v_new = self.solve_convex()
             if v_new is None:
                 self._fail(sol, it, history)
-            delta = float(np.sum(np.abs(v_new - self.v_ref) * self._weights) / self.grid.length_m)
+            delta = self._delta(v_new)
+            if self.relaxed_rows:
+                notes.append(f"SCP iteration {it}: its solution violates {self.relaxed_rows} limit row(s) screening "
+                             f"left out; they are back for the next solve, and this one (delta {delta:.3g} m/s, above "
+                             f"eps) only steers the reference")
             # row-set changes (screening, put-back) are counted with the solve that follows them
             objective_kj = sol.objective + proximal_constant_kj(self.problem, self.v_ref)
             history.append(Iteration(it, delta, objective_kj / 1e3, sol.status_name, sol.ipm_iterations,
                                      sol.solve_time_s, update_s + solver.take_overhead_s(),
-                                     "final" if final else "loose", solver.rows, step))
+                                     "final" if final else "loose", getattr(solver, "solved_rows", solver.rows), step))
             if progress is not None:
                 progress(self.stage, history[-1])
             v = v_new
             # judged on tight solves only: a loose one leaves cones slack by solver noise (1.05 ms
             # at the first solve of hybrid_signal_not_converged's halt at red, 1e-4 s once tight)
-            slack = self._tangent_waits(sol.x, v_new) if final and it < int(max_iterations) else ""
+            slack = self._tangent_waits(sol.x, v_new) if final and not self.relaxed_rows and it < int(max_iterations) else ""
             if slack:
                 notes.append(f"SCP iteration {it}: {slack}")
                 solver = self._live_solver()  # a new one: the tangents' columns and rows
@@ -298,6 +317,8 @@ class ScpSolver:
                 final = False  # the start was not near this vehicle's optimum: steer loosely
                 solver.set_settings(LOOSE_SETTINGS)
             if acc is not None:
+                if self.relaxed_rows:
+                    acc.restart()  # the pair is of a relaxation: another map
                 v_next = acc.next_reference(self.v_ref, v, delta)
         if warm_run and history:  # does the loop move the optimum by more than eps a case?
             self._moved = history[0].delta_mps > eps_mps

@@ -51,6 +51,8 @@ class ScreenedSolver:
         self.reduced = problem
         self._entries: np.ndarray | None = None
         self.rebuilds = 0  # times the row set grew after a violation
+        self.relaxed = 0  # rows the last solution violates, kept as a steering step (``solve``)
+        self.solved_rows = self.rows  # rows of the problem the last solution solves
         self._settled = False  # screened at an SCP solution (kept by later runs and vehicles)
         self._overhead_s = 0.0
         if guess is not None:
@@ -112,25 +114,36 @@ class ScreenedSolver:
         if not problem.update.same_positions(before):  # else the re-linearised entries are where they were
             self._changed = self._carried(problem.update.changed_entries())
 
-    def solve(self) -> ConicSolution:
+    def solve(self, steers=None) -> ConicSolution:
         """Solve the reduced problem; while its solution violates a left-out row, put the
-        row back and solve again (the returned solution counts every solve)."""
+        row back and solve again (the returned solution counts every solve).
+        ``steers(x)``: True where solution ``x`` can only steer the SCP (eq. (25) cannot
+        hold at it): a violated row is then put back for the next solve, this one is not
+        repeated, and ``relaxed`` (the rows it violates) says so."""
+        self.relaxed = 0
         sol = self._inner.solve()
+        keep = self.keep  # the rows of the problem ``sol`` solves
+        self.solved_rows = self.rows
         while sol.solved:
             start = time.perf_counter()
+            before = self.keep
             violated = self._put_back(sol.x)
             if violated:
                 self._rebuild()
             self._overhead_s += time.perf_counter() - start
             if not violated:
                 break
+            if steers is not None and steers(sol.x):
+                self.relaxed = int(np.sum(~before & self.keep & (self._scaled_slack(sol.x) < -VIOLATION_TOL)))
+                break
             again = self._inner.solve()
             again.ipm_iterations += sol.ipm_iterations
             again.solve_time_s += sol.solve_time_s
-            sol = again
-        if self.keep is not None and sol.z is not None:  # duals of the full problem: 0 on rows left out
+            sol, keep = again, self.keep
+            self.solved_rows = self.rows
+        if keep is not None and sol.z is not None:  # duals of the full problem: 0 on rows left out
             z = np.zeros(self.problem.m)
-            z[self.keep] = sol.z
+            z[keep] = sol.z
             sol.z = z
         return sol
 

@@ -185,3 +185,27 @@ def test_a_loop_that_moves_the_optimum_steers_its_first_solves(short_route, shor
     assert again.ok and again.iterations == 1 and again.history[0].tolerance == "final"
     solver.set_vehicle(bus)
     assert not solver.steer_first  # the last case did not move the optimum
+
+
+def test_a_steering_solve_that_violates_a_left_out_row_is_not_repeated(short_route, short_grid):
+    """1.0 -> 0.6 -> 0.4 battery scale: the 0.4 case's first solution (delta above eps, so it
+    only steers) violates limit rows screening left out; they are put back for the next
+    solve instead of solving that reference again, and the case still lands on a fresh
+    solve's optimum, verified."""
+    base = Vehicle()
+    solver = ScpSolver(short_grid, base)
+    assert solver.run().ok
+    solver.set_vehicle(base.resized(battery_scale=0.6))
+    assert solver.run().ok
+    bus = base.resized(battery_scale=0.4)
+    solver.set_vehicle(bus)
+    result = solver.run()
+    assert result.ok and result.optimum.verification.ok
+    relaxed = [n for n in result.notes if "limit row(s) screening left out" in n]
+    assert len(relaxed) == 1 and relaxed[0].startswith("SCP iteration 1:")
+    first, second = result.history[:2]
+    assert first.delta_mps > result.eps_mps and first.rows < second.rows  # the rows came back after it
+    assert result.history[-1].rows == second.rows and result.history[-1].delta_mps <= result.eps_mps
+    fresh = socp.solve(short_route, bus, ds=10.0)
+    assert fresh.ok and rel(_objective(result), _objective(fresh)) < TOL["scp_from_another_start"]
+    assert _weighted_l1(short_grid, result.speed_mps, fresh.speed_mps) <= result.eps_mps
