@@ -22,8 +22,10 @@ Three ways side by side in one process, in the order warm, cold, fresh, then the
 - fresh: ``socp.solve(route, bus, ds)`` per case.
 
 Reported per way: milliseconds per case (the loop's wall time over the scales, the first
-assembly excluded for warm and cold; and its CPU time, less sensitive to a shared machine), SCP iterations per case, and the largest relative
-difference of the fuel from the fresh solves'. Target (issue 28): at most 200 ms a case.
+assembly excluded for warm and cold; and its CPU time, less sensitive to a shared machine),
+SCP iterations per case, Clarabel's interior-point iterations per case (nine tenths of the
+time, and independent of the machine's load), and the largest relative difference of the
+fuel from the fresh solves'. Target (issue 28): at most 200 ms a case.
 """
 
 from __future__ import annotations
@@ -65,7 +67,7 @@ def loop(route, buses, ds: float, how: str) -> dict:
     import socp
     from socp import ScpSolver, make_grid
 
-    fuels, iterations = [], []
+    fuels, iterations, ipm = [], [], []
     cpu = time.process_time()
     if how == "fresh":
         begin = time.perf_counter()
@@ -73,6 +75,7 @@ def loop(route, buses, ds: float, how: str) -> dict:
             r = socp.solve(route, bus, ds)
             fuels.append(r.summary(reference=False)["fuel_mj"] if r.ok else float("nan"))
             iterations.append(r.iterations)
+            ipm.append(sum(h.ipm_iterations for h in r.history))
         wall, cpu = time.perf_counter() - begin, time.process_time() - cpu
     else:
         solver = ScpSolver(make_grid(route, ds), socp.Vehicle())
@@ -86,9 +89,10 @@ def loop(route, buses, ds: float, how: str) -> dict:
             r = solver.run()
             fuels.append(r.summary(reference=False)["fuel_mj"] if r.ok else float("nan"))
             iterations.append(r.iterations)
+            ipm.append(sum(h.ipm_iterations for h in r.history))
         wall, cpu = time.perf_counter() - begin, time.process_time() - cpu
     return {"ms_per_case": 1e3 * wall / len(buses), "cpu_ms_per_case": 1e3 * cpu / len(buses),
-            "iterations": iterations, "fuel_mj": fuels}
+            "iterations": iterations, "ipm_iterations": ipm, "fuel_mj": fuels}
 
 
 def main(argv=None) -> int:
@@ -125,11 +129,12 @@ def main(argv=None) -> int:
                     "ms_per_case": [r["ms_per_case"] for r in rs],
                     "cpu_ms_per_case_mean": statistics.mean(r["cpu_ms_per_case"] for r in rs),
                     "iterations_mean": float(np.mean(rs[0]["iterations"])), "iterations": rs[0]["iterations"],
+                    "ipm_iterations": rs[0].get("ipm_iterations"),
                     "fuel_mj": rs[0]["fuel_mj"],
                     f"fuel_max_rel_diff_vs_{against}": float(np.nanmax(np.abs(fuel - ref_fuel) / ref_fuel))}
         print(f"{how:5s}: {out[how]['ms_per_case_mean']:.0f} ms a case ({out[how]['cpu_ms_per_case_mean']:.0f} ms CPU), "
               f"{out[how]['iterations_mean']:.2f} "
-              f"iterations, fuel within {out[how][f'fuel_max_rel_diff_vs_{against}']:.1e} of {against}")
+              f"iterations ({sum(out[how]['ipm_iterations'])} interior-point in all), fuel within {out[how][f'fuel_max_rel_diff_vs_{against}']:.1e} of {against}")
     if args.versus:
         out["versus"] = versus(args, Path(args.versus), ref_fuel)
     Path(args.out).write_text(json.dumps(out, indent=1) + "\n")
@@ -161,7 +166,8 @@ def versus(args, site: Path, ref_fuel: np.ndarray) -> dict:
                 got = json.loads(out.read_text())
             found[who].append({"process_s": whole, "socp": got["socp"], **got["warm"]})
             print(f"{who:4s} ({got['socp']}) repeat {rep + 1}: {got['warm']['ms_per_case_mean']:.0f} ms a case "
-                  f"({got['warm']['cpu_ms_per_case_mean']:.0f} ms CPU), process {whole:.1f} s", flush=True)
+                  f"({got['warm']['cpu_ms_per_case_mean']:.0f} ms CPU, {sum(got['warm']['ipm_iterations'])} interior-point "
+                  f"iterations in all), process {whole:.1f} s", flush=True)
     summary = {"site": str(site)}
     for who, rs in found.items():
         fuel = np.array(rs[0]["fuel_mj"])
@@ -170,12 +176,15 @@ def versus(args, site: Path, ref_fuel: np.ndarray) -> dict:
                         "cpu_ms_per_case_mean": statistics.mean(r["cpu_ms_per_case_mean"] for r in rs),
                         "process_s_mean": statistics.mean(r["process_s"] for r in rs),
                         "process_s": [r["process_s"] for r in rs], "iterations": rs[0]["iterations"],
+                        "ipm_iterations": rs[0].get("ipm_iterations"),
                         "fuel_max_rel_diff_vs_fresh_here": float(np.nanmax(np.abs(fuel - ref_fuel) / ref_fuel))}
     for key in ("ms_per_case_mean", "cpu_ms_per_case_mean", "process_s_mean"):
         summary[f"{key}_ratio_this_over_site"] = summary["this"][key] / summary["site"][key]
+    summary["ipm_iterations_ratio_this_over_site"] = sum(summary["this"]["ipm_iterations"]) / sum(summary["site"]["ipm_iterations"])
     print(f"this over site: {summary['ms_per_case_mean_ratio_this_over_site']:.2f} wall a case, "
           f"{summary['cpu_ms_per_case_mean_ratio_this_over_site']:.2f} CPU a case, "
-          f"{summary['process_s_mean_ratio_this_over_site']:.2f} whole process")
+          f"{summary['process_s_mean_ratio_this_over_site']:.2f} whole process, "
+          f"{summary['ipm_iterations_ratio_this_over_site']:.2f} interior-point iterations")
     return summary
 
 
