@@ -236,8 +236,9 @@ class ScpSolver:
         # 910 when loosened: a loose second solve costs a third); only its first may steer
         final = bool(self.warm if tight_start is None else tight_start)
         # a sizing loop's first solve from another vehicle's optimum, where the last moved it
-        # by more than eps, steers (STEER_SETTINGS); every later one is tight
-        steering = tight_start is None and self.steer_first
+        # by more than eps, steers (STEER_SETTINGS); every later one is tight (with a single
+        # solve allowed, that one is tight: it alone can meet eq. (25))
+        steering = tight_start is None and self.steer_first and int(max_iterations) > 1
         warm_run, final = self.warm and tight_start is None, final and not steering
         stalled, smallest = 0, np.inf  # solves since the smallest delta, and it
         solver = self._live_solver()

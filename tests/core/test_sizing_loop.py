@@ -185,6 +185,10 @@ def test_a_loop_that_moves_the_optimum_steers_its_first_solves(short_route, shor
     assert again.ok and again.iterations == 1 and again.history[0].tolerance == "final"
     solver.set_vehicle(bus)
     assert not solver.steer_first  # the last case did not move the optimum
+    solver.set_vehicle(base.resized(battery_scale=0.5))
+    solver.steer_first = True  # as after a case that moved it: a single solve allowed is still tight
+    single = solver.run(max_iterations=1)
+    assert single.history[0].tolerance == "final"
 
 
 def test_a_steering_solve_that_violates_a_left_out_row_is_not_repeated(short_route, short_grid):
