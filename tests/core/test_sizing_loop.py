@@ -155,3 +155,61 @@ def test_the_table_reference_of_a_warm_run_is_derived_on_first_use(short_grid):
     expected = initial_reference(short_grid, bigger)
     assert np.array_equal(pickle.loads(pickle.dumps(result)).reference_v_mps, expected)
     assert np.array_equal(result.reference_v_mps, expected) and not callable(result.__dict__["_table_reference_v"])
+
+
+def test_a_loop_that_moves_the_optimum_steers_its_first_solves(short_route, short_grid):
+    """Once a loop has moved the optimum by more than eps a case, the next case's first
+    solve from another vehicle's optimum only steers (loose, never the stopping solve) and
+    the rest are tight; the optimum is a fresh solve's. A size met before starts at its own
+    optimum: tight from its first solve, which meets eq. (25)."""
+    base = Vehicle()
+    solver = ScpSolver(short_grid, base)
+    assert solver.run().ok
+    solver.set_vehicle(base.resized(battery_scale=0.6))
+    first = solver.run()
+    assert first.ok and first.history[0].tolerance == "final"  # nothing known yet: tight
+    assert first.history[0].delta_mps > first.eps_mps  # it moved the optimum
+    bus = base.resized(battery_scale=0.4)
+    solver.set_vehicle(bus)
+    assert solver.steer_first
+    steered = solver.run()
+    fresh = socp.solve(short_route, bus, ds=10.0)
+    assert steered.ok and fresh.ok and steered.optimum.verification.ok
+    assert steered.history[0].tolerance == "loose" and steered.iterations >= 2
+    assert all(h.tolerance == "final" for h in steered.history[1:])
+    assert rel(_objective(steered), _objective(fresh)) < TOL["scp_from_another_start"]
+    assert _weighted_l1(short_grid, steered.speed_mps, fresh.speed_mps) <= steered.eps_mps
+    solver.set_vehicle(base.resized(battery_scale=0.6))  # met before
+    assert not solver.steer_first
+    again = solver.run()
+    assert again.ok and again.iterations == 1 and again.history[0].tolerance == "final"
+    solver.set_vehicle(bus)
+    assert not solver.steer_first  # the last case did not move the optimum
+    solver.set_vehicle(base.resized(battery_scale=0.5))
+    solver.steer_first = True  # as after a case that moved it: a single solve allowed is still tight
+    single = solver.run(max_iterations=1)
+    assert single.history[0].tolerance == "final"
+
+
+def test_a_steering_solve_that_violates_a_left_out_row_is_not_repeated(short_route, short_grid):
+    """1.0 -> 0.6 -> 0.4 battery scale: the 0.4 case's first solution (delta above eps, so it
+    only steers) violates limit rows screening left out; they are put back for the next
+    solve instead of solving that reference again, and the case still lands on a fresh
+    solve's optimum, verified."""
+    base = Vehicle()
+    solver = ScpSolver(short_grid, base)
+    assert solver.run().ok
+    solver.set_vehicle(base.resized(battery_scale=0.6))
+    assert solver.run().ok
+    bus = base.resized(battery_scale=0.4)
+    solver.set_vehicle(bus)
+    result = solver.run()
+    assert result.ok and result.optimum.verification.ok
+    relaxed = [n for n in result.notes if "limit row(s) screening left out" in n]
+    assert len(relaxed) == 1 and relaxed[0].startswith("SCP iteration 1:")
+    first, second = result.history[:2]
+    assert first.delta_mps > result.eps_mps and first.rows < second.rows  # the rows came back after it
+    assert result.history[-1].rows == second.rows and result.history[-1].delta_mps <= result.eps_mps
+    fresh = socp.solve(short_route, bus, ds=10.0)
+    assert fresh.ok and rel(_objective(result), _objective(fresh)) < TOL["scp_from_another_start"]
+    assert _weighted_l1(short_grid, result.speed_mps, fresh.speed_mps) <= result.eps_mps
