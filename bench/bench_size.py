@@ -166,7 +166,7 @@ def socp_process(args: list[str], cwd: Path, env: dict | None = None) -> tuple[f
     busy0, here = _busy_s(), os.getcwd()
     os.chdir(cwd)
     try:
-        wall, cpu = _timed([sys.executable, "-m", "socp", *args], env=env)
+        wall, cpu = _timed([sys.executable, "-m", "socp", *args], env=env, ok=(0, 2))  # 2: a case not optimal
     finally:
         os.chdir(here)
     return wall, None if busy0 is None else (_busy_s() - busy0) / wall, cpu

@@ -118,11 +118,12 @@ def peer_run(route: str, workers: int, out: str) -> None:
     Path(out).write_text(json.dumps([{**c, **p} for c, p in zip(cases, peer)]))
 
 
-def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None]:
+def _timed(cmd: list[str], env: dict | None = None, ok=(0,)) -> tuple[float, float | None]:
     """(wall s, CPU s of the whole process tree) of ``cmd``. The CPU time (user + system of
     the command, its forkserver and workers, each sampled every 50 ms until it exits: a
     process's last 50 ms may be missed) is what a loaded machine does not inflate as it does
-    the wall time. None without psutil."""
+    the wall time. None without psutil. An exit status not in ``ok`` ends the benchmark
+    (``socp`` exits 2 where a case ends not optimal, e.g. a sweep's infeasible corner)."""
     import subprocess
     import tempfile
 
@@ -145,7 +146,7 @@ def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None
                     pass
             time.sleep(0.05)
         wall = time.perf_counter() - start
-        if proc.returncode != 0:
+        if proc.returncode not in ok:
             err.seek(0)
             raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {err.read()[-2000:]}")
     return wall, (sum(cpu.values()) if psutil is not None else None)
