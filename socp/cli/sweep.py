@@ -50,14 +50,14 @@ def _terminate(signum, frame):
 
 
 def _import_writers() -> None:
-    """Import what writes the figures and results.parquet (matplotlib; pyarrow, whose arrays
-    import pandas), in a thread, while this process only waits for its workers: they are
-    ready when the last case is."""
+    """Import what writes the figures and results.parquet (matplotlib, pyarrow; not pandas:
+    ``sweep/parquet.py``), in a thread, while this process only waits for its workers:
+    they are ready when the last case is."""
     import importlib
     import threading
 
     def load():
-        for names in (("matplotlib.figure", "matplotlib.backends.backend_agg"), ("pyarrow.parquet", "pandas")):
+        for names in (("matplotlib.figure", "matplotlib.backends.backend_agg"), ("pyarrow.parquet",)):
             try:
                 for name in names:
                     importlib.import_module(name)

@@ -255,11 +255,12 @@ SOLVER_MODULES = ("numba", "clarabel", "scipy", "qdldl", "socp.core", "socp.asse
 def test_the_sweeps_own_process_loads_no_solver_on_workers(tmp_path):
     """``socp sweep`` on worker processes: the cases are solved there, so the command's own
     process never imports numba, Clarabel, scipy or the solver (its start-up is that much
-    shorter), and its rows are the same as those solved in one process."""
+    shorter), nor pandas (results.parquet is written without it), and its rows are the same
+    as those solved in one process."""
     toml = _write_sweep(tmp_path / "study", "egu_power_max_kw = [180, 170]")
     code = ("import sys\nfrom socp.cli import main\nif __name__ == '__main__':\n"
             f"    code = main(['sweep', {str(toml)!r}, '--out', {str(tmp_path / 'out')!r}, '--workers', '2', '--quiet'])\n"
-            f"    print(code, sorted(m for m in sys.modules if m.startswith({SOLVER_MODULES!r})))\n")
+            f"    print(code, sorted(m for m in sys.modules if m.startswith({SOLVER_MODULES + ('pandas',)!r})))\n")
     script = tmp_path / "run_sweep.py"
     script.write_text(code)
     out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True, text=True, timeout=600)

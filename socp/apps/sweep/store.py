@@ -22,6 +22,7 @@ from ...model import InputError
 
 from .cases import RESULT_COLUMNS
 from .lock import FolderLock
+from .parquet import write_parquet  # noqa: F401 - re-exported: the table as the store writes it
 
 RESULTS_CSV = "results.csv"
 RESULTS_PARQUET = "results.parquet"
@@ -185,21 +186,6 @@ class ResultStore:
     def close(self) -> None:
         self._file.close()
         self._lock.release()
-
-
-def write_parquet(rows: list[dict], columns: list[str], path: Path) -> bool:
-    """Write the table as Parquet (atomically) when pyarrow is installed; False otherwise."""
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        return False
-    from ...io.atomic import open_atomic
-
-    table = pa.Table.from_pylist([{c: r.get(c) for c in columns} for r in rows])
-    with open_atomic(path, "wb") as f:
-        pq.write_table(table, f)
-    return True
 
 
 __all__ = ["MANIFEST", "RESULTS_CSV", "RESULTS_PARQUET", "ResultStore", "SweepTable", "as_records", "as_table", "write_parquet"]
