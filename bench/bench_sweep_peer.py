@@ -29,9 +29,13 @@ as ``socp/model`` and ``socp/assemble``, put first on PYTHONPATH), the same comm
 commit run alternately with ours, round by round, plus a 2-case sweep and ``socp run`` of
 the line. Each command's CPU time over its whole process tree (the command, its forkserver
 and workers, sampled with psutil) is reported beside its wall time: on a machine shared with
-other jobs the wall times swell with their load, the CPU times hardly. In-process figure
-beside: ``socp.sweep`` of the same 20 cases called in this process (its forkserver already
-started).
+other jobs the wall times swell with their load, the CPU times hardly; that CPU is also
+split by process (the command's main process, its forkserver, its workers summed, the
+resource tracker), and a case's CPU (the 20- and 2-case sweeps' difference over 18 cases)
+is told from the sweep's fixed part (the 2-case sweep less two cases: start-up, imports,
+the pool, the files). In-process figure beside: ``socp.sweep`` of the same 20 cases called
+in this process (its forkserver already started). ``--no-peer`` prints the rounds' figures
+only (no peer, nothing written): a quick look at ours beside the base.
 """
 
 from __future__ import annotations
@@ -118,11 +122,26 @@ def peer_run(route: str, workers: int, out: str) -> None:
     Path(out).write_text(json.dumps([{**c, **p} for c, p in zip(cases, peer)]))
 
 
-def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None]:
-    """(wall s, CPU s of the whole process tree) of ``cmd``. The CPU time (user + system of
-    the command, its forkserver and workers, each sampled every 50 ms until it exits: a
-    process's last 50 ms may be missed) is what a loaded machine does not inflate as it does
-    the wall time. None without psutil."""
+def _role(proc, root_pid: int, forkserver_pid: int | None) -> str:
+    """What a process of a command's tree is: its main process, the forkserver, a pool worker
+    (a child of the forkserver or of the main), or another helper (the resource tracker)."""
+    if proc.pid == root_pid:
+        return "main"
+    parent = proc.ppid()
+    if parent == forkserver_pid:  # forked: the forkserver's command line too
+        return "workers"
+    line = " ".join(proc.cmdline())
+    if parent == root_pid and "forkserver" in line:
+        return "forkserver"
+    return "workers" if parent == root_pid and "resource_tracker" not in line else "other"
+
+
+def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None, dict | None]:
+    """(wall s, CPU s of the whole process tree, that CPU by process role) of ``cmd``. The
+    CPU time (user + system of the command, its forkserver and workers, each sampled every
+    50 ms until it exits: a process's last 50 ms may be missed) is what a loaded machine
+    does not inflate as it does the wall time. By role (:func:`_role`): main, forkserver,
+    workers (summed), other. None without psutil."""
     import subprocess
     import tempfile
 
@@ -131,6 +150,7 @@ def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None
     except ImportError:
         psutil = None
     cpu: dict[int, float] = {}
+    role: dict[int, str] = {}
     with tempfile.TemporaryFile("w+") as err:
         start = time.perf_counter()
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
@@ -138,7 +158,14 @@ def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None
             if psutil is not None:
                 try:
                     root = psutil.Process(proc.pid)
-                    for p in [root, *root.children(recursive=True)]:
+                    # the main's own children first: the forkserver is known before its workers
+                    tree = [root, *sorted(root.children(recursive=True), key=lambda p: p.ppid() != proc.pid)]
+                    server = next((p.pid for p in tree if p.pid in role and role[p.pid] == "forkserver"), None)
+                    for p in tree:
+                        if p.pid not in role:
+                            role[p.pid] = _role(p, proc.pid, server)
+                            if role[p.pid] == "forkserver":
+                                server = p.pid
                         t = p.cpu_times()
                         cpu[p.pid] = max(cpu.get(p.pid, 0.0), t.user + t.system)
                 except psutil.Error:  # a process ended between the listing and the look
@@ -148,7 +175,12 @@ def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None
         if proc.returncode != 0:
             err.seek(0)
             raise SystemExit(f"{' '.join(cmd)} failed ({proc.returncode}): {err.read()[-2000:]}")
-    return wall, (sum(cpu.values()) if psutil is not None else None)
+    if psutil is None:
+        return wall, None, None
+    by_role = {r: 0.0 for r in ("main", "forkserver", "workers", "other")}
+    for pid, t in cpu.items():
+        by_role[role.get(pid, "other")] += t
+    return wall, sum(cpu.values()), by_role
 
 
 def processes(args) -> dict:
@@ -183,16 +215,32 @@ def processes(args) -> dict:
         _timed(commands["sweep2"](tmp / f"warm-{side}"), env)
     times = {side: {name: [] for name in commands} for side in sides}
     cpus = {side: {name: [] for name in commands} for side in sides}
+    roles = {side: {name: [] for name in commands} for side in sides}
     for r in range(args.rounds):
         for side in (list(sides) if r % 2 == 0 else list(sides)[::-1]):
             for name, cmd in commands.items():
-                wall, cpu = _timed(cmd(tmp / f"{side}-{name}-{r}"), sides[side])
+                wall, cpu, by_role = _timed(cmd(tmp / f"{side}-{name}-{r}"), sides[side])
                 times[side][name].append(wall)
                 cpus[side][name].append(cpu)
-            print(f"round {r + 1} {side}: " + ", ".join(f"{n} {t[-1]:.2f} s ({cpus[side][n][-1]:.2f} CPU s)"
-                                                        for n, t in times[side].items()), flush=True)
+                roles[side][name].append(by_role)
+            print(f"round {r + 1} {side}: " + ", ".join(
+                f"{n} {t[-1]:.2f} s ({cpus[side][n][-1]:.2f} CPU s: "
+                + " ".join(f"{k} {v:.2f}" for k, v in (roles[side][n][-1] or {}).items()) + ")"
+                for n, t in times[side].items()), flush=True)
+    med = {side: {n: statistics.median(t) for n, t in ts.items()} for side, ts in times.items()}
+    med_cpu = {side: {n: statistics.median(t) for n, t in ts.items()} for side, ts in cpus.items()}
+    med_roles = {side: {n: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for n, rs in by.items() if rs[0]}
+                 for side, by in roles.items()}
+    n_cases = len(expand_cases(LINE_GRID))
+    # a case's CPU beside the sweep's fixed part (start-up, imports, pool, files), from the 20- and 2-case sweeps
+    marginal = {side: (c["sweep20"] - c["sweep2"]) / (n_cases - 2) for side, c in med_cpu.items()}
+    fixed = {side: med_cpu[side]["sweep2"] - 2 * marginal[side] for side in med_cpu}
+    print(json.dumps({"median_s": med, "median_tree_cpu_s": med_cpu, "median_cpu_by_process_s": med_roles,
+                      "marginal_case_cpu_s": marginal, "fixed_cpu_s": fixed}, indent=1), flush=True)
+    if args.no_peer:
+        return None
     peer_file = tmp / "peer.json"
-    peer_s, peer_cpu_s = _timed([sys.executable, str(Path(__file__).resolve()), "--peer-run", str(tmp / "line.toml"),
+    peer_s, peer_cpu_s, _ = _timed([sys.executable, str(Path(__file__).resolve()), "--peer-run", str(tmp / "line.toml"),
                                  "--workers", str(args.workers), "--out", str(peer_file)])
     peer = json.loads(peer_file.read_text())
     assert all(p["ok"] for p in peer)
@@ -207,13 +255,12 @@ def processes(args) -> dict:
     start = time.perf_counter()
     socp.sweep(cases, [str(tmp / "line.toml")], ds=10.0, workers=args.workers)
     in_process_s = time.perf_counter() - start
-    med = {side: {n: statistics.median(t) for n, t in ts.items()} for side, ts in times.items()}
-    med_cpu = {side: {n: statistics.median(t) for n, t in ts.items()} for side, ts in cpus.items()}
     out = {"command": "python bench/bench_sweep_peer.py " + " ".join(sys.argv[1:]), "route": "example line, 12 intervals",
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_average_at_end": os.getloadavg(),
            "distance_m": float(socp.load_route(tmp / "line.toml").stop_positions_m[-1]),
            "grid": LINE_GRID, "cases": len(cases), "workers": args.workers, "rounds": args.rounds,
            "process_s": times, "median_s": med, "process_tree_cpu_s": cpus, "median_tree_cpu_s": med_cpu,
+           "median_cpu_by_process_s": med_roles, "marginal_case_cpu_s": marginal, "fixed_cpu_s": fixed,
            "peer_process_s": peer_s, "peer_tree_cpu_s": peer_cpu_s,
            "ratio_peer_over_ours": peer_s / med["ours"]["sweep20"],
            "cpu_ratio_peer_over_ours": peer_cpu_s / med_cpu["ours"]["sweep20"],
@@ -234,6 +281,8 @@ def main() -> None:
     ap.add_argument("--part", choices=("in-process", "processes", "both"), default="both")
     ap.add_argument("--rounds", type=int, default=2, help="whole-process rounds (ours and base alternately)")
     ap.add_argument("--base-site", help="a copy of another commit's package, run beside ours (module docstring)")
+    ap.add_argument("--no-peer", action="store_true",
+                    help="--part processes: ours (and --base-site's) only, printed; no peer, nothing written")
     ap.add_argument("--peer-run", metavar="ROUTE", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.peer_run:
@@ -242,6 +291,8 @@ def main() -> None:
     result = json.loads(path.read_text()) if path.exists() else {}
     if args.part in ("processes", "both"):
         result["processes"] = processes(args)
+        if result["processes"] is None:  # --no-peer: printed only
+            return
         print(json.dumps(result["processes"], indent=1), flush=True)
         path.write_text(json.dumps(result, indent=1) + "\n")
     if args.part in ("in-process", "both"):
