@@ -7,7 +7,8 @@ with one or more routes (bundled cycle names, bundled line names such as
 returns one row per case.
 
 Execution
-    ``workers=0`` runs in this process; otherwise a process pool (``forkserver`` where the
+    ``workers=0`` runs in this process, and so does a sweep of a single case (a pool would
+    only add its start to it); otherwise a process pool (``forkserver`` where the
     platform has it, else ``spawn``: numba and Clarabel are not fork-safe once threads run)
     with ``workers`` processes (default: every core), or ``dask.distributed`` when
     ``scheduler`` is an address, a ``Client`` or ``"local-cluster"``. One task per case, so
@@ -182,7 +183,8 @@ def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_char
     vehicle : Vehicle, mapping of file keys, or TOML path
         The base vehicle the parameters modify (default: the default bus, ``Vehicle()``).
     workers : int
-        Processes (default: every core); 0 runs in this process. With a Dask scheduler,
+        Processes (default: every core); 0 runs in this process (as a sweep of one case
+        does, whatever ``workers``). With a Dask scheduler,
         the number of workers of ``"local-cluster"``.
     scheduler : str or dask.distributed.Client
         A Dask scheduler address, a ``Client``, or ``"local-cluster"`` (started here).
@@ -230,10 +232,13 @@ def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_char
 
         check_out_dir(out, writes="sweep")
     cases = expand_cases(params)
-    if scheduler is None and workers != 0:  # its preload (imports, kernels) runs while this process checks the input
-        start_forkserver()
     base = base_vehicle(vehicle)
     specs = route_specs(routes, days, base_dir, "sweep")
+    # a single case gains nothing from a pool (one worker, no parallel work) and costs about
+    # 0.5 s more CPU there than here (forkserver, worker, resource tracker; bench/bench_sweep_peer.py)
+    inline = scheduler is None and (workers == 0 or (_runner is None and len(cases) * len(specs) <= 1))
+    if scheduler is None and not inline:  # its preload (imports, kernels) runs while this process checks the input
+        start_forkserver()
     for spec in specs:  # fail on a bad route before any case runs
         prepare(spec, ds)
     param_keys = parameter_keys(cases)
@@ -288,7 +293,7 @@ def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_char
         bar.set_postfix(failed=n_failed, refresh=False)
     if _runner is not None:
         runner = _runner
-    elif workers == 0 and scheduler is None:
+    elif inline:
         from .worker import run_case as runner
     else:
         runner = run_task
@@ -317,7 +322,7 @@ def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_char
         if todo:
             if scheduler is not None:
                 run_dask(todo, record, runner, scheduler, workers)
-            elif workers == 0:
+            elif inline:
                 run_inline(todo, record, runner)
             else:
                 run_processes(todo, record, runner, workers or cores())
