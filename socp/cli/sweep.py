@@ -49,24 +49,6 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-def _import_writers() -> None:
-    """Import what writes the figures and results.parquet (matplotlib, pyarrow; not pandas:
-    ``sweep/parquet.py``), in a thread, while this process only waits for its workers:
-    they are ready when the last case is."""
-    import importlib
-    import threading
-
-    def load():
-        for names in (("matplotlib.figure", "matplotlib.backends.backend_agg"), ("pyarrow.parquet",)):
-            try:
-                for name in names:
-                    importlib.import_module(name)
-            except Exception:  # noqa: BLE001 - not installed or broken: found out where it is used
-                pass
-
-    threading.Thread(target=load, daemon=True, name="socp-import-writers").start()
-
-
 def run(args) -> int:
     from ..apps.sweep import (
         RESULTS_CSV, RESULTS_PARQUET, as_records, expand_cases, load_sweep_file, parameter_keys, sweep,
@@ -74,6 +56,7 @@ def run(args) -> int:
     from ..io.out_dir import check_out_dir
     from ..io.provenance import file_record, produced_by
     from .options import check_workers
+    from .preimport import FIGURES, PARQUET, import_in_background
     from .progress import wanted
 
     check_workers(args.workers)
@@ -91,8 +74,8 @@ def run(args) -> int:
         if args.scheduler is not None:
             spec["scheduler"] = args.scheduler
         started_by = produced_by(args.argv, sweep_file=file_record(args.file))
-        if spec.get("workers") != 0 and "scheduler" not in spec:
-            _import_writers()
+        if spec.get("workers") != 0 and "scheduler" not in spec:  # while this process only waits for its workers
+            import_in_background(FIGURES, PARQUET)  # not pandas: sweep/parquet.py
         table = sweep(**spec, out=out, progress=wanted(args), started_by=started_by)  # a bar only on a terminal
         from ..io.sweep_plots import plot_sweep  # matplotlib: once the cases are done (they need it not)
         written = [out / RESULTS_CSV] + ([out / RESULTS_PARQUET] if (out / RESULTS_PARQUET).exists() else [])
