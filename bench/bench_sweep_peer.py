@@ -136,12 +136,14 @@ def _role(proc, root_pid: int, forkserver_pid: int | None) -> str:
     return "workers" if parent == root_pid and "resource_tracker" not in line else "other"
 
 
-def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None, dict | None]:
+def _timed(cmd: list[str], env: dict | None = None, cwd: Path | None = None) -> tuple[float, float | None, dict | None]:
     """(wall s, CPU s of the whole process tree, that CPU by process role) of ``cmd``. The
     CPU time (user + system of the command, its forkserver and workers, each sampled every
     50 ms until it exits: a process's last 50 ms may be missed) is what a loaded machine
     does not inflate as it does the wall time. By role (:func:`_role`): main, forkserver,
-    workers (summed), other. None without psutil."""
+    workers (summed), other. None without psutil. ``cwd``: run it there (outside the
+    checkout, whose ``socp/`` would come first on ``python -m``'s path, before
+    ``--base-site``'s)."""
     import subprocess
     import tempfile
 
@@ -153,7 +155,7 @@ def _timed(cmd: list[str], env: dict | None = None) -> tuple[float, float | None
     role: dict[int, str] = {}
     with tempfile.TemporaryFile("w+") as err:
         start = time.perf_counter()
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=err)
+        proc = subprocess.Popen(cmd, env=env, cwd=cwd, stdout=subprocess.DEVNULL, stderr=err)
         while proc.poll() is None:
             if psutil is not None:
                 try:
@@ -211,15 +213,21 @@ def processes(args) -> dict:
                                   "--quiet"],
         "run": lambda d: py + ["run", str(tmp / "line.toml"), "--ds", "10", "--out", str(d), "--quiet"],
     }
+    packages = {side: subprocess.run([sys.executable, "-c", "import socp; print(socp.__path__[0])"], env=env, cwd=tmp,
+                                     capture_output=True, text=True, check=True).stdout.strip()
+                for side, env in sides.items()}  # what each side runs, recorded
+    if args.base_site:
+        assert packages["base"].startswith(str(Path(args.base_site).resolve())), packages
+    print(f"packages: {packages}", flush=True)
     for side, env in sides.items():  # numba's cache of each side on disk before any clock
-        _timed(commands["sweep2"](tmp / f"warm-{side}"), env)
+        _timed(commands["sweep2"](tmp / f"warm-{side}"), env, tmp)
     times = {side: {name: [] for name in commands} for side in sides}
     cpus = {side: {name: [] for name in commands} for side in sides}
     roles = {side: {name: [] for name in commands} for side in sides}
     for r in range(args.rounds):
         for side in (list(sides) if r % 2 == 0 else list(sides)[::-1]):
             for name, cmd in commands.items():
-                wall, cpu, by_role = _timed(cmd(tmp / f"{side}-{name}-{r}"), sides[side])
+                wall, cpu, by_role = _timed(cmd(tmp / f"{side}-{name}-{r}"), sides[side], tmp)
                 times[side][name].append(wall)
                 cpus[side][name].append(cpu)
                 roles[side][name].append(by_role)
@@ -241,7 +249,7 @@ def processes(args) -> dict:
         return None
     peer_file = tmp / "peer.json"
     peer_s, peer_cpu_s, _ = _timed([sys.executable, str(Path(__file__).resolve()), "--peer-run", str(tmp / "line.toml"),
-                                 "--workers", str(args.workers), "--out", str(peer_file)])
+                                    "--workers", str(args.workers), "--out", str(peer_file)], cwd=tmp)
     peer = json.loads(peer_file.read_text())
     assert all(p["ok"] for p in peer)
     ours_rows = {(float(r["battery_scale"]), float(r["generator_scale"])): r
@@ -256,6 +264,7 @@ def processes(args) -> dict:
     socp.sweep(cases, [str(tmp / "line.toml")], ds=10.0, workers=args.workers)
     in_process_s = time.perf_counter() - start
     out = {"command": "python bench/bench_sweep_peer.py " + " ".join(sys.argv[1:]), "route": "example line, 12 intervals",
+           "packages": packages,
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "load_average_at_end": os.getloadavg(),
            "distance_m": float(socp.load_route(tmp / "line.toml").stop_positions_m[-1]),
            "grid": LINE_GRID, "cases": len(cases), "workers": args.workers, "rounds": args.rounds,
