@@ -1,7 +1,11 @@
 """Import in a thread what a command needs only at its end (matplotlib for its figures,
-pyarrow for results.parquet), while its main thread waits for what does not hold the GIL:
-Clarabel's solves (``socp run``), the worker processes (``socp sweep``). The modules are
-then ready when the figures are drawn; the CPU time is the same, the wall time shorter."""
+pyarrow for results.parquet) while its main thread only waits: ``socp sweep`` for its
+worker processes. The modules are then ready when the figures are drawn.
+
+Not ``socp run``, though Clarabel releases the GIL while it solves: matplotlib imported
+beside the solve cost 0.2 s more CPU (3.32 s against 3.11 s, medians of three runs of the
+12-interval line, bench/bench_sweep_peer.py) for no wall time shown on a loaded machine;
+the import contends for the GIL with the SCP's own Python between the solves."""
 
 from __future__ import annotations
 

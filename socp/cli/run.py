@@ -46,7 +46,6 @@ def run(args) -> int:
     from ..io.provenance import file_record
     from ..io.report import signals_text, summary_json, summary_text, written_text
     from .messages import add_hints
-    from .preimport import FIGURES, import_in_background
     from .progress import Progress, wanted
 
     check_solve_numbers(args)
@@ -54,8 +53,6 @@ def run(args) -> int:
     route_file = _route_file(args.route)
     route = load_route(route_file)
     vehicle = load_vehicle_option(args.vehicle)
-    if not args.no_plot:  # matplotlib, while Clarabel (which releases the GIL) solves
-        import_in_background(FIGURES)
     with Progress(wanted(args), "socp run") as progress:
         try:
             result = solve(route, vehicle, ds=args.ds, eps_mps=args.eps, max_iterations=args.max_iter,

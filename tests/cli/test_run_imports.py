@@ -1,6 +1,6 @@
 """``socp run`` imports what it runs and nothing else (issue 28, item 4): no pandas, pyarrow,
-Dask or tqdm (a bar only on a terminal); matplotlib only when it draws the figure, then in a
-thread while Clarabel solves (``cli/preimport.py``), and not at all with ``--no-plot``."""
+Dask or tqdm (a bar only on a terminal); matplotlib only when it draws the figure, not at all
+with ``--no-plot``."""
 
 import subprocess
 import sys
