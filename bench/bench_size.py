@@ -157,18 +157,15 @@ def socp_process(args: list[str], cwd: Path, env: dict | None = None) -> tuple[f
     """(wall time, the machine's busy cores over it: this process tree's and every other's,
     the CPU time of the command's process tree: bench_sweep_peer._timed) of one ``socp``
     process run in ``cwd`` (not this checkout, whose ``socp/`` would shadow the ``env``'s
-    PYTHONPATH for ``-m``). It must finish with 0 (a sweep: every case optimal). A shared
+    PYTHONPATH for ``-m``). It must finish with 0, or 2 (a case not optimal: a sweep's
+    infeasible corner, as the day's 4 x 4 grid has). A shared
     machine: at 2 busy cores the two runs compete with others, and the wall times say less
     than the CPU times."""
     from bench_sweep import _busy_s
     from bench_sweep_peer import _timed
 
-    busy0, here = _busy_s(), os.getcwd()
-    os.chdir(cwd)
-    try:
-        wall, cpu = _timed([sys.executable, "-m", "socp", *args], env=env, ok=(0, 2))  # 2: a case not optimal
-    finally:
-        os.chdir(here)
+    busy0 = _busy_s()
+    wall, cpu, _ = _timed([sys.executable, "-m", "socp", *args], env=env, cwd=cwd, ok=(0, 2))
     return wall, None if busy0 is None else (_busy_s() - busy0) / wall, cpu
 
 
