@@ -103,9 +103,9 @@ def run(args) -> int:
     out = check_out_dir(args.out, writes="size")
     spec = load_size_file(args.file)
     if not args.no_plot:  # the figure's import overlaps the solves
-        from ..io import matplotlib_preload
+        from ..io import preload
 
-        matplotlib_preload.start()
+        preload.start(preload.FIGURES)
     with Progress(wanted(args), "socp size") as progress:
         try:
             result = size(**spec, workers=args.workers, scheduler=args.scheduler, progress=progress.say,

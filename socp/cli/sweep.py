@@ -56,7 +56,7 @@ def run(args) -> int:
     from ..io.out_dir import check_out_dir
     from ..io.provenance import file_record, produced_by
     from .options import check_workers
-    from .preimport import FIGURES, PARQUET, import_in_background
+    from ..io import preload
     from .progress import wanted
 
     check_workers(args.workers)
@@ -75,7 +75,7 @@ def run(args) -> int:
             spec["scheduler"] = args.scheduler
         started_by = produced_by(args.argv, sweep_file=file_record(args.file))
         if spec.get("workers") != 0 and "scheduler" not in spec:  # while this process only waits for its workers
-            import_in_background(FIGURES, PARQUET)  # not pandas: sweep/parquet.py
+            preload.start(preload.FIGURES, preload.PARQUET)  # not pandas: sweep/parquet.py
         table = sweep(**spec, out=out, progress=wanted(args), started_by=started_by)  # a bar only on a terminal
         from ..io.sweep_plots import plot_sweep  # matplotlib: once the cases are done (they need it not)
         written = [out / RESULTS_CSV] + ([out / RESULTS_PARQUET] if (out / RESULTS_PARQUET).exists() else [])

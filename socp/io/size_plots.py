@@ -4,13 +4,13 @@ with a day's chargers the trade-off between the two.
 
 Built on a :class:`matplotlib.figure.Figure` and saved (pyplot never imported); matplotlib
 is imported only when the figure is drawn (``socp size`` begins it on a thread while it solves:
-``matplotlib_preload``)."""
+``preload``)."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from . import matplotlib_preload
+from . import preload
 from .atomic import save_figure
 
 # size key -> (the vehicle file key of the size at scale 1 (None: the size is in its unit), its unit)
@@ -92,7 +92,7 @@ def size_cost_figure(result):
     search evaluated; the optimum starred. A size that cannot drive every route has no cost:
     it is a dotted line across the panel and a cross on its bottom edge, never a point at
     some cost. A battery sized with a day's chargers adds their trade-off."""
-    matplotlib_preload.wait()
+    preload.wait()
     from matplotlib.figure import Figure
 
     trade = "charger_kw" in result.sizes and "battery_scale" in result.sizes
