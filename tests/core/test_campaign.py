@@ -12,7 +12,8 @@ Beyond that, the share of examples that end converged and verified is held to a 
 below what was measured (docstring of ``_SHARE_BAR``); a refusal must be one of the
 package's own errors with a message.
 
-Default run: a few examples; ``-m slow``: hundreds (``SOCP_CAMPAIGN_EXAMPLES`` overrides both).
+Default run: a few examples; ``-m slow``: hundreds (``SOCP_CAMPAIGN_EXAMPLES`` overrides both),
+seeded (``SOCP_CAMPAIGN_HYPOTHESIS=1``: drawn by hypothesis, which shrinks a failure).
 """
 
 import math
@@ -34,11 +35,16 @@ POWERTRAINS = ("series-hybrid", "fuel-cell", "plug-in-series", "battery-electric
 # (of all examples, of those solved) converged and verified. Measured 2026-12-18: default, the
 # 6 seeded examples (the same whatever is installed): 6 of 6 (with hypothesis's derandomized
 # draws, which move between its releases, 0.833: one signal window the timetable cannot
-# reach, a true refusal; the bar allows one such); -m slow, 200 hypothesis examples (3 min):
-# 0.975 of all with hypothesis 6.175, 0.965 (7 refusals) with 6.177's draws (3 such signal refusals; 2 fuel-cell buses refused as infeasible, whose budgets,
-# 1.17-1.5x the battery-blind road minimum, a charge-sustaining 85 kW fuel cell cannot hold:
-# 1.2x those budgets solve), 1.000 of the solved. Before item 2, 4 of 300 battery-electric results at a limit
-# were refused "not verified" (1.3 %): the bar on the solved breaks at a regression that size.
+# reach, a true refusal; the bar allows one such); -m slow, 200 seeded examples (1 min;
+# seeded since 2026-12-18: hypothesis's derandomized draws moved not only between its releases
+# (0.975 of all with 6.175, 0.965 with 6.177) but with the tests run before in the process:
+# after tests/apps/test_signal_windows.py they were other cases from the third on, 0.90 of
+# all, so the whole -m slow run failed where the file alone passed): 0.930 of all, 14 true
+# refusals (6 signals whose green windows the budget cannot reach, 2 sets of signal windows
+# that cannot all be met, 6 fuel-cell buses whose budgets, 1.17-1.5x the battery-blind road
+# minimum, a charge-sustaining 85 kW fuel cell cannot hold: 1.2x those budgets solve), 1.000
+# of the solved. Before item 2, 4 of 300 battery-electric results at a limit were refused
+# "not verified" (1.3 %): the bar on the solved breaks at a regression that size.
 SEED = 2026_12_18  # the default run's cases (tests/picks.py)
 _SHARE_BAR = {"default": (5 / 6, 1.0), "slow": (0.93, 0.99)}
 
@@ -203,8 +209,8 @@ def _one(case, outcomes):
 
 
 def _campaign(examples: int, seeded: bool = True):
-    """The outcomes of ``examples`` cases: seeded (the same whatever is installed,
-    ``tests/picks.py``) or drawn by hypothesis (derandomized; it shrinks a failure)."""
+    """The outcomes of ``examples`` cases: seeded (the same whatever is installed or run
+    before, ``tests/picks.py``) or drawn by hypothesis (derandomized; it shrinks a failure)."""
     outcomes = []
     if seeded:
         for case in seeded_cases(cases, examples, SEED):
@@ -244,7 +250,9 @@ def test_campaign_few():
 
 @pytest.mark.slow
 def test_campaign_many():
-    outcomes = _campaign(int(os.environ.get("SOCP_CAMPAIGN_EXAMPLES", "200")), seeded=False)
+    # SOCP_CAMPAIGN_HYPOTHESIS=1: hypothesis's draws instead (to explore, and shrink a failure)
+    outcomes = _campaign(int(os.environ.get("SOCP_CAMPAIGN_EXAMPLES", "200")),
+                         seeded=os.environ.get("SOCP_CAMPAIGN_HYPOTHESIS") != "1")
     assert {o[1] for o in outcomes} == set(POWERTRAINS)
     _check_shares(outcomes, _SHARE_BAR["slow"])
 
