@@ -76,9 +76,7 @@ def offset_battery_energy(problem, vehicle: Vehicle) -> None:
     constant_rows = np.flatnonzero(rowsum != 0.0)
     spec = problem.update
     if spec is not None:  # a row whose right-hand side is re-linearised must see E as a difference
-        # (masks, not set operations: this runs at every assembly, a sensitivity's too)
-        updated = [spec.t_pos_b] + [tangents.row for tangents in spec.time_tangents()]
-        if (rowsum[np.concatenate(updated)] != 0.0).any():
+        if (rowsum[spec.rewritten()[1]] != 0.0).any():  # masks: this runs at every assembly
             raise InternalError("a re-linearised row has constant coefficients on the battery energy")
     e_ref = reference_energy_kj(vehicle)
     problem.b[constant_rows] -= e_ref * rowsum[constant_rows]
@@ -92,8 +90,7 @@ def offset_battery_energy(problem, vehicle: Vehicle) -> None:
         in_window[window] = True
         entries = in_window[A.indices]
         if spec is not None:
-            changed = [spec.t_pos_a, spec.l_pos] + [tangents.pos_a for tangents in spec.time_tangents()]
-            if entries[np.concatenate(changed)].any():  # the entries changed_entries() lists, unsorted
+            if entries[spec.rewritten()[0]].any():
                 raise InternalError("a re-linearised entry lies in a battery window row")
         A.data[entries] *= scale
         problem.b[window] *= scale

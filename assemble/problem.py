@@ -58,12 +58,16 @@ class UpdateSpec:
         """Every value a re-linearisation rewrites: (positions in A.data, rows of b,
         positions in P.data), each sorted and unique."""
         if self._changed is None:
-            a, b = [self.t_pos_a, self.l_pos], [self.t_pos_b]
-            for spec in self.time_tangents():
-                a.append(spec.pos_a)
-                b.append(spec.row)
-            self._changed = (np.unique(np.concatenate(a)), np.unique(np.concatenate(b)), np.unique(self.f_pos))
+            a, b = self.rewritten()
+            self._changed = (np.unique(a), np.unique(b), np.unique(self.f_pos))
         return self._changed
+
+    def rewritten(self) -> tuple[np.ndarray, np.ndarray]:
+        """The positions in A.data and the rows of b of :meth:`changed_entries`, unsorted and
+        possibly repeated (enough for a mask; no set operations: each assembly asks)."""
+        specs = self.time_tangents()
+        return (np.concatenate([self.t_pos_a, self.l_pos, *(s.pos_a for s in specs)]),
+                np.concatenate([self.t_pos_b, *(s.row for s in specs)]))
 
     def same_positions(self, other: "UpdateSpec") -> bool:
         """The same re-linearised entries and rows as ``other`` (its problem's pattern)."""
