@@ -161,7 +161,7 @@ def _held_power_slope(problem: ConicProblem, adjoint: _Adjoint | None, lam: np.n
     ``dJ/dp = mu`` (that row's residual ``P - p``). The envelope (``adjoint`` None): ``mu = 0``.
     None where the other binding rows fix ``P`` (``c_P`` vanishes): the power is the smallest
     the problem allows (the battery floor binds), with no interior below it. Also ``c``
-    (None where a bound holds ``P``): ``dP/dq = -c' dF/dq`` for any parameter ``q``, the
+    (None where a bound holds ``P``, or without ``adjoint``): ``dP/dq = -c' dF/dq`` for any parameter ``q``, the
     fixed point followed (``(K + C) du = -dF/dq``, its component ``P``)."""
     col, bounds = common_power_rows(problem)
     n = problem.n
@@ -264,7 +264,8 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
         if keys is None or key in keys:
             setattr(out, key, derivative(make_vehicle(field), getattr(vehicle, field), scale, field=field))
     chargers = grid.route.chargers
-    if chargers is not None and chargers.n and (keys is None or {"per_charger_kw", "per_common_charger_kw"} & set(keys)):
+    if chargers is not None and chargers.n and (keys is None or {"per_charger_kw", "per_common_charger_kw",
+                                                                  "charger_kw_per_battery_scale"} & set(keys)):
         if not chargers.common:
             def with_chargers(which):  # those chargers' power moved by the same amount from their mean
                 mean = float(np.mean(chargers.power_w[which]))
@@ -287,8 +288,9 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
                 if slope is not None:  # its own price left out
                     out.per_common_charger_kw = (slope - float(base.q[col])) / kj_per_unit
                 if keys is None or "charger_kw_per_battery_scale" in keys:
-                    # P is in kW in its column (assemble/chargers.py): dP/dq = -c' dF/dq
-                    out.charger_kw_per_battery_scale = 0.0 if c is None else derivative(
+                    # P is in kW in its column (assemble/chargers.py): dP/dq = -c' dF/dq; no c: a bound
+                    # holds P (0), or the envelope's figures (no fixed-point system: none)
+                    out.charger_kw_per_battery_scale = None if adjoint is None else 0.0 if c is None else derivative(
                         make_vehicle("battery_scale"), vehicle.battery_scale, weights=c, field="battery_scale")
             except SolverError:  # the bordered system not solved: no figure rather than a wrong one
                 pass

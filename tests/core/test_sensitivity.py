@@ -273,6 +273,10 @@ def test_sized_charger_power_per_battery_scale(tmp_path, scale, lower_kw, where)
 
     power, result = power_kw(scale)
     slope = result.sensitivities.charger_kw_per_battery_scale
+    # asked alone it is the same figure; the envelope has no fixed-point system to give it
+    alone = sensitivities(result.grid, result.vehicle, result.dual_point, keys=("charger_kw_per_battery_scale",))
+    assert alone.charger_kw_per_battery_scale == slope
+    assert sensitivities(result.grid, result.vehicle, result.dual_point, envelope=True).charger_kw_per_battery_scale is None
     if where == "lower":
         assert abs(power - lower_kw) < 1e-3 and slope == 0.0, (power, slope)
         return
