@@ -17,6 +17,10 @@ from socp.model import InputError
 from socp.model.day import load_day
 
 BOUNDS = {"battery_scale": [0.8, 2.0], "charger_kw": [5.0, 60.0]}
+# route answers (routes.solve_job): no size this small drives it (a wall); a solve refused by
+# the exact re-check (no wall)
+INFEASIBLE = {"route": "day", "ok": False, "status": "infeasible", "error": "InfeasibleError: battery too small"}
+REFUSED = {"route": "day", "ok": False, "status": "not verified", "error": "result not verified"}
 COST = {"battery_eur_per_kwh": 400.0, "charger_eur_per_kw": 500.0, "electricity_eur_per_kwh": 0.25,
         "service_years": 8, "interest_rate": 0.05, "annual_km": 70000}
 
@@ -119,7 +123,7 @@ class _Cost:
     def __call__(self, sizes, gradient=True, keep=True):
         x = sizes["battery_scale"]
         ok = x > self.wall
-        p = self.Point(dict(sizes), [], ok, cost={"total_cost_eur_per_100km": self.f(x)} if ok else None,
+        p = self.Point(dict(sizes), [] if ok else [INFEASIBLE], ok, cost={"total_cost_eur_per_100km": self.f(x)} if ok else None,
                        gradient={"battery_scale": self.df(x)} if ok else None)
         self.history.append(p)
         return p
@@ -210,17 +214,24 @@ def test_a_charger_reaching_its_bound_is_found_by_newton_steps_on_its_power(x0):
     assert last < kink and kink - last < 2e-3 * 0.8  # just short of the kink, on the interior side
 
 
-class _RefusedBand(_ChargerCost):
-    """``_ChargerCost`` whose solves fail inside ``band`` (no wall: sizes above and below drive)."""
+class _FailsInBand:
+    """Mixed into a stand-in cost: its solves fail inside ``band``, refused (no wall: sizes
+    above and below drive)."""
 
-    band = (KINK - 0.03, KINK - 1e-4)
+    band = (0.0, 0.0)
 
     def __call__(self, sizes, gradient=True, keep=True):
         if self.band[0] < sizes["battery_scale"] < self.band[1]:
-            point = self.Point(dict(sizes), [], False)
+            point = self.Point(dict(sizes), [REFUSED], False)
             self.history.append(point)
             return point
         return super().__call__(sizes, gradient, keep)
+
+
+class _RefusedBand(_FailsInBand, _ChargerCost):
+    """``_ChargerCost`` whose solves fail just short of its kink."""
+
+    band = (KINK - 0.03, KINK - 1e-4)
 
 
 def test_a_size_that_fails_where_newton_points_is_never_evaluated_again():
@@ -302,3 +313,32 @@ def test_a_day_starts_from_its_trips_alone_and_reaches_the_optimum_a_neighbours_
     # within the SCP's tolerance
     gap = float(np.mean(np.abs(warm["v_mps"] - here.speeds[0])))
     assert gap <= 2 * DEFAULT_EPS_MPS, gap
+
+
+class _Holed(_FailsInBand, _Cost):
+    """A smooth convex cost whose solves fail, no wall, inside ``band`` (above the optimum)."""
+
+    def __init__(self, band, slots):
+        super().__init__(lambda x: 30 + 4 * (x - 0.7) ** 2, lambda x: 8 * (x - 0.7), slots=slots)
+        self.band = band
+
+
+@pytest.mark.parametrize("slots", [1, 2])
+def test_a_failed_solve_above_the_optimum_is_no_wall(slots):
+    # the tangents at 0.5 and 1.3 first point at 0.9, where the solve fails (not as
+    # infeasible): taken for a wall, it would have held the search above 0.9 (the best cost
+    # 30.16, at 0.5); a hole, the search goes round it to the optimum at 0.7
+    from socp.apps.sizing.search import XTOL, _cutting_planes
+
+    problem = SimpleNamespace(sized=["battery_scale"], bounds={"battery_scale": (0.5, 1.3)}, routes=["day"])
+    cost = _Holed((0.85, 0.95), slots)
+    first = cost.batch([{"battery_scale": 0.5}, {"battery_scale": 1.3}])
+    _cutting_planes(problem, cost, first[0])
+    failed = [q for q in cost.history if not q.feasible]
+    assert failed and not any(q.infeasible for q in failed)
+    assert all(0.85 < q.sizes["battery_scale"] < 0.95 for q in failed)
+    best = min((q for q in cost.history if q.feasible), key=lambda q: q.total)
+    # within the cutting planes' tolerance of the optimum (the wall would leave 0.16 above it)
+    assert best.sizes["battery_scale"] < 0.85 and best.total - 30.0 <= FTOL_1D * 30.0, best.sizes
+    xs = sorted(q.sizes["battery_scale"] for q in cost.history)
+    assert all(b - a >= XTOL * 0.8 * 0.8 for a, b in zip(xs, xs[1:])), xs

@@ -16,6 +16,8 @@ from socp.apps.sweep.worker import clear_cache
 from test_size import COST, DS, SHORT
 
 KEYS = ("battery_scale", "generator_scale")
+# a route's answer where no size this small drives it (routes.solve_job): a wall
+INFEASIBLE = {"route": "line", "ok": False, "status": "infeasible", "error": "InfeasibleError: too small"}
 
 
 class Analytic:
@@ -42,7 +44,7 @@ class Analytic:
     def __call__(self, sizes):
         x = np.array([sizes[k] for k in KEYS])
         if x[0] < self.wall:
-            point = Point(dict(sizes), [], False)
+            point = Point(dict(sizes), [INFEASIBLE], False)
         else:
             components = {name: {"per_scale_eur_per_100km": float(c)} for name, c in zip(("battery", "generator"), self.c)}
             point = Point(dict(sizes), [], True, cost={"total_cost_eur_per_100km": self.total(x)}, components=components,

@@ -119,7 +119,8 @@ def descend(evaluate, start, keys, lo, hi, ftol: float, gtol: float, xtol: float
         if trial.feasible and trial.total < best.total:
             best, reach, tried = trial, math.inf, set()
             iterations += 1
-        elif not trial.feasible and np.count_nonzero(d) == 1:  # this size's wall (the others held)
+        elif trial.infeasible and np.count_nonzero(d) == 1:  # this size's wall (the others held; a solve
+            # that failed otherwise is no wall: back towards the best size, below)
             walled = True
             i = int(np.flatnonzero(d)[0])
             if d[i] < 0:
@@ -127,7 +128,7 @@ def descend(evaluate, start, keys, lo, hi, ftol: float, gtol: float, xtol: float
             else:
                 ceiling[i] = min(ceiling[i], x[i] + d[i])
         else:  # back towards the best size, the model refitted through the trial
-            walled |= not trial.feasible
+            walled |= trial.infeasible
             reach = 0.5 * np.max(np.abs(d) / width)
     return iterations, "EVALUATION LIMIT"
 

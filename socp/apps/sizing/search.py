@@ -30,6 +30,8 @@ FTOL, GTOL, XTOL = 1e-5, 1e-4, 1e-3
 # lower bound; the sensitivities' few per cent of error make a tighter bound cost solves
 # for gains below them
 FTOL_1D = 1e-3
+# a route's answer status that makes a size a wall (routes.solve_job)
+WALL_STATUSES = ("infeasible", "invalid")
 MAX_EVALUATIONS = 60
 PROFILE_POINTS = 5  # per size in the figure, across its bounds (the optimum added)
 
@@ -49,6 +51,14 @@ class Point:
     @property
     def total(self) -> float:
         return self.cost["total_cost_eur_per_100km"] if self.feasible else float("inf")
+
+    @property
+    def infeasible(self) -> bool:
+        """A route cannot be driven at these sizes (its problem infeasible, or the vehicle
+        invalid): a wall, below which a smaller component is no more feasible. A solve that
+        failed otherwise (not converged, refused by the exact re-check, a solver error) says
+        nothing about other sizes."""
+        return not self.feasible and any(r.get("status") in WALL_STATUSES for r in self.routes if not r["ok"])
 
     def record(self) -> dict:
         out = {"sizes": self.sizes, "feasible": self.feasible}
@@ -276,9 +286,10 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
     step is below XTOL of the bounds). Where a sized charger reaches a bound the cost has a
     kink, often at the optimum (a kWh of battery and a kW of charger trade nearly linearly):
     two tangents either side find it at once, where a quasi-Newton line search zigzags.
-    A size that cannot drive every route moves the lower end of the search above it (a
-    smaller battery is no more feasible); the next size is then halfway to the nearest
-    feasible one. Where a day's sized charger is inside its bounds at one size and at a
+    A size that cannot drive every route (:attr:`Point.infeasible`) moves the lower end of
+    the search above it (a smaller battery is no more feasible); the next size is then
+    halfway to the nearest feasible one. A size whose solve failed otherwise is a hole, not a
+    wall: never asked again, a step that lands on it goes halfway to the best size instead. Where a day's sized charger is inside its bounds at one size and at a
     bound at another, the next size is a Newton step on its power instead
     (:func:`_charger_kink`), alone in its round when the step is short. Returns
     (iterations, message)."""
@@ -287,7 +298,8 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
     width = hi - lo
     tangents = [(p.sizes[key], p.total, p.gradient[key]) for p in evaluate.history if p.feasible]
     a, b = lo, hi
-    walls = [p.sizes[key] for p in evaluate.history if not p.feasible]
+    walls = [p.sizes[key] for p in evaluate.history if p.infeasible]
+    holes = [p.sizes[key] for p in evaluate.history if not p.feasible and not p.infeasible]
     a = max([a, *walls])
     iterations = 0
     pair = evaluate.runner.slots >= 2 * len(problem.routes)  # two sizes a round, on workers of their own
@@ -302,20 +314,25 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
             x = kink[0]
         elif walls and x <= a + XTOL * width:  # the tangents point at the wall: halfway to the nearest feasible size
             x = 0.5 * (a + min(t[0] for t in tangents if t[0] > a))
-        if min(abs(x - e) for e in [*(t[0] for t in tangents), *walls]) < XTOL * width:  # never a size again
+        if holes and min(abs(x - h) for h in holes) < XTOL * width:  # a failed solve there: towards the best
+            x = 0.5 * (x + best.sizes[key])
+        asked = [*(t[0] for t in tangents), *walls, *holes]
+        if min(abs(x - e) for e in asked) < XTOL * width:  # never a size again
             return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
         iterations += 1
         trial = [x]
         if pair and not (kink is not None and kink[1]):  # a second worker: the farther half of where the optimum can still be
             second = _second_size(tangents, a, b, best.total, x, best.sizes[key])
-            if second is not None and min(abs(second - t[0]) for t in tangents) >= XTOL * width:
+            if second is not None and min(abs(second - e) for e in [*asked, x]) >= XTOL * width:
                 trial.append(second)
         for x, point in zip(trial, evaluate.batch([{key: float(v)} for v in trial])):
             if point.feasible:
                 tangents.append((x, point.total, point.gradient[key]))
-            else:  # a smaller size is no more feasible: the search continues above it
+            elif point.infeasible:  # a smaller size is no more feasible: the search continues above it
                 walls.append(x)
                 a = max(a, x)
+            else:
+                holes.append(x)
     return iterations, "EVALUATION LIMIT"
 
 
