@@ -57,6 +57,8 @@ class Result:
     signal_report: SignalReport | None = field(default=None, repr=False)
     _reference: Evaluation | None = field(default=None, repr=False, init=False)
     _sensitivities: Sensitivities | None = field(default=None, repr=False, init=False)
+    # (keys, sensitivities) computed beside the exact re-drive (``ScpSolver.run(sensitivities=)``)
+    _ahead: tuple | None = field(default=None, repr=False, init=False)
 
     @property
     def sensitivities(self) -> Sensitivities | None:
@@ -73,6 +75,8 @@ class Result:
         and each costs two re-assemblies."""
         if self._sensitivities is not None:
             return self._sensitivities
+        if self._ahead is not None and self._ahead[1] is not None and set(keys) <= self._ahead[0]:
+            return self._ahead[1]
         if not (self.converged and self.dual_point is not None):
             return None
         return sensitivities(self.grid, self.vehicle, self.dual_point, keys=keys)

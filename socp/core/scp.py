@@ -27,6 +27,7 @@ from ..model import Grid, Vehicle
 from ..model.physics import segment_times_s
 from ..model.units import KWH_J
 from .acceleration import ReferenceAccelerator
+from .ahead import SensitivitiesAhead
 from .conic import FAST_SETTINGS, ConicSolver, keeping
 from .evaluate import Evaluation, evaluate_profile
 from .optima import Optima
@@ -203,16 +204,19 @@ class ScpSolver:
 
     def run(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
             evaluate: bool = True, release: bool = False, progress=None, tight_start: bool | None = None,
-            accelerate: bool = True) -> Result:
+            accelerate: bool = True, sensitivities=None) -> Result:
         """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
         when ``result.reference`` is first read). Where eq. (25) holds but the exact re-check
         refuses the optimum by a hair (a limit binding where the battery loss is still
         linearised at a reference up to eps away: measured on a day with the battery floor
         binding, 11.91 kN demanded against 11.90 kN at one node after one tight solve), the
         SCP goes on from that optimum within ``max_iterations`` (a solver released for the
-        re-drive is assembled afresh there), and its notes say so.
+        re-drive is assembled afresh there), and its notes say so. ``sensitivities``: the
+        keys of ``Result.sensitivities_of`` a caller will ask for (a sizing step), computed
+        on a thread while the optimum is re-driven (``ahead.py``).
         The rest as :meth:`_run_once`."""
-        result = self._run_once(eps_mps, max_iterations, evaluate, release, progress, tight_start, accelerate)
+        result = self._run_once(eps_mps, max_iterations, evaluate, release, progress, tight_start, accelerate,
+                                sensitivities)
         left = int(max_iterations) - result.iterations
         if result.status != "not verified" or not result.converged or not evaluate or left < 1:
             return result
@@ -224,7 +228,7 @@ class ScpSolver:
                                table_reference=self.v_table, screen=self._screen, **self._settings)
         else:
             solver.set_reference(result.speed_mps)
-        again = solver._run_once(eps_mps, left, evaluate, release, progress, True, accelerate)
+        again = solver._run_once(eps_mps, left, evaluate, release, progress, True, accelerate, sensitivities)
         first = len(result.history)
         again.history = result.history + [dataclasses.replace(h, iteration=first + h.iteration) for h in again.history]
         again.notes = [*result.notes, f"eq. (25) held after {first} SCP solves but the exact re-check refused the "
@@ -234,7 +238,7 @@ class ScpSolver:
 
     def _run_once(self, eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
                   evaluate: bool = True, release: bool = False, progress=None, tight_start: bool | None = None,
-                  accelerate: bool = True) -> Result:
+                  accelerate: bool = True, sensitivities=None) -> Result:
         """SCP to eq. (25); then the optimum is driven exactly and verified (the reference
         when ``result.reference`` is first read). ``evaluate=False`` (a continuation level,
         only its speed is used) skips that step and the result is never ``ok``.
@@ -382,6 +386,10 @@ class ScpSolver:
         # a solver that runs again (a sizing loop) keeps the re-drive's Clarabel solver: the
         # next vehicle's fixed-speed problem has its pattern, so ordering and symbolic
         # factorisation serve again (a one-shot solve keeps nothing)
+        dual_point = DualPoint(sol.x, sol.z, self.v_ref.copy(), self.use_numba,
+                               self.tangent_waits.copy()) if converged else None
+        ahead = SensitivitiesAhead(self.grid, self.vehicle, dual_point, sensitivities) if (
+            sensitivities is not None and dual_point is not None) else None
         with keeping(self._redrive_solvers, self.grid.n_nodes) if not release else nullcontext():
             optimum = evaluate_profile(self.grid, self.vehicle, v, fallback=own if converged else None)
         if optimum.note:
@@ -392,20 +400,21 @@ class ScpSolver:
             check = verify(self.grid, self.vehicle, v, f_m, f_g, f_b, e0, extra)
             optimum = Evaluation(v_mps=v, drivable=False, reason=optimum.reason, f_m_n=f_m, f_g_n=f_g,
                                  f_b_n=f_b, own=extra, verification=check)
+        ahead = None if ahead is None else (ahead.keys, ahead.result())
         total = self.assembly_time_s + (time.perf_counter() - begin)
-        dual_point = DualPoint(sol.x, sol.z, self.v_ref.copy(), self.use_numba,
-                               self.tangent_waits.copy()) if converged else None
         status = "optimal" if converged and optimum.verified else (
             "not converged" if not converged else "not verified")
         if status == "optimal":
             self.last_optimum_mps = v.copy()
             self.optima.add(self.vehicle, v)
-        return Result(
+        result = Result(
             grid=self.grid, vehicle=self.vehicle, optimum=optimum, reference_v_mps=self.v_table, converged=converged,
             history=history, status=status, assembly_time_s=self.assembly_time_s, solve_time_s=total,
             eps_mps=eps_mps, max_iterations=int(max_iterations), notes=notes, clarabel_setup_time_s=setup_s,
             dual_point=dual_point,
         )
+        result._ahead = ahead
+        return result
 
     def _tangent_waits(self, x: np.ndarray, v: np.ndarray) -> str:
         """Where a wait on dt columns has slack time cones in solution ``x`` (speeds ``v``),

@@ -285,3 +285,31 @@ def test_sized_charger_power_per_battery_scale(tmp_path, scale, lower_kw, where)
     fd = (power_kw(scale + h)[0] - power_kw(scale - h)[0]) / (2 * h)
     assert fd < 0  # a larger pack needs a weaker charger
     assert rel(slope, fd) <= RTOL, (slope, fd)
+
+
+def test_sensitivities_beside_the_re_drive_are_those_after_it(tmp_path):
+    # ScpSolver.run(sensitivities=keys) computes them on a thread during the exact re-drive
+    # (core/ahead.py): the same figures as asking the result afterwards, to the last bit
+    from conftest import day_toml
+
+    from socp.model.day import load_day
+
+    path = tmp_path / "day.toml"
+    path.write_text(day_toml(3, 60.0, "sized day"))
+    day = load_day(path)
+    route = day.joined(sizing=ChargerSizing(20e3, 200e3, 1.0)).route
+    veh = day.vehicle.resized(battery_scale=1.5)
+    keys = ("per_battery_scale", "per_common_charger_kw", "charger_kw_per_battery_scale")
+    grid = make_grid(route, 10.0)
+    beside = socp.ScpSolver(grid, veh).run(sensitivities=keys)
+    assert beside.ok and beside._ahead is not None and beside._ahead[1] is not None
+    after = socp.ScpSolver(grid, veh).run()
+    assert after.ok and after._ahead is None
+    np.testing.assert_array_equal(beside.speed_mps, after.speed_mps)
+    got, want = beside.sensitivities_of(keys), after.sensitivities_of(keys)
+    assert got is beside._ahead[1]
+    for key in keys:
+        assert getattr(got, key) == getattr(want, key), key
+    assert got.per_battery_scale is not None and got.charger_kw_per_battery_scale is not None
+    # keys it was not asked for are computed when asked, not taken from the thread's
+    assert beside.sensitivities_of(("per_mass_kg",)).per_mass_kg is not None

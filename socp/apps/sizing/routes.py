@@ -46,9 +46,13 @@ def solve_job(job: RouteJob) -> dict:
     """Solve one route; a failed solve is the answer (``ok`` False with ``error``)."""
     cpu = time.process_time()
     out = {"index": job.index, "route": job.route.label, "ok": False, "status": None, "iterations": 0, "error": ""}
+    # the sizes a sizing chooses; a day's sized charger: the energy a kW more saves (computed
+    # beside the exact re-drive)
+    sized = ("per_battery_scale", "per_generator_scale") + (
+        ("per_common_charger_kw", "charger_kw_per_battery_scale") if job.route.chargers is not None else ())
     try:
         result = solve_on_route(job.route, job.ds, job.vehicle, job.v_start, eps_mps=job.eps_mps,
-                                max_iterations=job.max_iterations)
+                                max_iterations=job.max_iterations, sensitivities=sized if job.gradient else None)
     except (InfeasibleError, InputError, SolverError) as exc:
         out.update(status="infeasible" if isinstance(exc, InfeasibleError) else "invalid" if isinstance(
             exc, InputError) else "solver error", error=f"{type(exc).__name__}: {exc}",
@@ -61,9 +65,6 @@ def solve_job(job: RouteJob) -> dict:
     if result.ok:
         out["v_mps"] = result.speed_mps.copy()
         if job.gradient:
-            # the sizes a sizing chooses; a day's sized charger: the energy a kW more saves
-            sized = ("per_battery_scale", "per_generator_scale") + (
-                ("per_common_charger_kw", "charger_kw_per_battery_scale") if job.route.chargers is not None else ())
             sens = result.sensitivities_of(sized).as_dict()
             out["sensitivities"] = {k: v for k, v in sens.items() if k in sized}
     else:

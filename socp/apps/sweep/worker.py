@@ -177,13 +177,15 @@ def _solver(entry: _Entry, vehicle: Vehicle, reuse: bool, v_start: np.ndarray | 
 
 
 def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.ndarray | None = None, *,
-                   eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS) -> Result:
+                   eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS,
+                   sensitivities=None) -> Result:
     """Solve ``vehicle`` on ``route`` with this worker thread's solver of that route (moved
     with ``set_vehicle``), from ``v_start`` (m/s per node; e.g. the optimum of a nearby
     size) or else the route's automatic reference (a day's: its trips driven alone,
     ``apps/day.trip_reference``). From a given start the first solve is tight (as a sweep's
     warm-started case): where that start is the optimum, eq. (25) holds after one solve.
-    Raises what the solve raises."""
+    ``sensitivities``: the keys the caller will ask ``result.sensitivities_of`` for, computed
+    beside the exact re-drive (``ScpSolver.run``). Raises what the solve raises."""
     entry = _route_entry(route, ds)
     if entry.grid.route.signals is not None:
         from ..signals.cases import solve_signal_case  # a route with signals only
@@ -195,7 +197,8 @@ def solve_on_route(route: RouteSpec, ds: float, vehicle: Vehicle, v_start: np.nd
         v_start = None if start is None else start.v_ref_mps
     try:
         solver, _ = _solver(entry, vehicle, True, v_start, start)
-        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, tight_start=v_start is not None)
+        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, tight_start=v_start is not None,
+                          sensitivities=sensitivities)
     except Exception as exc:
         if not isinstance(exc, InfeasibleError):
             entry.solver = None
