@@ -15,9 +15,10 @@ started from this script (start-up, imports and worker pools included):
    each row's total cost per 100 km is its energy cost at the file's prices (the sweep's
    ``[cost]``) plus the battery and charger at the sizing's own cost model; the best grid
    case is the cheapest optimal one;
-2. ``socp size --no-plot --workers 2``: the battery scale by cutting planes on the
-   sensitivities (the first two sizes, the base and the largest, solved at once on the two
-   workers), the charger inside each day's solve, each day from its trips driven alone.
+2. ``socp size --workers 2``: the battery scale by cutting planes on the sensitivities
+   (the first two sizes, the base and one 5 % of the bounds beside it, solved at once on the
+   two workers; ``search._kink_probe``), the charger inside each day's solve, each day from
+   its trips driven alone.
 
 Each repeat runs size then sweep, and the next in the other order, so that a drift of the
 machine's load cancels in the means (``bench_size.compare_processes``; each run records the

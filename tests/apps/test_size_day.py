@@ -97,12 +97,20 @@ def test_charger_kw_needs_one_day_with_chargers(day_file):
                        days=[str(day_file)])
 
 
-def test_two_workers_solve_the_first_two_sizes_at_once_to_the_same_answer(sized, day_file):
+def test_two_workers_start_from_the_base_and_a_size_beside_it(sized, day_file):
+    # one batch of two: the base (clipped) and KINK_PROBE of the bounds above it (for the
+    # power's curvature, not the largest); on this day neither drives it (the 60 kW chargers
+    # are too weak for a pack at 1), so the largest comes next, as from one size at a time;
+    # the same optimum, to the last bit: the cost falls to the largest
+    from socp.apps.sizing.search import KINK_PROBE
+
     both = size(None, BOUNDS, COST, days=[str(day_file)], workers=2)
-    first_two = [p.sizes["battery_scale"] for p in both.history[:2]]
-    assert first_two == [1.0, BOUNDS["battery_scale"][1]]  # the base (clipped) and the largest, one batch
+    lo, hi = BOUNDS["battery_scale"]
+    assert [p.sizes["battery_scale"] for p in both.history] == [1.0, pytest.approx(1.0 + KINK_PROBE * (hi - lo)), hi]
+    assert [p.feasible for p in both.history] == [False, False, True]
+    assert [p.feasible for p in sized.history] == [False, True]
     assert both.ok and rel(both.best.total, sized.best.total) < 1e-6
-    assert both.sizes["battery_scale"] == pytest.approx(sized.sizes["battery_scale"], abs=1e-9)
+    assert both.sizes["battery_scale"] == sized.sizes["battery_scale"] == hi
 
 
 class _Cost:
@@ -212,6 +220,29 @@ def test_a_charger_reaching_its_bound_is_found_by_newton_steps_on_its_power(x0):
     assert newton.per_round[-1] == 1 and tangents.per_round[-1] == 2, (newton.per_round, tangents.per_round)
     last = newton.history[-1].sizes["battery_scale"]
     assert last < kink and kink - last < 2e-3 * 0.8  # just short of the kink, on the interior side
+
+
+def test_two_sizes_inside_the_chargers_bounds_bracket_its_kink_in_one_round():
+    # the start's pair where a day's charger is sized: the base and a size beside it, both
+    # with the power inside its bounds (_kink_probe): the next round is a Newton step (short
+    # of the kink: the power is convex) and the cubic through both powers and slopes pushed
+    # past it; the search ends there, in fewer rounds than from the base and the largest
+    from socp.apps.sizing.search import KINK_PROBE, _cutting_planes
+
+    bounds = {"battery_scale": (0.5, 1.3), "charger_kw": (20.0, 200.0)}
+    problem = SimpleNamespace(sized=["battery_scale"], bounds=bounds, routes=["day"])
+    runs = {}
+    for second in (0.6 + KINK_PROBE * 0.8, 1.3):
+        cost = _ChargerCost(2)
+        first = cost.batch([{"battery_scale": 0.6}, {"battery_scale": second}])
+        _, message = _cutting_planes(problem, cost, first[0])
+        best = min((q for q in cost.history if q.feasible), key=lambda q: q.total)
+        assert best.total <= cost.f(KINK) * (1 + FTOL_1D) and "LOWER BOUND" in message
+        runs[second] = cost
+    probe, largest = runs.values()
+    assert probe.rounds == 2 and probe.rounds < largest.rounds, (probe.per_round, largest.per_round)
+    short, past = sorted(q.sizes["battery_scale"] for q in probe.history[2:])
+    assert short < KINK < past  # one on each side of the kink
 
 
 class _FailsInBand:

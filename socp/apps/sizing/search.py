@@ -229,19 +229,23 @@ class _Evaluations:
 def _start(problem: SizingProblem, evaluate: _Evaluations, both: bool = False) -> Point:
     """The base vehicle's sizes within the bounds, else the largest sizes; else no size in
     the bounds drives every route: an InfeasibleError naming the route and why. ``both``:
-    the two evaluated at once (one size on two workers: the largest is the cutting planes'
-    second tangent anyway)."""
+    two evaluated at once (one size on two workers): the largest (the cutting planes'
+    second tangent anyway), or where a day's sized charger makes the cost's kink, a size
+    beside the base (:func:`_kink_probe`)."""
     base = problem.vehicle.file_keys()
     first = {k: float(np.clip(base[k], *problem.bounds[k])) for k in problem.sized}
     largest = {k: problem.bounds[k][1] for k in problem.sized}
-    if both and largest != first:
-        points = evaluate.batch([first, largest])
+    second = _kink_probe(problem, first) if both else None
+    if second is None:
+        second = largest
+    if both and second != first:
+        points = evaluate.batch([first, second])
         point = next((q for q in points if q.feasible), points[-1])
     else:
         point = evaluate(first)
     if point.feasible:
         return point
-    if largest != first and not both:
+    if largest != first and (not both or second != largest):
         point = evaluate(largest)
     if not point.feasible:
         bad = next(r for r in point.routes if not r["ok"])
@@ -250,6 +254,25 @@ def _start(problem: SizingProblem, evaluate: _Evaluations, both: bool = False) -
         raise InfeasibleError(f"no size within the bounds drives every route: even at the largest ({shown}) "
                               f"route '{bad['route']}' fails: {bad['error']}")
     return point
+
+
+# the start's second size where a day's sized charger makes the cost's kink: this share of
+# the bounds beside the base (above it, else below)
+KINK_PROBE = 0.05
+
+
+def _kink_probe(problem: SizingProblem, first: dict[str, float]) -> dict[str, float] | None:
+    """A second start beside the base battery scale where the sizing is one day's with its
+    charger sized (the cost's kink where the charger reaches a bound, often the optimum):
+    two sizes where the power is inside its bounds give its slope and curvature, from which
+    the next round brackets the kink (:func:`_charger_kink`); the largest size would give
+    one power, at its bound, no nearer to it. None elsewhere."""
+    if problem.sized != ["battery_scale"] or len(problem.routes) != 1 or "charger_kw" not in problem.bounds:
+        return None
+    lo, hi = problem.bounds["battery_scale"]
+    x, h = first["battery_scale"], KINK_PROBE * (hi - lo)
+    y = x + h if x + h <= hi else x - h
+    return {"battery_scale": float(y)} if lo <= y <= hi else None
 
 
 def _optimise(problem: SizingProblem, evaluate: _Evaluations) -> tuple[int, str]:
@@ -321,7 +344,9 @@ def _cutting_planes(problem: SizingProblem, evaluate: _Evaluations, start: Point
             return iterations, f"STEP BELOW {XTOL:g} OF THE BOUNDS FROM AN EVALUATED SIZE"
         iterations += 1
         trial = [x]
-        if pair and not (kink is not None and kink[1]):  # a second worker: the farther half of where the optimum can still be
+        if pair and kink is not None and len(kink) > 2 and min(abs(kink[2] - e) for e in [*asked, x]) >= XTOL * width:
+            trial.append(kink[2])  # the kink's other side, as the power's curvature predicts it
+        elif pair and not (kink is not None and kink[1]):  # a second worker: the farther half of where the optimum can still be
             second = _second_size(tangents, a, b, best.total, x, best.sizes[key])
             if second is not None and min(abs(second - e) for e in [*asked, x]) >= XTOL * width:
                 trial.append(second)
@@ -374,6 +399,8 @@ def _charger_kink(problem: SizingProblem, history: list[Point], walls: list[floa
             held.append((q.sizes["battery_scale"], lo_kw if power <= lo_kw + tol_kw else hi_kw))
     held += [(x, hi_kw) for x in walls]
     lo_x, hi_x = possible
+    if not held and len(inside) >= 2:
+        return _kink_from_curvature(problem, done, inside, possible)
     found = None
     for x_held, bound in held:
         # interior sizes whose Newton step on the power heads for this held size
@@ -388,6 +415,42 @@ def _charger_kink(problem: SizingProblem, history: list[Point], walls: list[floa
         if lo_x < x <= hi_x and (found is None or abs(step) < abs(found[2])):  # above a wall (lo_x >= it)
             found = (float(x), abs(step) <= KINK_NEAR * width, step)
     return None if found is None else found[:2]
+
+
+def _kink_from_curvature(problem: SizingProblem, done: list[Point], inside: list[tuple[float, float, float]],
+                         possible: tuple[float, float]) -> tuple[float, bool, float] | None:
+    """Where no size evaluated holds the power at a bound yet: the bound the power heads for
+    as the cost falls (the tangents' slope at the best size), reached by a Newton step from
+    the interior size nearest it and, on the other side, by the cubic through the two
+    nearest (their powers and slopes: the power's curvature; a pack's loss falls as 1/x, so
+    the power is convex in the scale and the Newton step stops short). ``(the Newton step,
+    False, the cubic's root pushed on by their distance)``: a round whose sizes bracket the
+    kink, the first on the interior side. None where they do not point at a bound within
+    where the optimum can still be."""
+    lo_kw, hi_kw = problem.bounds["charger_kw"]
+    best = min(done, key=lambda q: q.total)
+    ahead = -np.sign(best.gradient["battery_scale"])  # where the cost falls
+    if ahead == 0:
+        return None
+    near = sorted(inside, key=lambda t: -ahead * t[0])[:2]  # the two furthest that way
+    (x1, p1, s1), (x0, p0, s0) = near[0], near[1]
+    bound = lo_kw if s1 * ahead < 0 else hi_kw
+    newton = x1 + (bound - p1) / s1
+    if not (ahead * (newton - x1) > 0 and possible[0] < newton <= possible[1]):
+        return None
+    if x1 == x0:
+        return None
+    # the cubic through (x0, p0, s0) and (x1, p1, s1), its root beyond x1 nearest to it
+    A = np.array([[x0**3, x0**2, x0, 1.0], [x1**3, x1**2, x1, 1.0], [3 * x0**2, 2 * x0, 1.0, 0.0],
+                  [3 * x1**2, 2 * x1, 1.0, 0.0]])
+    coef = np.linalg.solve(A, [p0, p1, s0, s1]) - np.array([0.0, 0.0, 0.0, bound])
+    roots = [r.real for r in np.roots(coef) if abs(r.imag) < 1e-9 and ahead * (r.real - x1) > 0]
+    cubic = min(roots, key=lambda r: abs(r - x1)) if roots else newton
+    far = max(newton, cubic) if ahead > 0 else min(newton, cubic)
+    other = far + ahead * max(abs(cubic - newton), XTOL * (problem.bounds["battery_scale"][1]
+                                                             - problem.bounds["battery_scale"][0]))
+    other = float(np.clip(other, *possible))
+    return float(newton), False, other
 
 
 def _possible(tangents: list[tuple[float, float, float]], a: float, b: float, best: float) -> tuple[float, float]:
