@@ -219,6 +219,21 @@ def _polished(grid: Grid, vehicle: Vehicle, v: np.ndarray, split) -> tuple[Evalu
                       solve_time_s=time.perf_counter() - start, polish="accepted"), ""
 
 
+# The re-drive of a day whose chargers' common power is sized (one column of the fixed-speed
+# problem in every charger's row): with Clarabel's equilibration 25-44 interior-point iterations
+# against 43-64 without (examples/size_day.toml's day at battery scales 0.3-0.6 from one speed
+# profile: 2.85 -> 1.39 s at 0.3, never more than one iteration worse), the same power to 1e-4
+# kW and objective to 7e-7; elsewhere it costs iterations (the same day at a fixed power 48 ->
+# 62, the built-in line 21 -> 23 at 10 m and 26 -> 28 at 2 m), so only there.
+SIZED_CHARGER_SETTINGS = {"equilibrate_enable": True}
+
+
+def _sized_charger(problem) -> bool:
+    from ..assemble.chargers import StopChargers
+
+    return any(isinstance(s, StopChargers) and s.sizing is not None for s in getattr(problem.layout, "sources", ()))
+
+
 def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=None, polish_split: bool | None = None,
                      tighten: bool = True) -> Evaluation:
     """Drive node speeds ``v_mps`` exactly with the fuel-optimal power split.
@@ -247,7 +262,7 @@ def evaluate_profile(grid: Grid, vehicle: Vehicle, v_mps: np.ndarray, fallback=N
             done.solve_time_s = time.perf_counter() - start
             return done
         polished = f"fell back: {why}"
-    sol = solve_once(problem)
+    sol = solve_once(problem, **(SIZED_CHARGER_SETTINGS if _sized_charger(problem) else {}))
     if sol.infeasible:
         return Evaluation(
             v_mps=v, drivable=False, solve_time_s=time.perf_counter() - start,
