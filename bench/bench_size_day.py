@@ -5,7 +5,9 @@ Run (not part of the test suite; about 10-20 minutes on 2 shared cores):
     python bench/bench_size_day.py
 
 Options: --file (default examples/size_day.toml), --workers (both's, default 2),
---repeats (default 1), --out (default bench/results/size_day.json).
+--repeats (default 1), --out (default bench/results/size_day.json), --base-site DIR: also
+``socp size`` of another commit installed there (``pip install --no-deps --target DIR
+CHECKOUT``), between the two (``base_size`` in the JSON).
 
 The sizing file's day, bounds and prices, solved two ways, each as its own ``socp`` process
 started from this script (start-up, imports and worker pools included):
@@ -46,14 +48,19 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--repeats", type=int, default=1)
     ap.add_argument("--out", default=str(REPO / "bench" / "results" / "size_day.json"))
+    ap.add_argument("--base-site", metavar="DIR", help="also socp size of the install in DIR (another commit)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        got = compare_processes(Path(args.file), args.workers, args.repeats, POINTS, Path(tmp))
+        got = compare_processes(Path(args.file), args.workers, args.repeats, POINTS, Path(tmp),
+                                base_site=args.base_site)
     ratio = got["time_ratio"]
     size_cost, grid_cost = got["size_cost_eur_per_100km"], got["grid_best_cost_eur_per_100km"]
     print(f"socp size {got['size_wall_s']:.1f} s, socp sweep (4 x 4, {args.workers} workers) {got['sweep_wall_s']:.1f} s: "
           f"{ratio:.2f} of the sweep's time (target <= 0.5); cost {size_cost:.4f} against the best grid case "
           f"{grid_cost:.4f} EUR/100 km (target: at or below)")
+    if args.base_site:
+        print(f"socp size of {args.base_site}: {got['base_size_wall_s']:.1f} s, {got['base_time_ratio']:.2f} of the "
+              f"sweep's time, cost {got['base_size_cost_eur_per_100km']:.4f} EUR/100 km")
     write_result(args.out, "size_day", " ".join(["python", "bench/bench_size_day.py", *sys.argv[1:]]), **got,
                  targets_met={"time": ratio <= 0.5, "cost": size_cost <= grid_cost})
     return 0
