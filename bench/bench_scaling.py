@@ -55,6 +55,8 @@ def _route(name):
 
     if name == "builtin":
         return socp.builtin_route()
+    if name.endswith(".toml"):  # a route file (e.g. a held-out line of bench/lines_2m.py)
+        return socp.load_route(name)
     return cycles_to_route([resolve_cycle(name)]).route
 
 
