@@ -104,11 +104,12 @@ def coarse_start(route: Route, vehicle: Vehicle, fine: Grid, eps_mps: float, max
     if wants_continuation(make_grid(route, ds)):  # as many levels as uniform grids would have
         start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
                                  clarabel_settings, progress), grid)
-    # from the automatic reference unscreened: its first solution is far from the optimum, and
-    # rows screened there bind later near the stops (a deceleration row 4 m before one on the
-    # built-in line at 2 m, one more solve): 2.26 against 2.48 s CPU, mean of 3
-    return _start_on(_solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress,
-                                  screen=start is not None), fine)
+    # screened from its first solution on, even from the automatic reference: rows screened
+    # there that bind later (a deceleration row 4 m before a stop on the built-in line at
+    # 2 m) are put back for the next solve, the solve that violates them kept (a coarse
+    # level only shapes a start, ``_solve_level``): measured at 2 m, the second and third
+    # solves of the graded level 0.36-0.41 s against 0.51-0.61 s, the same iterations
+    return _start_on(_solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress), fine)
 
 
 def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
@@ -120,8 +121,21 @@ def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progr
     return _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress)
 
 
-def _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress, screen=True) -> Result:
-    result = ScpSolver(grid, vehicle, start=start, screen=screen, **clarabel_settings).run(
+# The interior-point tolerances of every solve of a coarse level (the user's settings win):
+# its optimum only shapes the fine grid's first reference, and its 30 eps are far above a
+# loose solve's noise. Measured at 2 m: the graded level's last solve 24-27 interior-point
+# iterations against 28 at 1e-8, the fine iterations the same, fuel 1e-10 apart; 1e-5 saved
+# one more iteration a solve (not taken: within the noise)
+COARSE_SETTINGS = {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6, "tol_ktratio": 1e-5}
+
+
+def _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
+    settings = {**COARSE_SETTINGS, **clarabel_settings}
+    solver = ScpSolver(grid, vehicle, start=start, **settings)
+    # a solution that violates rows screening left out is kept (they are back for the next
+    # solve), not solved again: on ftp75 at 2 m that repeat had been a third of the level
+    solver.relaxed_steers = True
+    result = solver.run(
         COARSE_EPS_FACTOR * eps_mps, max_iterations, evaluate=False, release=True, progress=progress)
     if start is not None:
         result.coarse = start.source

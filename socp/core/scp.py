@@ -111,6 +111,12 @@ class ScpSolver:
         # near the optimum) the solver sees only the limit rows near binding
         guess = None if not screen or start is None or start.forces_n is None else self.layout.point(self.v_ref, start.forces_n)
         self.solver = self._new_solver(guess)
+        # the first solve's rows are screened at a guess, not at an SCP solution: one it
+        # violates by a left-out row only steers where eq. (25) cannot hold (``run``)
+        self._guessed = guess is not None
+        # every solve is kept when it violates a left-out row, the row put back for the next
+        # (a continuation level, whose optimum only shapes a start: ``continuation.py``)
+        self.relaxed_steers = False
         self.assembly_time_s = time.perf_counter() - begin
         self._weights = node_weights(grid)
         self.last_optimum_mps: np.ndarray | None = None  # of the last run that verified
@@ -279,8 +285,12 @@ class ScpSolver:
         for it in range(1, int(max_iterations) + 1):
             if it > 1:
                 update_s = self.set_reference(v if acc is None else v_next)
-            # a sizing loop's solve that only steers is not repeated for a row it violates
-            sol, v_new = self.solve_convex(eps_mps if warm_run else None)
+            # a sizing loop's solve that only steers is not repeated for a row it violates, nor
+            # the first from a coarser level's start (rows screened at its forces): on held-out
+            # lines at 2 m (bench/lines_2m.py) that repeat was 30-36 interior-point iterations
+            # of 61-67, and its delta (0.02 m/s) was far above eps either way
+            steers = -np.inf if self.relaxed_steers else eps_mps if warm_run or (it == 1 and self._guessed) else None
+            sol, v_new = self.solve_convex(steers)
             step = "accelerated" if acc is not None and acc.accelerated else "plain"
             if v_new is None and step == "accelerated":  # safeguard: the plain step instead
                 step, failed = "plain, extrapolation failed", sol
