@@ -46,6 +46,13 @@ COARSE_EPS_FACTOR = 30.0
 # 0.0065, 0.0049 m/s away (bench/results/prolongation_graded.txt): from 32 m on within 10 eps,
 # so that the fine grid's second solve is tight and meets eq. (25) (it contracts by ~0.045).
 NEAR_STOP_COARSE_SEGMENTS = 4.0
+# It keeps both fine nodes around every step of the speed limit of at least this much. A
+# coarse segment holding a step takes its lower limit over its whole length (model/grid.py):
+# up to 8 m of a step where the fine grid's lowers it for 2 m. Measured at 2 m, the coarse
+# optimum's delta to the fine one: built-in line 0.0069 -> 0.0037 m/s (+25 nodes), ftp75
+# (a step every 25 m, 69 of them >= 1 m/s) 0.020 -> 0.0067 (+36 nodes; all 710 steps kept:
+# 0.0047, +574 nodes); the next fine delta 0.00067 -> 0.00029 on the built-in line
+LIMIT_STEP_MIN_MPS = 1.0
 
 
 def wants_continuation(grid: Grid) -> bool:
@@ -69,12 +76,14 @@ def _relaxed(grid: Grid, vehicle: Vehicle) -> Grid:
 
 
 def graded_nodes(fine: Grid, factor: int, near_m: float) -> np.ndarray:
-    """A subset of ``fine``'s node positions: every stop and signal, every node within
-    ``near_m`` of a stop, and elsewhere every ``factor``-th node of each piece between two
-    of those breakpoints (counted from the piece's start)."""
+    """A subset of ``fine``'s node positions: every stop and signal, both nodes around each
+    step of the speed limit (``limit_step_nodes``), every node within ``near_m`` of a stop,
+    and elsewhere every ``factor``-th node of each piece between two of those breakpoints
+    (counted from the piece's start)."""
     k = np.arange(fine.n_nodes)
     brk = np.zeros(fine.n_nodes, dtype=bool)
     brk[fine.stop_nodes] = True
+    brk[limit_step_nodes(fine)] = True
     if fine.signal_nodes is not None and fine.signal_nodes.size:
         brk[fine.signal_nodes] = True
     piece_start = np.maximum.accumulate(np.where(brk, k, 0))
@@ -83,6 +92,17 @@ def graded_nodes(fine: Grid, factor: int, near_m: float) -> np.ndarray:
     near = np.minimum(np.abs(fine.s_m - stops[nxt]), np.abs(fine.s_m - stops[np.maximum(nxt - 1, 0)]))
     keep = brk | (near <= near_m * (1 + 1e-12)) | ((k - piece_start) % factor == 0)
     return fine.s_m[keep]
+
+
+def limit_step_nodes(fine: Grid) -> np.ndarray:
+    """Both end nodes of each of ``fine``'s segments that hold a step of the speed limit of
+    at least ``LIMIT_STEP_MIN_MPS``."""
+    route = fine.route
+    big = np.abs(np.diff(route.speed_limit_mps)) >= LIMIT_STEP_MIN_MPS
+    steps = route.speed_limit_positions_m[1:][big] - route.stop_positions_m[0]
+    steps = steps[(steps > 0) & (steps < fine.s_m[-1])]
+    seg = np.searchsorted(fine.s_m, steps, side="right") - 1
+    return np.unique(np.concatenate([seg, seg + 1]))
 
 
 def graded_coarse_grid(fine: Grid, vehicle: Vehicle, factor: float = CONTINUATION_FACTOR) -> Grid:

@@ -45,9 +45,18 @@ def test_graded_nodes_keep_the_fine_nodes_near_stops_and_every_fourth_elsewhere(
     stops = fine.s_m[fine.stop_nodes]
     close = np.min(np.abs(fine.s_m[:, None] - stops[None, :]), axis=1) <= near
     assert np.all(np.isin(fine.s_m[close], grid.s_m))
-    # away from the stops (both ends), four fine segments a coarse one
+    # both fine nodes around every step of the speed limit of 1 m/s or more (the short line's
+    # limit steps 50 -> 30 -> 60 km/h, a fine segment holding each)
+    steps = short_route.speed_limit_positions_m[1:]
+    held = np.searchsorted(fine.s_m, steps, side="right") - 1
+    assert steps.size and np.all(np.isin(fine.s_m[np.concatenate([held, held + 1])], grid.s_m))
+    assert np.array_equal(cont.limit_step_nodes(fine), np.unique(np.concatenate([held, held + 1])))
+    # away from the stops (both ends) and those steps' nodes, four fine segments a coarse one
     dist = np.min(np.abs(grid.s_m[:, None] - stops[None, :]), axis=1)
-    far = (dist[:-1] > near) & (dist[1:] > near)
+    at_step = np.isin(grid.s_m, fine.s_m[cont.limit_step_nodes(fine)])
+    ends_at_step = np.zeros(grid.n_segments, dtype=bool)
+    ends_at_step[np.flatnonzero(at_step[1:])] = True  # the piece before a step ends there
+    far = (dist[:-1] > near) & (dist[1:] > near) & ~at_step[:-1] & ~ends_at_step
     fine_ds = fine.ds_m[np.searchsorted(fine.s_m, grid.s_m[:-1][far])]
     assert far.sum() > 100 and np.allclose(grid.ds_m[far], 4 * fine_ds)
     assert np.max(grid.ds_m) <= 4 * np.max(fine.ds_m) * (1 + 1e-12) and grid.n_nodes < fine.n_nodes / 2
