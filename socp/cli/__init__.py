@@ -10,6 +10,7 @@ sub-command module imports what it runs only when it runs, so ``--help`` stays f
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 
@@ -51,7 +52,7 @@ def _run(argv: list[str] | None) -> int:
         return 1
 
 
-def main(argv: list[str] | None = None) -> int:
+def _guarded(argv: list[str] | None) -> int:
     from .interrupt import InterruptGuard
 
     try:
@@ -70,6 +71,16 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError):  # stdout is not a file descriptor (embedded, tests)
             pass
         return 0  # as for every command: what was printed was all the reader asked for
+
+
+def main(argv: list[str] | None = None) -> int:
+    code = _guarded(argv)
+    if argv is None:  # the ``socp`` process itself, about to exit (not a call from Python, as the tests'):
+        # what lives now lives to the end; frozen, the interpreter's shutdown collections
+        # pass over it (0.2-0.3 s of CPU after a solve and a figure: numba's and matplotlib's
+        # objects)
+        gc.freeze()
+    return code
 
 
 __all__ = ["main"]

@@ -88,40 +88,47 @@ def size_text(result) -> str:
 
 def run(args) -> int:
     import json
+    from contextlib import ExitStack
 
-    from ..apps.sizing import PROFILE_POINTS, load_size_file, size
-    from ..io.atomic import write_text
-    from ..io.out_dir import SIZE_FILES, check_out_dir
-    from ..io.provenance import file_record, produced_by, vehicle_file_values
-    from ..io.size_plots import plot_size_cost
-    from .options import check_workers
-    from .progress import Progress, wanted
+    from ..io.figure_process import FigureProcess
 
-    from ..errors import WorkerLost
+    with ExitStack() as stack:
+        figures = None
+        if not args.no_plot:  # first: the figure's process imports matplotlib while this one imports the solver
+            from ..apps.pool import cores
 
-    check_workers(args.workers)
-    out = check_out_dir(args.out, writes="size")
-    spec = load_size_file(args.file)
-    if not args.no_plot:  # the figure's import overlaps the solves
-        from ..io import preload
+            figures = stack.enter_context(FigureProcess(spawn=cores() >= 2))
+        from ..apps.sizing import PROFILE_POINTS, load_size_file, size
+        from ..io.atomic import write_text
+        from ..io.out_dir import SIZE_FILES, check_out_dir
+        from ..io.provenance import file_record, produced_by, vehicle_file_values
+        from ..io.size_plots import figure_data
+        from .options import check_workers
+        from .progress import Progress, wanted
 
-        preload.start(preload.FIGURES)
-    with Progress(wanted(args), "socp size") as progress:
-        try:
-            result = size(**spec, workers=args.workers, scheduler=args.scheduler, progress=progress.say,
-                          profile_points=PROFILE_POINTS if args.profiles and not args.no_plot else 0)
-        except WorkerLost as exc:
-            exc.args = (f"{exc}: --workers 0 runs the routes in this process",)
-            raise
-        progress.say("writing the files")
-        record = result.to_dict()
-        record.update(vehicle=vehicle_file_values(result.problem.vehicle),
-                      produced_by=produced_by(args.argv, size_file=file_record(args.file)))
-        text = json.dumps(record, indent=2)
-        written = [out / SIZE_FILES[0]]
-        write_text(written[0], text + "\n")
-        if not args.no_plot:
-            written.append(plot_size_cost(result, out / SIZE_FILES[1]))
+        from ..errors import WorkerLost
+
+        check_workers(args.workers)
+        out = check_out_dir(args.out, writes="size")
+        spec = load_size_file(args.file)
+        with Progress(wanted(args), "socp size") as progress:
+            try:
+                result = size(**spec, workers=args.workers, scheduler=args.scheduler, progress=progress.say,
+                              profile_points=PROFILE_POINTS if args.profiles and not args.no_plot else 0)
+            except WorkerLost as exc:
+                exc.args = (f"{exc}: --workers 0 runs the routes in this process",)
+                raise
+            progress.say("writing the files")
+            written = [out / SIZE_FILES[0]]
+            if figures is not None:  # drawn while size.json is written
+                figures.draw("size_cost", figure_data(result), out / SIZE_FILES[1])
+            record = result.to_dict()
+            record.update(vehicle=vehicle_file_values(result.problem.vehicle),
+                          produced_by=produced_by(args.argv, size_file=file_record(args.file)))
+            text = json.dumps(record, indent=2)
+            write_text(written[0], text + "\n")
+            if figures is not None:
+                written.append(figures.wait())
     if args.json:
         print(text)
     else:

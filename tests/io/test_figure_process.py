@@ -1,0 +1,73 @@
+"""The sizing figure drawn in a process of its own (``socp.io.figure_process``): the same
+PNG as drawn here, and drawn here when that process cannot do it."""
+
+import json
+
+import numpy as np
+import pytest
+from figure_checks import size_result
+from test_figures import RECORD
+
+from socp.io import figure_process
+from socp.io.figure_process import FigureProcess
+from socp.io.size_plots import draw_size_cost, figure_data
+
+HISTORY = [{"sizes": {"battery_scale": 1.0, "generator_scale": 1.0}, "feasible": True, "total": 27.24},
+           {"sizes": {"battery_scale": 0.5, "generator_scale": 0.6}, "feasible": False, "total": None}]
+
+
+def _pixels(path):
+    from matplotlib.image import imread
+
+    return imread(str(path))
+
+
+def _data():
+    """A figure's data as a sizing's result gives it, through JSON (as the process reads it)."""
+    result = size_result({**RECORD, "profiles": {}})
+    data = figure_data(result)
+    data["history"] = HISTORY
+    return json.loads(json.dumps(data))
+
+
+def test_the_figure_process_writes_the_png_drawn_here(tmp_path):
+    data = _data()
+    with FigureProcess() as figures:
+        assert figures.proc is not None and figures.proc.poll() is None  # started, waiting for the data
+        figures.draw("size_cost", data, tmp_path / "there.png")
+        written = figures.wait()
+        assert figures.proc is None  # ended
+    assert written == tmp_path / "there.png"
+    from socp.io.atomic import save_figure
+
+    save_figure(draw_size_cost(data), tmp_path / "here.png")
+    there, here = _pixels(tmp_path / "there.png"), _pixels(tmp_path / "here.png")
+    assert there.shape == here.shape and np.array_equal(there, here)
+    # what it shows: the infeasible size on its axis, the evaluated cost, the optimum
+    assert there.shape[0] > 300 and there.std() > 0.01
+
+
+def test_a_figure_the_process_cannot_draw_is_drawn_here_with_its_error(tmp_path):
+    with FigureProcess() as figures:
+        figures.draw("no such figure", _data(), tmp_path / "x.png")
+        with pytest.raises(ValueError, match="no figure 'no such figure'"):
+            figures.wait()  # the process answered nothing: drawn here, which raises
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_no_process_draws_here(tmp_path, monkeypatch):
+    def refuse(*args, **kwargs):
+        raise OSError("no processes here")
+
+    monkeypatch.setattr(figure_process.subprocess, "Popen", refuse)
+    figures = FigureProcess()
+    assert figures.proc is None
+    figures.draw("size_cost", _data(), tmp_path / "here.png")
+    assert figures.wait().stat().st_size > 10_000
+
+
+def test_a_command_that_ends_without_a_figure_ends_the_process():
+    figures = FigureProcess()
+    proc = figures.proc
+    figures.close()
+    assert proc.returncode == 0
