@@ -35,6 +35,7 @@ def _run(argv: list[str] | None) -> int:
     from ..errors import SocpError  # imports the model (numpy): only for a command that runs
 
     args.argv = sys.argv[1:] if argv is None else list(argv)  # recorded in what the command writes
+    args.own_process = argv is None  # the socp process itself, not a call from Python (main)
     try:
         code = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not as a traceback at interpreter exit

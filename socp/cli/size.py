@@ -87,6 +87,7 @@ def size_text(result) -> str:
 
 
 def run(args) -> int:
+    import gc
     import json
     from contextlib import ExitStack
 
@@ -108,6 +109,8 @@ def run(args) -> int:
 
         from ..errors import WorkerLost
 
+        if args.own_process:  # what is imported lives to the end: the collections pass over it (0.1 s)
+            gc.freeze()
         check_workers(args.workers)
         out = check_out_dir(args.out, writes="size")
         spec = load_size_file(args.file)
