@@ -18,9 +18,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
-_jit = njit(cache=True, nogil=True, error_model="numpy")
+from .jit import cached_njit
+
+_jit = cached_njit(nogil=True, error_model="numpy")  # its cache loaded without numba's set-up (jit.py)
 
 
 @_jit
