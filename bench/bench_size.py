@@ -19,7 +19,8 @@ the energy, the sizing's cost model for the components). Each does its whole def
 its results and its figures (the sweep always draws two; ``--no-plot`` drops the sizing's
 one, as this benchmark did before). ``--base-site DIR``: a third process between them, ``socp
 size`` of another commit installed in DIR (``pip install --no-deps --target DIR``), on
-PYTHONPATH. Each run's process-tree CPU time is recorded beside its wall time. The target: the
+PYTHONPATH. The checkout is byte-compiled first, as an install is. Each run's process-tree CPU
+time (the sizing's figure process included) is recorded beside its wall time. The target: the
 sizing at most half of the sweep's wall time, its cost at or below the best grid case.
 
 The sizing file's routes, bounds and prices, solved two ways on the same worker processes:
@@ -292,8 +293,19 @@ def compare_processes(size_file: Path, workers: int, repeats: int, points: dict[
     return out
 
 
+def byte_compile() -> bool:
+    """The checkout's packages byte-compiled, as an installed package is (pip compiles at
+    install): under PYTHONDONTWRITEBYTECODE an editable checkout has no .pyc, and every
+    process (the sweep's forkserver too) compiles the package's sources again (0.13-0.18 s
+    of a sizing's CPU). True if they were compiled."""
+    import compileall
+
+    return all(compileall.compile_dir(REPO / d, quiet=2) for d in ("socp", "model", "assemble"))
+
+
 def process_main(args) -> int:
     """``--process``: the sizing file's bounds and prices on a short line, as whole processes."""
+    compiled = byte_compile()
     idle_load, waited = wait_idle(args.wait_idle) if args.wait_idle > 0 else (other_load(), 0.0)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
@@ -323,7 +335,8 @@ def process_main(args) -> int:
     write_result(args.out or str(REPO / "bench" / "results" / "size_process.json"), "socp size against a 7 x 5 "
                  "sweep, whole processes", " ".join(["python", "bench/bench_size.py", *sys.argv[1:]]),
                  file=repo_path(args.file), intervals=args.intervals, workers=args.workers, grid_points=GRID_POINTS,
-                 other_processes_cores_at_start=idle_load, waited_for_idle_s=waited, **got, targets_met=met)
+                 other_processes_cores_at_start=idle_load, waited_for_idle_s=waited, byte_compiled=compiled,
+                 **got, targets_met=met)
     return 0
 
 

@@ -2,8 +2,10 @@
 pyarrow for results.parquet) while its main thread solves or waits for workers: the modules
 are ready when the figures are drawn.
 
-``socp sweep`` (its workers solve) and ``socp size`` (its routes solve; the import overlaps
-Clarabel and numpy, which release the GIL: bench/bench_size.py --process). Not ``socp run``:
+``socp sweep`` (its workers solve) and ``socp size`` on one core (its routes solve; the import
+overlaps Clarabel and numpy, which release the GIL; with a second core its figure is drawn in
+a process of its own, ``figure_process``: a thread overlapped little of the import with a
+sizing's solves in this process, whose own Python holds the GIL). Not ``socp run``:
 matplotlib imported beside its solve cost 0.2 s more CPU (3.32 s against 3.11 s, medians of
 three runs of the 12-interval line, bench/bench_sweep_peer.py) for no wall time shown on a
 loaded machine; the import contends for the GIL with the SCP's own Python between the
