@@ -76,16 +76,19 @@ class FigureProcess:
         return Path(path)
 
     def close(self) -> None:
-        """End the other process (it ends by itself once its stdin is closed)."""
+        """End the other process: at once if it has no figure to draw (the command failed or
+        was interrupted), else once it has written it (its stdin closed, it ends by itself)."""
         if self.proc is None:
             return
+        if self.job is None:
+            self.proc.kill()
         for pipe in (self.proc.stdin, self.proc.stdout):
             try:
                 pipe.close()
             except OSError:
                 pass
         try:
-            self.proc.wait(timeout=5)
+            self.proc.wait(timeout=30)
         except subprocess.TimeoutExpired:
             self.proc.kill()
             self.proc.wait()

@@ -66,8 +66,11 @@ def test_no_process_draws_here(tmp_path, monkeypatch):
     assert figures.wait().stat().st_size > 10_000
 
 
-def test_a_command_that_ends_without_a_figure_ends_the_process():
+def test_a_command_that_ends_without_a_figure_ends_the_process_at_once():
+    import time
+
     figures = FigureProcess()
     proc = figures.proc
+    start = time.perf_counter()
     figures.close()
-    assert proc.returncode == 0
+    assert proc.returncode is not None and time.perf_counter() - start < 0.5  # not its imports waited for
