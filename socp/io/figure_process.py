@@ -25,13 +25,11 @@ DONE = b"written\n"  # what the figure process answers once the PNG is on disk
 
 
 def _draw(kind: str, data: dict, path: str) -> None:
+    from . import size_plots
     from .atomic import save_figure
 
-    if kind != "size_cost":
-        raise ValueError(f"no figure {kind!r}")
-    from .size_plots import draw_size_cost
-
-    save_figure(draw_size_cost(data), path)
+    draw = {"size_cost": size_plots.draw_size_cost}[kind]  # the figures it draws, by name
+    save_figure(draw(data), path)
 
 
 class FigureProcess:

@@ -50,7 +50,7 @@ def test_the_figure_process_writes_the_png_drawn_here(tmp_path):
 def test_a_figure_the_process_cannot_draw_is_drawn_here_with_its_error(tmp_path):
     with FigureProcess() as figures:
         figures.draw("no such figure", _data(), tmp_path / "x.png")
-        with pytest.raises(ValueError, match="no figure 'no such figure'"):
+        with pytest.raises(KeyError, match="no such figure"):
             figures.wait()  # the process answered nothing: drawn here, which raises
     assert not (tmp_path / "x.png").exists()
 
