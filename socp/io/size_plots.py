@@ -3,8 +3,10 @@ along each size through the optimum when asked (``--profiles``), and for a batte
 with a day's chargers the trade-off between the two.
 
 Built on a :class:`matplotlib.figure.Figure` and saved (pyplot never imported); matplotlib
-is imported only when the figure is drawn (``socp size`` begins it on a thread while it solves:
-``preload``)."""
+is imported only when the figure is drawn. It is drawn from plain values
+(:func:`figure_data`, JSON-able), so that ``socp size`` can draw it in a process of its own
+while it solves (``figure_process``; on one core matplotlib's import runs on a thread
+instead: ``preload``)."""
 
 from __future__ import annotations
 
