@@ -10,6 +10,7 @@ sub-command module imports what it runs only when it runs, so ``--help`` stays f
 from __future__ import annotations
 
 import argparse
+import gc
 import os
 import sys
 
@@ -34,6 +35,7 @@ def _run(argv: list[str] | None) -> int:
     from ..errors import SocpError  # imports the model (numpy): only for a command that runs
 
     args.argv = sys.argv[1:] if argv is None else list(argv)  # recorded in what the command writes
+    args.own_process = argv is None  # the socp process itself, not a call from Python (main)
     try:
         code = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not as a traceback at interpreter exit
@@ -51,7 +53,7 @@ def _run(argv: list[str] | None) -> int:
         return 1
 
 
-def main(argv: list[str] | None = None) -> int:
+def _guarded(argv: list[str] | None) -> int:
     from .interrupt import InterruptGuard
 
     try:
@@ -70,6 +72,16 @@ def main(argv: list[str] | None = None) -> int:
         except (OSError, ValueError):  # stdout is not a file descriptor (embedded, tests)
             pass
         return 0  # as for every command: what was printed was all the reader asked for
+
+
+def main(argv: list[str] | None = None) -> int:
+    code = _guarded(argv)
+    if argv is None:  # the ``socp`` process itself, about to exit (not a call from Python, as the tests'):
+        # what lives now lives to the end; frozen, the interpreter's shutdown collections
+        # pass over it (0.2-0.3 s of CPU after a solve and a figure: numba's and matplotlib's
+        # objects)
+        gc.freeze()
+    return code
 
 
 __all__ = ["main"]
