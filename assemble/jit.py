@@ -25,9 +25,12 @@ try:
         """numba's per-function cache, loading without the context's refresh."""
 
         def load_overload(self, sig, target_context):
-            rtsys.initialize(target_context)  # what a loaded library needs of the refresh
-            with self._guard_against_spurious_io_errors():
-                return self._load_overload(sig, target_context)
+            try:
+                rtsys.initialize(target_context)  # what a loaded library needs of the refresh
+                with self._guard_against_spurious_io_errors():
+                    return self._load_overload(sig, target_context)
+            except Exception:  # noqa: BLE001 - a numba whose loaded code needs more: its own load
+                return super().load_overload(sig, target_context)
 
     _ok = all(hasattr(FunctionCache, name) for name in ("_guard_against_spurious_io_errors", "_load_overload"))
 except ImportError:  # another numba: its own loading

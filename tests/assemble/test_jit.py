@@ -5,6 +5,8 @@ loads, and it computes what its Python source does."""
 import subprocess
 import sys
 
+import pytest
+
 # a fresh process: the schedule's fastest drive (the kernel with its two helpers) and the
 # re-linearisation, against the same source run by Python
 CHILD = """
@@ -61,3 +63,24 @@ def test_the_loaded_kernel_computes_what_its_source_does():
     _child(SAME)
     same, calls, moving = _child(SAME)
     assert same == "True" and int(calls) >= 1 and int(moving) > 100
+
+
+def test_a_load_that_fails_falls_back_to_numbas_own(monkeypatch):
+    # a numba whose loaded code needs more than its runtime (its internals changed): the fast
+    # load raises, and numba's own load_overload (with its set-up) serves instead
+    from numba.core.caching import FunctionCache
+
+    from socp.assemble import kernels
+    from socp.assemble.jit import _LoadOnlyCache
+
+    cache = kernels.max_acceleration_pass._cache
+    if not isinstance(cache, _LoadOnlyCache):
+        pytest.skip("this numba loads its cache its own way (plain njit(cache=True))")
+    seen = []
+
+    def broken(self, sig, ctx):
+        raise RuntimeError("a registry this numba needs")
+
+    monkeypatch.setattr(FunctionCache, "_load_overload", broken)
+    monkeypatch.setattr(FunctionCache, "load_overload", lambda self, sig, ctx: seen.append(sig) or "numba's own")
+    assert cache.load_overload("sig", None) == "numba's own" and seen == ["sig"]
