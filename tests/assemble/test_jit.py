@@ -4,6 +4,7 @@ loads, and it computes what its Python source does."""
 
 import subprocess
 import sys
+import tempfile
 
 import pytest
 
@@ -28,7 +29,9 @@ print(loaded, type(kernels.max_acceleration_pass._cache) is _LoadOnlyCache, type
 
 
 def _child(code: str) -> str:
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    # not from the checkout: its socp/ folder (sources only) would shadow the installed package
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300,
+                         cwd=tempfile.gettempdir())
     assert out.returncode == 0, out.stderr[-3000:]
     return out.stdout.split()
 

@@ -12,8 +12,10 @@ AS_PROCESS = ("import gc, sys; sys.argv = ['socp', 'cycles']; from socp.cli impo
               "print(gc.get_freeze_count(), code)")
 
 
-def test_the_socp_process_freezes_the_collector_before_it_exits():
-    out = subprocess.run([sys.executable, "-c", AS_PROCESS], capture_output=True, text=True, timeout=120)
+def test_the_socp_process_freezes_the_collector_before_it_exits(tmp_path):
+    # from a folder of its own: the checkout's socp/ (sources only) would shadow the install
+    out = subprocess.run([sys.executable, "-c", AS_PROCESS], capture_output=True, text=True, timeout=120,
+                         cwd=tmp_path)
     frozen, code = out.stdout.split()[-2:]
     assert code == "0" and int(frozen) > 10_000, out.stderr[-2000:]
 
