@@ -440,12 +440,13 @@ def _kink_from_curvature(problem: SizingProblem, done: list[Point], inside: list
         return None
     if x1 == x0:
         return None
+    from scipy.interpolate import CubicHermiteSpline  # only here: not in every sizing's start-up
+
     # the cubic through (x0, p0, s0) and (x1, p1, s1), its root beyond x1 nearest to it
-    A = np.array([[x0**3, x0**2, x0, 1.0], [x1**3, x1**2, x1, 1.0], [3 * x0**2, 2 * x0, 1.0, 0.0],
-                  [3 * x1**2, 2 * x1, 1.0, 0.0]])
-    coef = np.linalg.solve(A, [p0, p1, s0, s1]) - np.array([0.0, 0.0, 0.0, bound])
-    roots = [r.real for r in np.roots(coef) if abs(r.imag) < 1e-9 and ahead * (r.real - x1) > 0]
-    cubic = min(roots, key=lambda r: abs(r - x1)) if roots else newton
+    (xa, pa, sa), (xb, pb, sb) = sorted([(x0, p0, s0), (x1, p1, s1)])
+    roots = [r for r in CubicHermiteSpline([xa, xb], [pa, pb], [sa, sb]).solve(bound, extrapolate=True)
+             if ahead * (r - x1) > 0]
+    cubic = float(min(roots, key=lambda r: abs(r - x1))) if roots else newton
     far = max(newton, cubic) if ahead > 0 else min(newton, cubic)
     other = far + ahead * max(abs(cubic - newton), XTOL * (problem.bounds["battery_scale"][1]
                                                              - problem.bounds["battery_scale"][0]))
