@@ -156,10 +156,18 @@ def csv_text(columns: dict[str, np.ndarray], fmt: str | None = None) -> str:
     writer = csv.writer(buf, lineterminator="\n")
     names = list(columns)
     writer.writerow(names)
-    text = _round_trip if fmt is None else fmt.format
-    for row in zip(*(columns[n] for n in names)):
-        writer.writerow(["" if (isinstance(x, float) and np.isnan(x)) else text(x) for x in row])
+    writer.writerows(zip(*(_column_text(columns[n], fmt) for n in names)))
     return buf.getvalue()
+
+
+def _column_text(column, fmt: str | None) -> list[str]:
+    """One column's cells. A float column is read as Python floats in one step (a 2 m
+    profile has 10^5 cells: a numpy scalar apiece cost most of ``socp run``'s writing)."""
+    text = _round_trip if fmt is None else fmt.format
+    if isinstance(column, np.ndarray) and column.dtype.kind == "f":
+        text = repr if fmt is None else text  # repr of a Python float is the round trip
+        return ["" if x != x else text(x) for x in column.tolist()]
+    return ["" if (isinstance(x, float) and np.isnan(x)) else text(x) for x in column]
 
 
 def filter_text(fr) -> str:
