@@ -21,6 +21,7 @@ def solve(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M
     green (or halted at, until green): ``result.signal_report`` says how."""
     vehicle = vehicle or Vehicle()
     if route.signals is not None and route.signal_plan is None:
+        options.pop("summary_ahead", None)  # not for every candidate plan of the search
         return solve_with_signals(
             route, vehicle, ds,
             lambda r, v: solve_route(r, vehicle, ds, v_ref=v_ref if v is None else v, progress=progress, **options),

@@ -56,7 +56,7 @@ def run(args) -> int:
     with Progress(wanted(args), "socp run") as progress:
         try:
             result = solve(route, vehicle, ds=args.ds, eps_mps=args.eps, max_iterations=args.max_iter,
-                           progress=progress)
+                           progress=progress, summary_ahead=True)  # the summary below wants it all
         except InfeasibleError as exc:
             raise add_hints(exc, args.ds, route) from None
         progress.say("exact re-drive of the reference column")

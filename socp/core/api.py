@@ -9,6 +9,7 @@ import numpy as np
 from ..defaults import DEFAULT_DS_M
 from ..errors import InputError, SocpError
 from ..model import Route, Vehicle, make_grid
+from .ahead import ReferenceAhead
 from .continuation import coarse_start, wants_continuation
 from .grid_budgets import grid_for_budgets
 from .reference import initial_reference
@@ -19,7 +20,7 @@ from .scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
 def solve_route(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
           v_ref: np.ndarray | None = None, eps_mps: float = DEFAULT_EPS_MPS,
           max_iterations: int = DEFAULT_MAX_ITERATIONS, continuation: bool = True, progress=None,
-          **clarabel_settings) -> Result:
+          summary_ahead: bool = False, **clarabel_settings) -> Result:
     """Filter ``route`` for ``vehicle``: the fuel-optimal profile the vehicle follows exactly
     (``socp.solve`` takes the same arguments and also chooses traffic signals' windows).
 
@@ -42,6 +43,11 @@ def solve_route(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAUL
     progress : callable, optional
         ``progress(stage, iteration)`` after every SCP iteration of every level (see
         :meth:`ScpSolver.run`); e.g. the CLI's progress line.
+    summary_ahead : bool
+        For a caller that will ask for the whole ``result.summary()`` (``socp run``): the
+        reference column's exact drive runs on a thread beside the SCP, and the
+        sensitivities beside the optimum's exact re-drive (``ahead.py``), so they cost
+        little wall time where a core is free. The figures are the same either way.
 
     Returns
     -------
@@ -52,7 +58,7 @@ def solve_route(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAUL
     """
     vehicle = vehicle or Vehicle()
     kwargs = dict(eps_mps=eps_mps, max_iterations=max_iterations, continuation=continuation, progress=progress,
-                  **clarabel_settings)
+                  summary_ahead=summary_ahead, **clarabel_settings)
     if route.signals is not None and route.signal_plan is None:
         raise InputError(f"route '{route.name}' has traffic signals without a chosen window each: socp.solve "
                          f"chooses them (apps/signals/), or give a plan (Route.with_signal_plan)")
@@ -60,20 +66,23 @@ def solve_route(route: Route, vehicle: Vehicle | None = None, ds: float = DEFAUL
 
 
 def _solve_route(route: Route, vehicle: Vehicle, ds: float, *, v_ref, eps_mps, max_iterations, continuation,
-                 progress, **clarabel_settings) -> Result:
+                 progress, summary_ahead=False, **clarabel_settings) -> Result:
     # a given reference fixes the grid (one speed per node of make_grid(route, ds))
     grid, refined = (make_grid(route, ds), []) if v_ref is not None else grid_for_budgets(route, vehicle, ds)
     result = _solve_grid(route, vehicle, grid, v_ref=v_ref, eps_mps=eps_mps, max_iterations=max_iterations,
-                         continuation=continuation, progress=progress, **clarabel_settings)
+                         continuation=continuation, progress=progress, summary_ahead=summary_ahead, **clarabel_settings)
     result.notes[:0] = refined
     return result
 
 
 def _solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref, eps_mps, max_iterations, continuation,
-                progress, **clarabel_settings) -> Result:
+                progress, summary_ahead=False, **clarabel_settings) -> Result:
+    run = dict(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress,
+               sensitivities=True if summary_ahead else None)
     if v_ref is not None or not continuation or not wants_continuation(grid):
         solver = ScpSolver(grid, vehicle, v_ref=v_ref, **clarabel_settings)
-        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress)
+        reference = _reference_ahead(grid, vehicle, solver.v_table, summary_ahead)
+        return _with_reference(solver.run(**run), reference)
     try:
         start = coarse_start(route, vehicle, grid, eps_mps, max_iterations, clarabel_settings, progress)
     except InputError:
@@ -81,13 +90,25 @@ def _solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref, eps_mps, max_ite
     except SocpError as exc:
         # a coarse grid can be infeasible where the fine one is not (a short interval on
         # too few nodes): solve the requested grid directly
-        result = ScpSolver(grid, vehicle, **clarabel_settings).run(eps_mps=eps_mps, max_iterations=max_iterations,
-                                                                  release=True, progress=progress)
+        result = ScpSolver(grid, vehicle, **clarabel_settings).run(**run)
         result.notes.append(f"continuation skipped: the coarser grid failed ({exc})")
         return result
-    solver = ScpSolver(grid, vehicle, start=start, table_reference=initial_reference(grid, vehicle),
-                       **clarabel_settings)
-    result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress)
+    table = initial_reference(grid, vehicle)
+    reference = _reference_ahead(grid, vehicle, table, summary_ahead)
+    solver = ScpSolver(grid, vehicle, start=start, table_reference=table, **clarabel_settings)
+    result = _with_reference(solver.run(**run), reference)
     result.coarse = start.source
     result.solve_time_s += start.source.solve_time_s
+    return result
+
+
+def _reference_ahead(grid, vehicle: Vehicle, v, wanted: bool) -> ReferenceAhead | None:
+    """The table's reference driven exactly on a thread from now on, where the summary is wanted."""
+    if not wanted:
+        return None
+    return ReferenceAhead(grid, vehicle, v() if callable(v) else v)
+
+
+def _with_reference(result: Result, reference: ReferenceAhead | None) -> Result:
+    result._reference_ahead = reference
     return result

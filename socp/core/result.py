@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,8 +58,11 @@ class Result:
     signal_report: SignalReport | None = field(default=None, repr=False)
     _reference: Evaluation | None = field(default=None, repr=False, init=False)
     _sensitivities: Sensitivities | None = field(default=None, repr=False, init=False)
-    # (keys, sensitivities) computed beside the exact re-drive (``ScpSolver.run(sensitivities=)``)
+    # (keys, sensitivities) computed beside the exact re-drive (``ScpSolver.run(sensitivities=)``;
+    # keys None: all of them)
     _ahead: tuple | None = field(default=None, repr=False, init=False)
+    # the reference's exact drive on a thread beside the solve (``solve(..., summary_ahead=True)``)
+    _reference_ahead: object | None = field(default=None, repr=False, init=False)
 
     @property
     def sensitivities(self) -> Sensitivities | None:
@@ -66,6 +70,8 @@ class Result:
         component size and charger, the derivative of the SCP's fixed point (see
         ``sensitivity.py``); computed on first use (one KKT factorisation and a few
         re-assemblies), None if the SCP did not converge."""
+        if self._sensitivities is None and self._ahead is not None and self._ahead[0] is None:
+            self._sensitivities = self._ahead[1]  # all of them, beside the re-drive (None if that raised)
         if self._sensitivities is None and self.converged and self.dual_point is not None:
             self._sensitivities = sensitivities(self.grid, self.vehicle, self.dual_point)
         return self._sensitivities
@@ -75,7 +81,7 @@ class Result:
         and each costs two re-assemblies."""
         if self._sensitivities is not None:
             return self._sensitivities
-        if self._ahead is not None and self._ahead[1] is not None and set(keys) <= self._ahead[0]:
+        if self._ahead is not None and self._ahead[1] is not None and (self._ahead[0] is None or set(keys) <= self._ahead[0]):
             return self._ahead[1]
         if not (self.converged and self.dual_point is not None):
             return None
@@ -87,7 +93,9 @@ class Result:
         first use (it costs one more exact re-drive), so a caller that only needs the
         optimum, e.g. a sizing loop, does not pay for it; ``solve_time_s`` excludes it."""
         if self._reference is None:
-            if self.evaluate_reference:
+            if self._reference_ahead is not None and self.evaluate_reference:
+                self._reference = self._reference_ahead.result()
+            elif self.evaluate_reference:
                 self._reference = evaluate_profile(self.grid, self.vehicle, self.reference_v_mps)
             else:
                 self._reference = Evaluation(v_mps=self.reference_v_mps, drivable=False,
@@ -165,12 +173,37 @@ class Result:
         if self.signal_report is not None:
             out["signals"] = self.signal_report.summary()
         if reference if sensitivities is None else sensitivities:
-            sens = self.sensitivities
+            sens = self._beside_reference(lambda: self.sensitivities) if reference else self.sensitivities
             out["sensitivities"] = {} if sens is None else sens.as_dict()
         if reference:
             out.update(reference=figures(self.grid, self.vehicle, self.reference),
                        reference_evaluation_time_s=float(self.reference.solve_time_s))
         return out
+
+    def _beside_reference(self, work):
+        """``work()`` while the reference is re-driven on a thread: that re-drive is one
+        Clarabel solve, which releases the GIL, and the sensitivities (the work here) are
+        re-assemblies and an adjoint, so on a free core the summary takes the longer of the
+        two instead of their sum (at 2 m on the built-in line about 1.3 s less)."""
+        if (self._reference is not None or self._reference_ahead is not None or self._sensitivities is not None
+                or not self.converged):
+            return work()
+        failed: list[BaseException] = []
+
+        def drive():
+            try:
+                self.reference  # noqa: B018 - computed and kept
+            except BaseException as exc:  # noqa: BLE001 - raised on the caller's thread below
+                failed.append(exc)
+
+        thread = threading.Thread(target=drive, daemon=True, name="socp-reference")
+        thread.start()
+        try:
+            return work()
+        finally:
+            thread.join()
+            if failed:
+                raise failed[0]
 
     def _levels(self) -> list[dict]:
         """Coarser solves of the continuation, coarsest first (empty without one)."""

@@ -213,7 +213,8 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
 
     def value_at(make, v: float, field: str | None, weights: np.ndarray, objective: bool) -> float:
         if (field, v) not in built:
-            problem = build_scp_problem(*make(v), v_ref, use_numba=point.use_numba, tangent_waits=point.tangent_waits)
+            problem = build_scp_problem(*make(v), v_ref, use_numba=point.use_numba, tangent_waits=point.tangent_waits,
+                                        like=base)  # the same pattern: its CSC order, not a sort
             # the moved pack may have another battery-energy offset and window row scale
             moved = (problem, *move_point(x, y, base, problem, s))
             if field is None:
