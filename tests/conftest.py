@@ -88,3 +88,12 @@ def rel(a, b):
 
 
 __all__ = ["DATA", "SHARED_CYCLES", "TOL", "rel", "np"]
+
+
+def without_timings(summary):
+    """A summary less its timings (``*time_s``: wall clocks differ from run to run)."""
+    if isinstance(summary, dict):
+        return {k: without_timings(v) for k, v in summary.items() if not k.endswith("time_s")}
+    if isinstance(summary, list):
+        return [without_timings(v) for v in summary]
+    return summary

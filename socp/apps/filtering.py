@@ -17,6 +17,7 @@ from ..model import (
 
 from .backward import BackwardReport, backward_simulate
 from ..errors import ScheduleError
+from ..core.ahead import ReferenceAhead
 from ..core.reference import check_schedule
 from ..core.result import Result, node_times_s, schedule_dwell_s, time_cycle
 from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
@@ -91,7 +92,7 @@ def _stretch(route, ds: float, vehicle):
 def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float = DEFAULT_DS_M, *,
                   stop_positions_m=None, stop_dwell_s=None, options: CycleOptions | None = None,
                   signals: Signals | None = None, stretch: bool = False, eps_mps: float = DEFAULT_EPS_MPS,
-                  max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None) -> FilterResult:
+                  max_iterations: int = DEFAULT_MAX_ITERATIONS, progress=None, summary_ahead: bool = False) -> FilterResult:
     """Filter one or several recorded runs of a line for ``vehicle`` (default bus).
 
     The route comes from :func:`model.cycles_to_route`; the initial reference is the runs'
@@ -101,6 +102,8 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
     ``signals`` (:class:`model.Signals`, on the runs' clock), each is passed on green or
     halted at until green (``apps/signals/``; the windows the runs used are tried too; the timetable is then the runs' own).
     ``progress(stage, iteration)`` is called after every SCP iteration (:meth:`ScpSolver.run`).
+    ``summary_ahead`` (``socp filter``, which prints the whole summary): the recorded driving's
+    exact drive and the sensitivities on threads beside the solve (``solve_route``'s option).
     """
     vehicle = vehicle or Vehicle()
     cr = cycles_to_route(cycles, stop_positions_m, stop_dwell_s, options, signals=signals)
@@ -108,17 +111,21 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
     if stretch:
         route, relaxations = _stretch(cr.route, ds, vehicle)
         cr = dataclasses.replace(cr, route=route)
-    def solve(route, v_ref=None):
+    def solve(route, v_ref=None, ahead=False):
         grid = make_grid(route, ds)
         recorded = cr.reference_on(grid)
+        reference = ReferenceAhead(grid, vehicle, recorded) if ahead else None
         solver = ScpSolver(grid, vehicle, v_ref=recorded if v_ref is None else v_ref, table_reference=recorded)
-        return solver.run(eps_mps=eps_mps, max_iterations=max_iterations, progress=progress)
+        result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, progress=progress,
+                            sensitivities=True if ahead else None)
+        result._reference_ahead = reference
+        return result
 
-    if cr.route.signals is not None:
+    if cr.route.signals is not None:  # not ahead: the search solves many candidate plans
         result = solve_with_signals(cr.route, vehicle, ds, solve, progress=progress,
                                     hints=recorded_plans(cr, cr_options(options).standstill_kmh))
     else:
-        result = solve(cr.route)
+        result = solve(cr.route, ahead=summary_ahead)
     grid = result.grid
     t, v = time_cycle(grid, result.speed_mps, keep_schedule=True)
     filtered = cycle_from_arrays(t, np.round(v * 3.6, 4), name="filtered")  # as written to disk

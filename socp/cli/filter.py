@@ -66,7 +66,7 @@ def run(args) -> int:
         try:
             fr = filter_cycles(cycles, vehicle, ds=args.ds, stop_positions_m=stops, stop_dwell_s=dwell, options=opts,
                                signals=signals, stretch=args.stretch, eps_mps=args.eps, max_iterations=args.max_iter,
-                               progress=progress)
+                               progress=progress, summary_ahead=True)  # the summary below wants it all
         except InfeasibleError as exc:
             route = cycles_to_route(cycles, stops, dwell, opts, signals=signals).route  # where the grid's segments lie
             raise add_hints(exc, args.ds, route, stretch=not args.stretch) from None

@@ -241,3 +241,14 @@ def test_filter_cycle_in_one_call():
         socp.filter_cycle("manhattan", speed_margin=4)
     with pytest.raises(InputError, match="filter_cycle vehicle: unknown key 'egu_power_kw'"):
         socp.filter_cycle("manhattan", {"egu_power_kw": 150})
+
+
+def test_the_filters_summary_ahead_is_its_summary():
+    """``socp filter`` drives the recorded run and takes the sensitivities on threads beside
+    the solve (``summary_ahead``): the same summary as asking for it afterwards."""
+    from conftest import without_timings
+
+    cycle = resolve_cycle(sorted(BUS_CYCLES)[0])
+    ahead, plain = filter_cycles([cycle], summary_ahead=True), filter_cycles([cycle])
+    assert ahead.result._reference_ahead is not None and plain.result._reference_ahead is None
+    assert without_timings(ahead.summary()) == without_timings(plain.summary())

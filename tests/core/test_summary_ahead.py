@@ -9,16 +9,7 @@ import socp
 import socp.core.continuation as cont
 from socp.core.ahead import ReferenceAhead
 
-
-def _figures(summary: dict) -> dict:
-    """The summary less its timings (wall clocks differ from run to run)."""
-    def drop(x):
-        if isinstance(x, dict):
-            return {k: drop(v) for k, v in x.items() if not k.endswith("time_s")}
-        if isinstance(x, list):
-            return [drop(v) for v in x]
-        return x
-    return drop(summary)
+from conftest import without_timings as _figures
 
 
 @pytest.mark.parametrize("continuation", [False, True])
