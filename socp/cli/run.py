@@ -37,6 +37,20 @@ def _route_file(arg: str | None) -> Path:
 
 
 def run(args) -> int:
+    from contextlib import ExitStack
+
+    with ExitStack() as stack:
+        figures = None
+        if not args.no_plot:  # first: the figures' process imports matplotlib while this one imports the solver
+            from ..apps.pool import cores
+            from ..io.figure_process import FigureProcess
+
+            if cores() >= 2:
+                figures = stack.enter_context(FigureProcess(kinds=("result", "signals")))
+        return _run(args, figures)
+
+
+def _run(args, figures) -> int:
     from ..model import load_route
 
     from ..apps.solve import solve
@@ -65,7 +79,8 @@ def run(args) -> int:
                                   ds_m=args.ds, eps_mps=args.eps, max_iterations=args.max_iter))
         progress.say("writing the files")
         removed: list[Path] = []
-        written = write_outputs(result, out, plot=not args.no_plot, summary=summary, removed=removed, cycle_format=args.cycle_format)
+        written = write_outputs(result, out, plot=not args.no_plot, summary=summary, removed=removed, cycle_format=args.cycle_format,
+                                figure_process=figures)
     if args.json:
         print(summary_json(result, summary))
     else:

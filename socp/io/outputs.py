@@ -29,14 +29,21 @@ CYCLE_FORMATS = ("socp", "fastsim")
 
 def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dict | None = None,
                   cycle: tuple[np.ndarray, np.ndarray] | None = None, removed: list | None = None,
-                  cycle_format: str = "socp") -> list[Path]:
+                  cycle_format: str = "socp", figure_process=None) -> list[Path]:
     """Profile CSV, 1 Hz cycle CSV, summary JSON (and figure); returns the paths written.
     ``removed`` (a list) receives the earlier run's files taken out of the folder;
-    ``cycle_format="fastsim"`` also writes the cycle in FASTSim's CSV."""
-    figures = {"profile.png": lambda path: plot_result(result, path)} if plot else {}
+    ``cycle_format="fastsim"`` also writes the cycle in FASTSim's CSV. ``figure_process``
+    (a :class:`figure_process.FigureProcess`): the figures are drawn there, handed over
+    before the other files are written and waited for after them."""
+    kinds = {"profile.png": "result"} if plot else {}
     if plot and result.signal_report is not None:
-        figures["signals.png"] = lambda path: plot_signals(result, path)
-    return _write(result, Path(out_dir), summary, cycle, figures, removed, cycle_format)
+        kinds["signals.png"] = "signals"
+    if figure_process is not None:
+        figures = {name: (lambda path, kind=kind: figure_process.draw(kind, result, path)) for name, kind in kinds.items()}
+    else:
+        draw = {"result": plot_result, "signals": plot_signals}
+        figures = {name: (lambda path, kind=kind: draw[kind](result, path)) for name, kind in kinds.items()}
+    return _write(result, Path(out_dir), summary, cycle, figures, removed, cycle_format, handed=figure_process)
 
 
 def write_filter_outputs(fr, out_dir: Path, plot: bool = True, summary: dict | None = None,
@@ -70,7 +77,10 @@ def cycle_columns(result: Result, t: np.ndarray, v: np.ndarray) -> dict[str, np.
 
 
 def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed: list | None,
-           cycle_format: str = "socp") -> list[Path]:
+           cycle_format: str = "socp", handed=None) -> list[Path]:
+    """The run's files; ``figures`` (name: a callable of the path) are called first where
+    they hand their figure to the figure process ``handed`` (whose ``wait`` ends the
+    writing), else last."""
     if cycle_format not in CYCLE_FORMATS:
         raise InputError(f"cycle format must be one of {', '.join(CYCLE_FORMATS)}, got {cycle_format!r}")
     signals = result.signal_report
@@ -84,6 +94,9 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
         path.unlink()
     if removed is not None:
         removed += stale
+    if handed is not None:  # drawn by the other process while this one writes the rest
+        for name, hand_over in figures.items():
+            hand_over(out_dir / name)
     written = []
     path = out_dir / "profile.csv"
     write_text(path, csv_text(result.profile_table()))
@@ -112,8 +125,11 @@ def _write(result: Result, out_dir: Path, summary, cycle, figures: dict, removed
     write_text(path, summary_json(result, summary) + "\n")
     written.append(path)
     for name, draw in figures.items():
-        draw(out_dir / name)
+        if handed is None:
+            draw(out_dir / name)
         written.append(out_dir / name)
+    if handed is not None and figures:
+        handed.wait()
     return written
 
 

@@ -1,6 +1,7 @@
 """``socp run`` imports what it runs and nothing else (issue 28, item 4): no pandas, pyarrow,
-Dask or tqdm (a bar only on a terminal); matplotlib only when it draws the figure, not at all
-with ``--no-plot``."""
+Dask or tqdm (a bar only on a terminal); matplotlib only when it draws the figure itself (on
+one core: with two, a figure process draws it, ``io/figure_process.py``), not at all with
+``--no-plot``."""
 
 import subprocess
 import sys
@@ -26,4 +27,6 @@ def test_run_imports_only_what_it_uses(tmp_path, plot):
     assert "socp" in got and "numba" in got  # the listing is the process's own
     assert not got & set(NEVER), sorted(got & set(NEVER))
     assert (tmp_path / "o" / "profile.png").exists() == plot
-    assert bool(got & set(FIGURE)) == plot, sorted(got & set(FIGURE))
+    from socp.apps.pool import cores
+
+    assert bool(got & set(FIGURE)) == (plot and cores() < 2), sorted(got & set(FIGURE))
