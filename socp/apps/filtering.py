@@ -17,10 +17,10 @@ from ..model import (
 
 from .backward import BackwardReport, backward_simulate
 from ..errors import ScheduleError
-from ..core.ahead import ReferenceAhead
+from ..core.api import solve_grid
 from ..core.reference import check_schedule
 from ..core.result import Result, node_times_s, schedule_dwell_s, time_cycle
-from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, ScpSolver
+from ..core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS
 from ..defaults import DEFAULT_DS_M
 from .signals.recorded import recorded_plans
 from .signals.search import solve_with_signals
@@ -112,14 +112,11 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
         route, relaxations = _stretch(cr.route, ds, vehicle)
         cr = dataclasses.replace(cr, route=route)
     def solve(route, v_ref=None, ahead=False):
+        # from a coarser level's optimum on a fine grid (as socp.solve), else from the recording
         grid = make_grid(route, ds)
         recorded = cr.reference_on(grid)
-        reference = ReferenceAhead(grid, vehicle, recorded) if ahead else None
-        solver = ScpSolver(grid, vehicle, v_ref=recorded if v_ref is None else v_ref, table_reference=recorded)
-        result = solver.run(eps_mps=eps_mps, max_iterations=max_iterations, progress=progress,
-                            sensitivities=True if ahead else None)
-        result._reference_ahead = reference
-        return result
+        return solve_grid(route, vehicle, grid, v_ref=v_ref, start_ref=recorded, table_reference=recorded,
+                          eps_mps=eps_mps, max_iterations=max_iterations, progress=progress, summary_ahead=ahead)
 
     if cr.route.signals is not None:  # not ahead: the search solves many candidate plans
         result = solve_with_signals(cr.route, vehicle, ds, solve, progress=progress,

@@ -77,10 +77,24 @@ def _solve_route(route: Route, vehicle: Vehicle, ds: float, *, v_ref, eps_mps, m
 
 def _solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref, eps_mps, max_iterations, continuation,
                 progress, summary_ahead=False, **clarabel_settings) -> Result:
+    return solve_grid(route, vehicle, grid, v_ref=v_ref, eps_mps=eps_mps, max_iterations=max_iterations,
+                      continuation=continuation, progress=progress, summary_ahead=summary_ahead, **clarabel_settings)
+
+
+def solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref=None, start_ref=None, table_reference=None,
+               eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS, continuation: bool = True,
+               progress=None, summary_ahead: bool = False, **clarabel_settings) -> Result:
+    """``grid`` solved, from a coarser level's optimum where it is fine enough
+    (``continuation.wants_continuation``). ``v_ref``: the first reference, and no coarser
+    level (the reference is the grid's); ``start_ref``: the first reference where there is
+    no coarser level (the grid is coarse enough, or a coarse level failed; default the
+    automatic reference); ``table_reference``: the table's reference column (default the
+    automatic reference). ``socp filter`` gives both as the recorded driving."""
     run = dict(eps_mps=eps_mps, max_iterations=max_iterations, release=True, progress=progress,
                sensitivities=True if summary_ahead else None)
+    direct = dict(v_ref=start_ref if v_ref is None else v_ref, table_reference=table_reference, **clarabel_settings)
     if v_ref is not None or not continuation or not wants_continuation(grid):
-        solver = ScpSolver(grid, vehicle, v_ref=v_ref, **clarabel_settings)
+        solver = ScpSolver(grid, vehicle, **direct)
         reference = _reference_ahead(grid, vehicle, solver.v_table, summary_ahead)
         return _with_reference(solver.run(**run), reference)
     try:
@@ -90,10 +104,12 @@ def _solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref, eps_mps, max_ite
     except SocpError as exc:
         # a coarse grid can be infeasible where the fine one is not (a short interval on
         # too few nodes): solve the requested grid directly
-        result = ScpSolver(grid, vehicle, **clarabel_settings).run(**run)
+        solver = ScpSolver(grid, vehicle, **direct)
+        reference = _reference_ahead(grid, vehicle, solver.v_table, summary_ahead)
+        result = _with_reference(solver.run(**run), reference)
         result.notes.append(f"continuation skipped: the coarser grid failed ({exc})")
         return result
-    table = initial_reference(grid, vehicle)
+    table = initial_reference(grid, vehicle) if table_reference is None else table_reference
     reference = _reference_ahead(grid, vehicle, table, summary_ahead)
     solver = ScpSolver(grid, vehicle, start=start, table_reference=table, **clarabel_settings)
     result = _with_reference(solver.run(**run), reference)

@@ -252,3 +252,22 @@ def test_the_filters_summary_ahead_is_its_summary():
     ahead, plain = filter_cycles([cycle], summary_ahead=True), filter_cycles([cycle])
     assert ahead.result._reference_ahead is not None and plain.result._reference_ahead is None
     assert without_timings(ahead.summary()) == without_timings(plain.summary())
+
+
+def test_a_fine_filter_starts_from_a_coarser_level_and_reaches_the_same_optimum(monkeypatch):
+    """On a grid of more than ``CONTINUATION_MIN_NODES`` nodes the filter starts from a
+    coarser level's optimum, as ``socp.solve`` does (Braunschweig at 1 m: 2 fine SCP solves
+    instead of 5 from the recording); the table's reference is still the recording."""
+    import socp.core.continuation as cont
+
+    cycle = resolve_cycle(sorted(BUS_CYCLES)[0])
+    direct = filter_cycles([cycle], ds=5.0)
+    monkeypatch.setattr(cont, "CONTINUATION_MIN_NODES", 200)
+    continued = filter_cycles([cycle], ds=5.0)
+    assert direct.result.coarse is None and continued.result.coarse is not None
+    assert continued.result.ok and direct.result.ok
+    assert continued.result.iterations < direct.result.iterations
+    a, b = continued.summary(), direct.summary()
+    assert rel(a["fuel_mj"], b["fuel_mj"]) < TOL["scp_from_another_start"]
+    assert a["reference"] == b["reference"]  # the recorded driving, driven exactly
+    np.testing.assert_array_equal(continued.result.reference_v_mps, direct.result.reference_v_mps)
