@@ -42,10 +42,9 @@ def run(args) -> int:
     with ExitStack() as stack:
         figures = None
         if not args.no_plot:  # first: the figures' process imports matplotlib while this one imports the solver
-            from ..apps.pool import cores
-            from ..io.figure_process import FigureProcess
+            from ..io.figure_process import FigureProcess, a_core_is_free
 
-            if cores() >= 2:
+            if a_core_is_free():
                 figures = stack.enter_context(FigureProcess(kinds=("result", "signals")))
         return _run(args, figures)
 

@@ -65,6 +65,23 @@ def _handed(data):
     return data
 
 
+def a_core_is_free(margin: float = 1.5) -> bool:
+    """Whether this machine has a core beside this process's that nothing else uses: its
+    cores less the load average (the last minute's runnable processes) at least ``margin``.
+    Where none is, a figure process costs more than it hides (its own imports of the solver
+    and matplotlib, about 2 s of CPU for ``socp run``'s figure, against the 1-2 s of import and
+    drawing it takes off this process), so the figure is drawn here."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cores = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average here (Windows): the cores alone
+        load = 0.0
+    return cores - load >= margin
+
+
 class FigureProcess:
     """``python -m socp.io.figure_process KIND...``, started now; the figures handed over
     are drawn there (``kinds``: those it warms up for)."""

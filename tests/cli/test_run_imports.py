@@ -1,7 +1,6 @@
 """``socp run`` imports what it runs and nothing else (issue 28, item 4): no pandas, pyarrow,
-Dask or tqdm (a bar only on a terminal); matplotlib only when it draws the figure itself (on
-one core: with two, a figure process draws it, ``io/figure_process.py``), not at all with
-``--no-plot``."""
+Dask or tqdm (a bar only on a terminal); matplotlib not at all with ``--no-plot`` (with a figure,
+in this process or in a figure process of its own where a core is free: ``io/figure_process.py``)."""
 
 import subprocess
 import sys
@@ -27,6 +26,5 @@ def test_run_imports_only_what_it_uses(tmp_path, plot):
     assert "socp" in got and "numba" in got  # the listing is the process's own
     assert not got & set(NEVER), sorted(got & set(NEVER))
     assert (tmp_path / "o" / "profile.png").exists() == plot
-    from socp.apps.pool import cores
-
-    assert bool(got & set(FIGURE)) == (plot and cores() < 2), sorted(got & set(FIGURE))
+    if not plot:
+        assert not got & set(FIGURE), sorted(got & set(FIGURE))

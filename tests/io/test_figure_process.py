@@ -123,11 +123,27 @@ def test_socp_run_draws_its_figure_in_the_figure_process(tmp_path, monkeypatch):
         real(self, spawn, **kw)
 
     monkeypatch.setattr(fp.FigureProcess, "__init__", spy)
-    monkeypatch.setattr("socp.apps.pool.cores", lambda: 2)
+    monkeypatch.setattr(fp, "a_core_is_free", lambda: True)
     route = tmp_path / "line.toml"
     from conftest import DATA
 
     route.write_text((DATA / "short_line.toml").read_text())
     assert main(["run", str(route), "--quiet", "--out", str(tmp_path / "out")]) == 0
     assert kinds == [("result", "signals")]
+    assert (tmp_path / "out" / "profile.png").stat().st_size > 10_000
+
+
+def test_a_busy_machine_draws_socp_runs_figure_in_socp_itself(tmp_path, monkeypatch):
+    from socp.cli import main
+    from socp.io import figure_process as fp
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("no figure process where no core is free")
+
+    monkeypatch.setattr(fp.FigureProcess, "__init__", refuse)
+    monkeypatch.setattr(fp.os, "getloadavg", lambda: (64.0, 64.0, 64.0))
+    assert not fp.a_core_is_free()
+    from conftest import DATA
+
+    assert main(["run", str(DATA / "short_line.toml"), "--quiet", "--out", str(tmp_path / "out")]) == 0
     assert (tmp_path / "out" / "profile.png").stat().st_size > 10_000
