@@ -14,8 +14,17 @@ import gc
 import os
 import sys
 
-from .. import __version__
-from . import cycles, day, dp, export, filter as filter_cmd, gtfs, run, size, sweep
+# BLAS on one thread, set before anything loads numpy (which reads it then), for this
+# process and the workers it starts: the solver's dense products are vector-sized, and
+# OpenBLAS's own threads on a busy or shared machine (a sweep's workers on every core) made a
+# dot of 38 000 entries 8-10 ms instead of 0.02 ms; the sensitivities of Braunschweig
+# filtered at 2 m took 6.7 s against 2.4 s (Clarabel and the sparse algebra use no BLAS).
+# A user's own setting is kept.
+for _threads in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_threads, "1")
+
+from .. import __version__  # noqa: E402 - after the BLAS setting above
+from . import cycles, day, dp, export, filter as filter_cmd, gtfs, run, size, sweep  # noqa: E402
 
 _COMMANDS = (run, filter_cmd, day, cycles, sweep, size, dp, export, gtfs)  # in the order ``socp --help`` lists them
 INTERRUPTED = 130  # the shell's code for a command ended by SIGINT
