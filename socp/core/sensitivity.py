@@ -222,21 +222,23 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
             built[(field, v)] = moved
         return _objective_and_residual(*built[(field, v)], weights, objective)
 
-    def derivative(make, value: float, scale: float = 1.0, weights=None, field: str | None = None) -> float:
+    def derivative(make, value: float, scale: float = 1.0, weights=None, field: str | None = None,
+                   affine: bool = False) -> float:
         """Central difference of ``J - lambda' F`` in the parameter (of ``-weights' F``, in the
         problem's own units, where ``weights`` are given), one-sided where one side is not a
-        valid input (``make(value)`` raises InputError). With ``field``, the re-assembled
-        problems are kept for another derivative in that parameter."""
+        valid input (``make(value)`` raises InputError), or where the data are ``affine`` in
+        the parameter (one re-assembly is then the exact slope). With ``field``, the
+        re-assembled problems are kept for another derivative in that parameter."""
         h = RELATIVE_STEP * max(abs(value), 1e-9)
         objective = weights is None
         weights = lam if objective else weights
         sides = []
-        for v in (value + h, value - h):
+        for v in ((value + h,) if affine else (value + h, value - h)):
             try:
                 sides.append(value_at(make, v, field, weights, objective))
             except InputError:  # e.g. a window moved past a start charge given at its top
                 sides.append(None)
-        up, down = sides
+        up, down = sides if len(sides) == 2 else (sides[0], None)
         if up is None and down is None:
             return float("nan")
         at = here if objective else _objective_and_residual(base, x, y, s, weights, False)
@@ -249,7 +251,9 @@ def sensitivities(grid: Grid, vehicle: Vehicle, point: DualPoint, keys=None, env
     if grid.route.keeps_timetable:  # the budgets also set the waits at the stops
         def with_budget(j):
             return lambda T: (dataclasses.replace(grid, budget_s=np.where(np.arange(grid.n_intervals) == j, T, grid.budget_s)), vehicle)
-        per_budget = [derivative(with_budget(j), float(grid.budget_s[j])) for j in range(grid.n_intervals)]
+        # a budget is a right-hand side, and the wait it sets enters the rows linearly (its
+        # constant part, ``assemble/stops.py``): the data are affine in it, one side suffices
+        per_budget = [derivative(with_budget(j), float(grid.budget_s[j]), affine=True) for j in range(grid.n_intervals)]
     else:  # only the schedule rows' right-hand side: -dF/dT_j is that row's unit vector
         per_budget = (lam[n + schedule] / kj_per_unit).tolist()
     out = Sensitivities(objective_unit=unit, per_budget_s=per_budget, method=method, gmres_steps=steps)

@@ -162,6 +162,24 @@ def test_budgets_of_a_timetable_set_the_waits_too():
     assert error(result.sensitivities.per_budget_s[j], fd, 0.0) <= RTOL
 
 
+def test_a_timetables_data_are_affine_in_each_budget(monkeypatch):
+    # the per-budget figures of a timetable are one-sided differences (one re-assembly a
+    # budget, core/sensitivity.py): exact only where the data are affine in the budget, so
+    # steps a thousand times apart give the same slopes (a curvature would show at O(h))
+    import socp.core.sensitivity as sensitivity
+
+    cycle = socp.filter_cycle("manhattan")
+    r = cycle.result
+    assert r.ok and r.grid.route.keeps_timetable
+    slopes = {}
+    for step in (1e-4, 1e-1):
+        monkeypatch.setattr(sensitivity, "RELATIVE_STEP", step)
+        slopes[step] = np.array(sensitivity.sensitivities(r.grid, r.vehicle, r.dual_point).per_budget_s)
+    assert np.all(np.isfinite(slopes[1e-4])) and np.any(slopes[1e-4] != 0)
+    scale = np.max(np.abs(slopes[1e-4]))
+    assert np.max(np.abs(slopes[1e-1] - slopes[1e-4])) <= 1e-8 * scale
+
+
 def test_gmres_solves_a_preconditioned_system():
     rng = np.random.default_rng(6)
     n = 60
