@@ -67,6 +67,9 @@ PROX_RHO = 0.05  # kJ per (m^2/s^2)^2
 # set_vehicle's default: start the next run from the verified optimum of the nearest vehicle
 # solved on this grid (the last one in a loop that moves one size one way)
 LAST_OPTIMUM = "last optimum"
+# the note of a run whose extrapolated start made the first convex problem infeasible
+EXTRAPOLATED_NOTE = ("the first convex problem was infeasible at the start extrapolated from two solved vehicles; "
+                     "restarted from the nearest one's optimum")
 # A wait counted on dt columns whose time cones are this much slack (s, summed over the
 # interval before it) in a tight solve, where the energy it hides reaches the battery's
 # checks, is counted on tangents from then on (``_tangent_waits``): 1 ms of 25 kW of
@@ -126,6 +129,8 @@ class ScpSolver:
         self.steer_first = False  # ... but its first solve only steers (STEER_SETTINGS)
         self.relaxed_rows = 0  # left-out rows the last solution violates (``solve_convex``)
         self._moved = False  # the last warm run's first delta was above eps
+        self.start_kind = ""  # where set_vehicle's start came from: "own", "extrapolated", "nearest"
+        self._nearest_start = None  # an extrapolated start's fallback (set_vehicle)
         self._redrive_solvers: dict = {}  # the exact re-drive's Clarabel solver, kept across runs
 
     @property
@@ -146,9 +151,11 @@ class ScpSolver:
         pushed into the existing Clarabel solver in place; its structure (and the screened
         row set) is reused. The next ``run()`` starts from the verified optimum of the
         nearest vehicle this solver has solved (``v_ref`` left out; the last one in a loop
-        that moves one size one way, a vehicle's own if solved before; the first solve then
-        already tight, as a sweep's warm start: a neighbouring size needs one or two
-        solves, a size met before one), from ``v_ref`` (m/s per node)
+        that moves one size one way, a vehicle's own if solved before; extrapolated through
+        the two nearest on a line of sizes where that line's last step showed it to land
+        nearer, ``Optima.start``; ``start_kind`` says which; the first solve then already
+        tight, as a sweep's warm start: a neighbouring size needs one or two solves, a size
+        met before one), from ``v_ref`` (m/s per node)
         if given, or from the automatic reference with ``v_ref=None`` (also when there is no
         optimum yet); the table's reference column is the automatic one. Returns the time
         taken. Raises PatternError if the pattern would change (e.g. the deceleration limit
@@ -157,11 +164,14 @@ class ScpSolver:
         solver = self._live_solver()
         t_min = check_schedule(self.grid, vehicle)
         warm = isinstance(v_ref, str) and v_ref == LAST_OPTIMUM
-        own = False  # the start is this vehicle's own optimum
+        how = ""  # where a warm start came from (Optima.start)
+        self._nearest_start = None  # an extrapolated start's fallback: the nearest optimum
         if warm:
-            v_ref, own = self.optima.nearest(vehicle), self.optima.has(vehicle)
+            v_ref, how = self.optima.start(vehicle, self.grid.v_min_mps, self.grid.v_max_mps)
             if v_ref is None:  # none comparable (another powertrain): the last, if any
                 v_ref = self.last_optimum_mps
+            elif how == "extrapolated":
+                self._nearest_start = self.optima.nearest(vehicle)
         self.user_reference = v_ref is not None
         auto = initial_reference(self.grid, vehicle, t_min) if v_ref is None else None
         v0 = auto if v_ref is None else self._checked(v_ref)
@@ -173,7 +183,8 @@ class ScpSolver:
         # run does not need it, so the result derives it on first use (a fifth of set_vehicle)
         self.v_table = v0 if auto is not None or not warm else partial(initial_reference, self.grid, vehicle, t_min)
         self.warm = warm and v_ref is not None  # run() then starts tight
-        self.steer_first = self.warm and self._moved and not own
+        self.steer_first = self.warm and self._moved and how != "own"
+        self.start_kind = how if self.warm else ""
         self.assembly_time_s = time.perf_counter() - begin
         return self.assembly_time_s
 
@@ -283,6 +294,7 @@ class ScpSolver:
         steering = tight_start is None and self.steer_first and int(max_iterations) > 1
         warm_run, final = self.warm and tight_start is None, final and not steering
         stalled, smallest = 0, np.inf  # solves since the smallest delta, and it
+        nearest, self._nearest_start = self._nearest_start, None  # for this run's first solve only
         solver = self._live_solver()
         solver.set_settings(STEER_SETTINGS if steering else FAST_SETTINGS if final else LOOSE_SETTINGS)
         acc = ReferenceAccelerator(self._weights) if accelerate else None
@@ -302,6 +314,11 @@ class ScpSolver:
                 sol, v_new = self.solve_convex()
                 sol.ipm_iterations += failed.ipm_iterations
                 sol.solve_time_s += failed.solve_time_s
+            if v_new is None and it == 1 and sol.infeasible and nearest is not None:
+                # an extrapolated start the new vehicle cannot follow: the nearest optimum
+                notes.append(EXTRAPOLATED_NOTE)
+                update_s = self.set_reference(nearest)
+                sol, v_new = self.solve_convex(steers)
             if v_new is None and it == 1 and self.user_reference and sol.infeasible:
                 # the paper's warning: a poor reference can make the first problem infeasible
                 # (tangents cut speeds above sqrt(3) v_r); restart from the derived reference
