@@ -16,7 +16,9 @@ Three ways side by side in one process, in the order warm, cold, fresh, then the
 
 - warm: ``solver.set_vehicle(bus); solver.run()``, each run from the verified optimum of
   the nearest vehicle solved so far (the default since issue 28: in this loop the last
-  one, and for scale 1 the loop's own start, solved before the loop);
+  one, and for scale 1 the loop's own start, solved before the loop), or from the secant
+  through the two nearest where the step before bore it out (``socp/core/optima.py``;
+  ``starts`` in the JSON says which: own, nearest, extrapolated);
 - cold: ``solver.set_vehicle(bus, v_ref=None); solver.run()``, each run from the automatic
   reference (what the loop did before);
 - fresh: ``socp.solve(route, bus, ds)`` per case.
@@ -67,7 +69,7 @@ def loop(route, buses, ds: float, how: str) -> dict:
     import socp
     from socp import ScpSolver, make_grid
 
-    fuels, iterations, ipm = [], [], []
+    fuels, iterations, ipm, starts = [], [], [], []
     cpu = time.process_time()
     if how == "fresh":
         begin = time.perf_counter()
@@ -86,13 +88,14 @@ def loop(route, buses, ds: float, how: str) -> dict:
                 solver.set_vehicle(bus)
             else:
                 solver.set_vehicle(bus, v_ref=None)
+            starts.append(getattr(solver, "start_kind", ""))  # "" before issue 28's extrapolated starts
             r = solver.run()
             fuels.append(r.summary(reference=False)["fuel_mj"] if r.ok else float("nan"))
             iterations.append(r.iterations)
             ipm.append(sum(h.ipm_iterations for h in r.history))
         wall, cpu = time.perf_counter() - begin, time.process_time() - cpu
     return {"ms_per_case": 1e3 * wall / len(buses), "cpu_ms_per_case": 1e3 * cpu / len(buses),
-            "iterations": iterations, "ipm_iterations": ipm, "fuel_mj": fuels}
+            "iterations": iterations, "ipm_iterations": ipm, "fuel_mj": fuels, "starts": starts}
 
 
 def main(argv=None) -> int:
@@ -129,7 +132,7 @@ def main(argv=None) -> int:
                     "ms_per_case": [r["ms_per_case"] for r in rs],
                     "cpu_ms_per_case_mean": statistics.mean(r["cpu_ms_per_case"] for r in rs),
                     "iterations_mean": float(np.mean(rs[0]["iterations"])), "iterations": rs[0]["iterations"],
-                    "ipm_iterations": rs[0].get("ipm_iterations"),
+                    "ipm_iterations": rs[0].get("ipm_iterations"), "starts": rs[0].get("starts"),
                     "fuel_mj": rs[0]["fuel_mj"],
                     f"fuel_max_rel_diff_vs_{against}": float(np.nanmax(np.abs(fuel - ref_fuel) / ref_fuel))}
         print(f"{how:5s}: {out[how]['ms_per_case_mean']:.0f} ms a case ({out[how]['cpu_ms_per_case_mean']:.0f} ms CPU), "

@@ -1,5 +1,7 @@
 """A sizing loop through the Python API: set_vehicle then run starts from the last optimum."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from conftest import TOL, rel
@@ -7,7 +9,8 @@ from conftest import TOL, rel
 import socp
 from socp import ScpSolver, Vehicle
 from socp.core.evaluate import figures
-from socp.core.optima import KEPT, KEPT_VALUES, Optima, vehicle_distance
+from socp.core.optima import KEPT, KEPT_VALUES, Optima, secant_step, vehicle_distance
+from socp.core.scp import EXTRAPOLATED_NOTE, RESTART_NOTE
 from socp.core.reference import initial_reference
 
 
@@ -213,3 +216,95 @@ def test_a_steering_solve_that_violates_a_left_out_row_is_not_repeated(short_rou
     fresh = socp.solve(short_route, bus, ds=10.0)
     assert fresh.ok and rel(_objective(result), _objective(fresh)) < TOL["scp_from_another_start"]
     assert _weighted_l1(short_grid, result.speed_mps, fresh.speed_mps) <= result.eps_mps
+
+
+def test_the_secant_step_is_along_one_line_of_sizes():
+    """In log sizes: a battery scale 1 -> 2 -> 4 is one step on from 2 (t = 1), 1 -> 2 -> 3
+    is log 1.5 / log 2 of it; two sizes moved in other proportions, another powertrain or a
+    field that leaves 0 are on no line."""
+    base = Vehicle()
+    at = lambda x, y=1.0: base.resized(battery_scale=x, generator_scale=y)  # noqa: E731
+    assert secant_step(at(4.0), at(2.0), at(1.0)) == pytest.approx(1.0, rel=1e-3)
+    assert secant_step(at(3.0), at(2.0), at(1.0)) == pytest.approx(np.log(1.5) / np.log(2.0), rel=1e-3)
+    assert secant_step(at(1.5), at(2.0), at(1.0)) == pytest.approx(-np.log(4 / 3) / np.log(2.0), rel=1e-3)
+    assert secant_step(at(4.0, 2.0), at(2.0), at(1.0)) is None  # the generator moved too
+    assert secant_step(at(4.0, 2.0), at(2.0, 1.5), at(1.0)) is None  # ... in another proportion
+    assert secant_step(at(2.0, 2.0), at(1.5, 1.5), at(1.0, 1.0)) == pytest.approx(np.log(4 / 3) / np.log(1.5), rel=1e-3)
+    assert secant_step(at(9.0), at(2.0), at(1.0)) is None  # more than EXTRAPOLATE_MAX steps on
+    electric = socp.vehicle(powertrain="battery-electric")
+    assert secant_step(electric, at(2.0), at(1.0)) is None
+    aux = lambda p: dataclasses.replace(base, auxiliary_power_w=p)  # noqa: E731
+    assert secant_step(aux(2e3), aux(1e3), aux(0.0)) is None  # log 0
+
+
+def test_a_start_is_extrapolated_only_where_the_last_step_bore_it_out():
+    """Speeds linear in log size: the secant through the two nearest is exactly the new
+    optimum, clipped to the limits. Where the line bends (the step before was not predicted
+    better than by its nearest optimum) the start is the nearest optimum; with one optimum
+    on the line, or the vehicle's own kept, no extrapolation."""
+    base = Vehicle()
+    at = lambda x: base.resized(battery_scale=x)  # noqa: E731
+    shape = np.array([0.0, 1.0, 2.0, 3.0, 0.0])
+    lo, hi = np.zeros(5), np.full(5, 20.0)
+    straight = Optima()
+    for x in (1.0, 2.0, 4.0):
+        straight.add(at(x), 5 + shape * np.log(x))
+    v, how = straight.start(at(8.0), lo, hi)
+    assert how == "extrapolated" and np.allclose(v, 5 + shape * np.log(8.0), atol=1e-2)
+    v, how = straight.start(at(14.0), lo, np.full(5, 9.0))  # 1.8 steps on, clipped
+    assert how == "extrapolated" and v.max() == 9.0
+    assert straight.start(at(30.0), lo, hi)[1] == "nearest"  # 2.9 steps on: too far
+    assert straight.start(at(2.0), lo, hi)[1] == "own"
+    bent = Optima()
+    for x, v in ((1.0, 5 + shape), (2.0, 5 + 3 * shape), (4.0, 5 + 3.5 * shape)):  # moved, then nearly not
+        bent.add(at(x), v)
+    v, how = bent.start(at(8.0), lo, hi)
+    assert how == "nearest" and np.array_equal(v, 5 + 3.5 * shape)
+    two = Optima()
+    two.add(at(1.0), 5 + shape)
+    two.add(at(2.0), 6 + shape)
+    assert two.start(at(4.0), lo, hi)[1] == "nearest"
+    assert Optima().start(at(4.0), lo, hi) == (None, "")
+
+
+def test_an_extrapolated_start_lands_nearer_and_on_the_fresh_optimum(short_route, short_grid):
+    """Battery scales 1.5-4 in steps on the short line: from the third case on the start is
+    extrapolated, nearer each case's optimum than the nearest optimum (measured: 3-6 times),
+    and every case is a fresh solve's optimum (fuel to the SCP's tolerance, speeds within eps)."""
+    base = Vehicle()
+    solver = ScpSolver(short_grid, base)
+    assert solver.run().ok
+    kinds = []
+    for scale in (1.5, 2.0, 2.5, 3.0, 3.5, 4.0):
+        bus = base.resized(battery_scale=scale)
+        solver.set_vehicle(bus)
+        start, near = solver.v_ref.copy(), solver.optima.nearest(bus)
+        kinds.append(solver.start_kind)
+        result = solver.run()
+        fresh = socp.solve(short_route, bus, ds=10.0)
+        assert result.ok and fresh.ok and result.optimum.verification.ok
+        assert rel(_objective(result), _objective(fresh)) < TOL["scp_from_another_start"]
+        assert _weighted_l1(short_grid, result.speed_mps, fresh.speed_mps) <= result.eps_mps
+        if solver.start_kind == "extrapolated":
+            assert _weighted_l1(short_grid, start, result.speed_mps) < 0.5 * _weighted_l1(short_grid, near, result.speed_mps)
+            assert np.all(start >= short_grid.v_min_mps) and np.all(start <= short_grid.v_max_mps)
+    assert kinds[:2] == ["nearest", "nearest"] and kinds[2:] == ["extrapolated"] * 4
+
+
+def test_an_extrapolated_start_the_vehicle_cannot_follow_restarts_from_the_nearest(short_grid):
+    """A first convex problem infeasible at an extrapolated start (here one made far too slow
+    for the schedule) is solved again from the nearest optimum, not from the automatic
+    reference; the notes say so and the case converges, verified."""
+    base = Vehicle()
+    solver = ScpSolver(short_grid, base)
+    assert solver.run().ok
+    for scale in (1.5, 2.0, 2.5):
+        solver.set_vehicle(base.resized(battery_scale=scale))
+        assert solver.run().ok
+    bus = base.resized(battery_scale=3.0)
+    solver.set_vehicle(bus)
+    assert solver.start_kind == "extrapolated"
+    solver.set_reference(0.2 * solver.v_ref)  # tangents that cut off every profile within the budgets
+    result = solver.run()
+    assert EXTRAPOLATED_NOTE in result.notes and RESTART_NOTE not in result.notes
+    assert result.ok and result.optimum.verification.ok
