@@ -7,8 +7,10 @@ Run (not part of the test suite; about a minute):
 The loop of ``bench_sizing_loop.py`` (12 battery scales 0.6-5 on the 12-interval line at
 ds 10 m, after scale 1). Each case's SCP fixed point is solved to eps = 1e-6 m/s first; then,
 per case, eq. (25)'s measure (mean |v_start - v*| over the route) of the starts a loop could
-take: the nearest vehicle's optimum (``set_vehicle``'s), the secant through the two nearest
-(the sweep's extrapolated start, ``apps/sweep/worker.py``) and half of that step; and the
+take: the nearest vehicle's optimum, the secant through the two nearest (the sweep's
+extrapolated start, ``apps/sweep/worker.py``), half of that step, and ``set_vehicle``'s own
+choice (``Optima.start``: the secant in log sizes where the step before bore it out, else
+the nearest; which one in ``set_vehicle_start``); and the
 first SCP step from the nearest optimum: its delta and how far its solution still is from
 v* (the contraction). A case needs one solve only where its start is within eps (a first
 solve's delta is about its start's distance), two where the first solution is.
@@ -37,6 +39,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     import socp
     from socp import ScpSolver, make_grid
+    from socp.core.optima import Optima
 
     grid = make_grid(twelve_interval_line(), args.ds)
     weights = grid.node_weights_m / grid.length_m
@@ -55,10 +58,13 @@ def main(argv=None) -> int:
             raise SystemExit(f"scale {scale}: {result.status}")
         exact[scale] = result.speed_mps.copy()
     rows, seen = [], [1.0]
+    store = Optima()  # what set_vehicle chooses from (socp/core/optima.py), filled as the loop goes
+    store.add(base.resized(battery_scale=1.0), exact[1.0])
     for scale in order[1:]:
         if scale in seen:  # a revisit starts at its own optimum
             seen.remove(scale)
             seen.append(scale)
+            store.add(base.resized(battery_scale=scale), exact[scale])
             continue
         near = sorted(seen, key=lambda s: (abs(s - scale), -seen.index(s)))
         x0 = near[0]
@@ -70,6 +76,9 @@ def main(argv=None) -> int:
             for name, f in (("secant", 1.0), ("half_secant", 0.5)):
                 start = np.clip(exact[x0] + f * step, grid.v_min_mps, grid.v_max_mps)
                 row[f"from_{name}_mps"] = distance(start, exact[scale])
+        chosen, kind = store.start(base.resized(battery_scale=scale), grid.v_min_mps, grid.v_max_mps)
+        row["set_vehicle_start"], row["from_set_vehicle_start_mps"] = kind, distance(chosen, exact[scale])
+        store.add(base.resized(battery_scale=scale), exact[scale])
         probe = ScpSolver(grid, base.resized(battery_scale=scale), v_ref=exact[x0])
         sol, v1 = probe.solve_convex()  # one tight solve from the nearest optimum
         row["first_delta_mps"] = distance(v1, exact[x0])
@@ -80,16 +89,16 @@ def main(argv=None) -> int:
         seen.append(scale)
     from socp.defaults import DEFAULT_EPS_MPS as eps
     print(f"eps = {eps:g} m/s; mean |start - v*| (m/s)")
-    print("scale  nearest  secant  half-secant  first solution  contraction")
+    print("scale  nearest  secant  half-secant  set_vehicle's start  first solution  contraction")
     for r in rows:
         print(f"{r['battery_scale']:5.2f}  {r['from_nearest_mps']:.1e}  {r.get('from_secant_mps', float('nan')):.1e}"
-              f"  {r.get('from_half_secant_mps', float('nan')):.1e}      {r['first_solution_from_optimum_mps']:.1e}"
-              f"        {r['contraction']:.3f}")
+              f"  {r.get('from_half_secant_mps', float('nan')):.1e}      {r['from_set_vehicle_start_mps']:.1e} "
+              f"{r['set_vehicle_start']:12s} {r['first_solution_from_optimum_mps']:.1e}        {r['contraction']:.3f}")
     out = {"command": "python bench/sizing_loop_starts.py " + " ".join(argv or sys.argv[1:]),
            "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "ds_m": args.ds, "eps_mps": eps,
            "cases": rows,
            "starts_within_eps": {k: sum(r.get(f"from_{k}_mps", np.inf) <= eps for r in rows)
-                                 for k in ("nearest", "secant", "half_secant")},
+                                 for k in ("nearest", "secant", "half_secant", "set_vehicle_start")},
            "first_solutions_within_eps": sum(r["first_solution_from_optimum_mps"] <= eps for r in rows)}
     print(f"starts within eps: {out['starts_within_eps']} of {len(rows)}; first solutions within eps: "
           f"{out['first_solutions_within_eps']}")

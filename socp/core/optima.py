@@ -37,7 +37,9 @@ def _key(vehicle: Vehicle) -> tuple[tuple, np.ndarray]:
             numbers.append(float(x))
         else:
             other.append((f.name, x))
-    return tuple(other), np.array(numbers)
+    numbers = np.array(numbers)
+    numbers.setflags(write=False)  # shared by every caller of the cache
+    return tuple(other), numbers
 
 
 def _comparable(a: Vehicle, b: Vehicle) -> bool:
@@ -124,15 +126,15 @@ class Optima:
         d_a, a, v_a = near[0]
         if d_a == 0:
             return v_a.copy(), "own"
-        line = [(w, v, t) for _, w, v in near[1:] if (t := secant_step(vehicle, a, w)) is not None]
-        for b, v_b, t in line[:1]:
+        line = next(((w, v, t) for _, w, v in near[1:] if (t := secant_step(vehicle, a, w)) is not None), None)
+        if line is not None:
+            b, v_b, t = line
             # the step before: from b and the next one on the line, to a
-            back = [(w, v, s) for _, w, v in self._by_distance(b) if w is not a
-                    and (s := secant_step(a, b, w)) is not None]
-            if not back:
-                break
-            _, v_c, s = back[0]
-            dist = lambda p, q: float(np.sum(np.abs(p - q)))  # noqa: E731 - one comparison
-            if dist(np.clip(v_b + s * (v_b - v_c), v_min, v_max), v_a) < dist(v_b, v_a):
-                return np.clip(v_a + t * (v_a - v_b), v_min, v_max), "extrapolated"
+            back = next(((v, s) for _, w, v in self._by_distance(b)
+                         if w is not a and (s := secant_step(a, b, w)) is not None), None)
+            if back is not None:
+                v_c, s = back
+                predicted = np.clip(v_b + s * (v_b - v_c), v_min, v_max)
+                if np.sum(np.abs(predicted - v_a)) < np.sum(np.abs(v_b - v_a)):
+                    return np.clip(v_a + t * (v_a - v_b), v_min, v_max), "extrapolated"
         return v_a.copy(), "nearest"
