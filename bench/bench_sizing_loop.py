@@ -27,7 +27,8 @@ Reported per way: milliseconds per case (the loop's wall time over the scales, t
 assembly excluded for warm and cold; and its CPU time, less sensitive to a shared machine),
 SCP iterations per case, Clarabel's interior-point iterations per case (nine tenths of the
 time, and independent of the machine's load), and the largest relative difference of the
-fuel from the fresh solves'. Target (issue 28): at most 200 ms a case.
+fuel from the fresh solves'; beside the means, the least of the repeats (on a shared machine
+the repeat least disturbed by the load). Target (issue 28): at most 200 ms a case.
 """
 
 from __future__ import annotations
@@ -130,12 +131,15 @@ def main(argv=None) -> int:
         fuel = np.array(rs[0]["fuel_mj"])
         out[how] = {"ms_per_case_mean": statistics.mean(r["ms_per_case"] for r in rs),
                     "ms_per_case": [r["ms_per_case"] for r in rs],
+                    "ms_per_case_min": min(r["ms_per_case"] for r in rs),  # the least disturbed by the load
                     "cpu_ms_per_case_mean": statistics.mean(r["cpu_ms_per_case"] for r in rs),
+                    "cpu_ms_per_case_min": min(r["cpu_ms_per_case"] for r in rs),
                     "iterations_mean": float(np.mean(rs[0]["iterations"])), "iterations": rs[0]["iterations"],
                     "ipm_iterations": rs[0].get("ipm_iterations"), "starts": rs[0].get("starts"),
                     "fuel_mj": rs[0]["fuel_mj"],
                     f"fuel_max_rel_diff_vs_{against}": float(np.nanmax(np.abs(fuel - ref_fuel) / ref_fuel))}
-        print(f"{how:5s}: {out[how]['ms_per_case_mean']:.0f} ms a case ({out[how]['cpu_ms_per_case_mean']:.0f} ms CPU), "
+        print(f"{how:5s}: {out[how]['ms_per_case_mean']:.0f} ms a case ({out[how]['cpu_ms_per_case_mean']:.0f} ms CPU; "
+              f"least {out[how]['ms_per_case_min']:.0f} ms, {out[how]['cpu_ms_per_case_min']:.0f} ms CPU), "
               f"{out[how]['iterations_mean']:.2f} "
               f"iterations ({sum(out[how]['ipm_iterations'])} interior-point in all), fuel within {out[how][f'fuel_max_rel_diff_vs_{against}']:.1e} of {against}")
     if args.versus:
@@ -178,16 +182,23 @@ def versus(args, site: Path, ref_fuel: np.ndarray) -> dict:
                         "ms_per_case_mean": statistics.mean(r["ms_per_case_mean"] for r in rs),
                         "cpu_ms_per_case_mean": statistics.mean(r["cpu_ms_per_case_mean"] for r in rs),
                         "process_s_mean": statistics.mean(r["process_s"] for r in rs),
+                        "ms_per_case_min": min(r["ms_per_case_mean"] for r in rs),
+                        "cpu_ms_per_case_min": min(r["cpu_ms_per_case_mean"] for r in rs),
+                        "process_s_min": min(r["process_s"] for r in rs),
                         "process_s": [r["process_s"] for r in rs], "iterations": rs[0]["iterations"],
                         "ipm_iterations": rs[0].get("ipm_iterations"),
                         "fuel_max_rel_diff_vs_fresh_here": float(np.nanmax(np.abs(fuel - ref_fuel) / ref_fuel))}
-    for key in ("ms_per_case_mean", "cpu_ms_per_case_mean", "process_s_mean"):
+    for key in ("ms_per_case_mean", "cpu_ms_per_case_mean", "process_s_mean", "ms_per_case_min", "cpu_ms_per_case_min",
+                "process_s_min"):
         summary[f"{key}_ratio_this_over_site"] = summary["this"][key] / summary["site"][key]
     summary["ipm_iterations_ratio_this_over_site"] = sum(summary["this"]["ipm_iterations"]) / sum(summary["site"]["ipm_iterations"])
     print(f"this over site: {summary['ms_per_case_mean_ratio_this_over_site']:.2f} wall a case, "
           f"{summary['cpu_ms_per_case_mean_ratio_this_over_site']:.2f} CPU a case, "
           f"{summary['process_s_mean_ratio_this_over_site']:.2f} whole process, "
-          f"{summary['ipm_iterations_ratio_this_over_site']:.2f} interior-point iterations")
+          f"{summary['ipm_iterations_ratio_this_over_site']:.2f} interior-point iterations; the least of the repeats: "
+          f"{summary['ms_per_case_min_ratio_this_over_site']:.2f} wall a case, "
+          f"{summary['cpu_ms_per_case_min_ratio_this_over_site']:.2f} CPU a case, "
+          f"{summary['process_s_min_ratio_this_over_site']:.2f} whole process")
     return summary
 
 
