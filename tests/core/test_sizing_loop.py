@@ -308,3 +308,33 @@ def test_an_extrapolated_start_the_vehicle_cannot_follow_restarts_from_the_neare
     result = solver.run()
     assert EXTRAPOLATED_NOTE in result.notes and RESTART_NOTE not in result.notes
     assert result.ok and result.optimum.verification.ok
+
+
+def _distance_field_by_field(a, b) -> float:
+    """vehicle_distance's definition, one field at a time (the cached vectors' twin)."""
+    from numbers import Real
+
+    total = 0.0
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, Real) and isinstance(y, Real):
+            scale = max(abs(x), abs(y))
+            total += abs(x - y) / scale if scale > 0 else 0.0
+        elif x != y:
+            return np.inf
+    return total
+
+
+def test_the_cached_distance_is_the_field_by_field_one():
+    """Vehicles that differ in sizes, in a field that is 0 in one, in an optional charge
+    (None against a number) and in the powertrain: the cached vectors give each distance of
+    the definition, to round-off."""
+    base, electric = Vehicle(), socp.vehicle(powertrain="battery-electric")
+    others = [base, base.resized(battery_scale=2.0), base.resized(battery_scale=0.5, generator_scale=1.5),
+              dataclasses.replace(base, auxiliary_power_w=5e3), electric, electric.resized(battery_scale=1.5),
+              dataclasses.replace(electric, battery_energy_start_j=0.5 * electric.battery_energy_max_j)]
+    for a in others:
+        for b in others:
+            want = _distance_field_by_field(a, b)
+            got = vehicle_distance(a, b)
+            assert got == want if np.isinf(want) else abs(got - want) <= TOL["round_off"] * max(want, 1.0)
