@@ -47,13 +47,17 @@ def _comparable(a: Vehicle, b: Vehicle) -> bool:
 
 
 def vehicle_distance(a: Vehicle, b: Vehicle) -> float:
-    """Sum over the numeric fields of their relative differences (0 for the same vehicle);
-    infinite where any other field differs (another powertrain: no start in common)."""
+    """Sum over the numeric fields of their relative differences (0 for the same vehicle; 1
+    for a finite against an infinite one); infinite where any other field differs (another
+    powertrain: no start in common)."""
     if not _comparable(a, b):
         return float("inf")
     x, y = _key(a)[1], _key(b)[1]
+    moved = x != y  # an equal field adds 0, also where both are infinite (no deceleration limit)
+    x, y = x[moved], y[moved]
     scale = np.maximum(np.abs(x), np.abs(y))
-    return float(np.sum(np.abs(x - y)[scale > 0] / scale[scale > 0]))
+    finite = np.isfinite(scale)
+    return float(np.sum(np.abs(x[finite] - y[finite]) / scale[finite]) + np.count_nonzero(~finite))
 
 
 def secant_step(c: Vehicle, a: Vehicle, b: Vehicle) -> float | None:
@@ -67,7 +71,7 @@ def secant_step(c: Vehicle, a: Vehicle, b: Vehicle) -> float | None:
     if not moved.any():
         return None
     x = np.stack([v[moved] for v in xs])
-    if np.any(x == 0) or np.any(np.sign(x) != np.sign(x[0])):
+    if np.any(x == 0) or not np.all(np.isfinite(x)) or np.any(np.sign(x) != np.sign(x[0])):
         return None
     u = np.log(np.abs(x))
     step, back = u[0] - u[1], u[1] - u[2]

@@ -319,7 +319,7 @@ def _distance_field_by_field(a, b) -> float:
         x, y = getattr(a, f.name), getattr(b, f.name)
         if isinstance(x, Real) and isinstance(y, Real):
             scale = max(abs(x), abs(y))
-            total += abs(x - y) / scale if scale > 0 else 0.0
+            total += 0.0 if x == y else 1.0 if np.isinf(scale) else abs(x - y) / scale
         elif x != y:
             return np.inf
     return total
@@ -332,9 +332,16 @@ def test_the_cached_distance_is_the_field_by_field_one():
     base, electric = Vehicle(), socp.vehicle(powertrain="battery-electric")
     others = [base, base.resized(battery_scale=2.0), base.resized(battery_scale=0.5, generator_scale=1.5),
               dataclasses.replace(base, auxiliary_power_w=5e3), electric, electric.resized(battery_scale=1.5),
-              dataclasses.replace(electric, battery_energy_start_j=0.5 * electric.battery_energy_max_j)]
+              dataclasses.replace(electric, battery_energy_start_j=0.5 * electric.battery_energy_max_j),
+              *(dataclasses.replace(base.resized(battery_scale=x), decel_max_mps2=np.inf) for x in (1.0, 2.0, 4.0))]
     for a in others:
         for b in others:
             want = _distance_field_by_field(a, b)
             got = vehicle_distance(a, b)
             assert got == want if np.isinf(want) else abs(got - want) <= TOL["round_off"] * max(want, 1.0)
+    # no deceleration limit (infinite) on both: the same vehicle is at 0, a resized one on a line
+    free, free_2, free_4 = others[-3:]
+    assert vehicle_distance(free, free) == 0.0 and 0 < vehicle_distance(free, free_2) < np.inf
+    assert vehicle_distance(free, base) == 1.0
+    assert secant_step(free_4, free_2, free) == pytest.approx(1.0, rel=1e-3)
+    assert secant_step(free_4, free_2, base) is None  # a limit against none: no line
