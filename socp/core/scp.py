@@ -317,8 +317,10 @@ class ScpSolver:
             if v_new is None and it == 1 and sol.infeasible and nearest is not None:
                 # an extrapolated start the new vehicle cannot follow: the nearest optimum
                 notes.append(EXTRAPOLATED_NOTE)
-                update_s = self.set_reference(nearest)
+                update_s, failed = self.set_reference(nearest), sol
                 sol, v_new = self.solve_convex(steers)
+                sol.ipm_iterations += failed.ipm_iterations  # the infeasible solve counted too
+                sol.solve_time_s += failed.solve_time_s
             if v_new is None and it == 1 and self.user_reference and sol.infeasible:
                 # the paper's warning: a poor reference can make the first problem infeasible
                 # (tangents cut speeds above sqrt(3) v_r); restart from the derived reference

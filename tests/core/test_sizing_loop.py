@@ -305,8 +305,14 @@ def test_an_extrapolated_start_the_vehicle_cannot_follow_restarts_from_the_neare
     solver.set_vehicle(bus)
     assert solver.start_kind == "extrapolated"
     solver.set_reference(0.2 * solver.v_ref)  # tangents that cut off every profile within the budgets
+    infeasible = solver.solve_convex()[0]
+    assert infeasible.infeasible
     result = solver.run()
     assert EXTRAPOLATED_NOTE in result.notes and RESTART_NOTE not in result.notes
+    solver.set_vehicle(bus)  # again from the nearest (its own now): the first solve alone
+    assert solver.start_kind == "own"
+    alone = solver.run().history[0].ipm_iterations
+    assert result.history[0].ipm_iterations > alone  # the infeasible solve's iterations counted in it
     assert result.ok and result.optimum.verification.ok
 
 
