@@ -47,6 +47,24 @@ def _without_timings(x):
     return x
 
 
+def largest_difference(a, b, path: str = "") -> tuple[float, str]:
+    """The largest relative difference between two summaries' numbers (and where), or inf
+    where their keys, lengths or other values differ."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        if set(a) != set(b):
+            return float("inf"), f"{path}: keys {sorted(set(a) ^ set(b))}"
+        return max((largest_difference(a[k], b[k], f"{path}/{k}") for k in a), default=(0.0, path))
+    if isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            return float("inf"), f"{path}: lengths"
+        return max((largest_difference(x, y, f"{path}[{i}]") for i, (x, y) in enumerate(zip(a, b))), default=(0.0, path))
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
+        if a == b:
+            return 0.0, path
+        return abs(a - b) / max(abs(a), abs(b)), path
+    return (0.0, path) if a == b else (float("inf"), f"{path}: {a!r} against {b!r}")
+
+
 def timed(args: list[str], site: str | None) -> dict:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     if site:
@@ -95,12 +113,14 @@ def main(argv=None) -> int:
         row["cpu_ratio_this_over_base"] = row["this"]["cpu_s_median"] / row["base"]["cpu_s_median"]
         a, b = runs[name]["this"][0]["summary"], runs[name]["base"][0]["summary"]
         row["same_summary"] = a == b
+        row["summary_largest_rel_diff"], row["summary_largest_rel_diff_at"] = largest_difference(a, b)
         fa, fb = row["this"]["fuel_mj"], row["base"]["fuel_mj"]
         row["fuel_rel_diff"] = abs(fa - fb) / abs(fb) if fa is not None and fb else None
         out["commands"][name] = row
         print(f"{name:9s} this {row['this']['wall_s_median']:6.2f} s against {row['base']['wall_s_median']:6.2f} s wall "
               f"({row['wall_ratio_this_over_base']:.2f}), CPU {row['cpu_ratio_this_over_base']:.2f}; "
-              f"same summary: {row['same_summary']}, fuel within {row['fuel_rel_diff']:.1e}")
+              f"summaries within {row['summary_largest_rel_diff']:.1e} ({row['summary_largest_rel_diff_at']}), "
+              f"fuel within {row['fuel_rel_diff']:.1e}")
     args.out.write_text(json.dumps(out, indent=1) + "\n")
     return 0
 
