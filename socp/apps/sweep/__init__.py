@@ -15,11 +15,12 @@ Execution
     a row is recorded the moment its case finishes; each worker (thread) keeps the
     assembled problem of the last routes it solved and moves to the next vehicle with
     :meth:`ScpSolver.set_vehicle` (a fresh solver when the sparsity pattern changes), and
-    the solver of the exact re-drive likewise. On the process pool each worker walks its
-    own contiguous run of the cases (route-major, along the snake of the grid; one case in flight per
-    worker), so it stays on one route and its warm starts are its own nearest neighbours;
-    a worker done with its run takes cases from the end of the longest one. Dask gets
-    every task at once, route by route.
+    the solver of the exact re-drive likewise. On the process pool one case per worker is
+    in flight, and a worker that finishes takes the pending case with the best start among
+    all finished cases, whichever worker finished them (:class:`.order.Planner`: the
+    parallelogram of three neighbours, else a line through two, else a neighbour; those
+    optima go with the task, and each row brings its optimum back). In this process the
+    same rule gives the order; Dask gets every task at once, in that order.
 
 Nothing lost
     A case that fails (infeasible schedule, solver failure, invalid vehicle) is a row with
@@ -40,11 +41,11 @@ Scripts that call :func:`sweep` with process workers need the usual
 Start-up: the sweep's own process never solves, so it imports no solver (numba, Clarabel,
 scipy: the workers do); where the pool forks from a forkserver, that server (which loads the
 solver and numba's cached kernels once, ``_preload.py``) is started first, so that its
-start overlaps this process reading and checking the input. Cases run neighbour to
-neighbour (:mod:`.order`: a grid walked as a snake), the table stays in grid order.
+start overlaps this process reading and checking the input. Cases run next to finished
+ones (:mod:`.order`), the table stays in grid order.
 
 Modules: :mod:`.cases` (what a case is, the sweep file), :mod:`.order` (the order cases
-run in), :mod:`.worker` (one case in a worker; :mod:`.runner` names it for the pool),
+run in and the optima each starts from), :mod:`.worker` (one case in a worker; :mod:`.runner` names it for the pool),
 :mod:`.backends` (where cases run), :mod:`.store` (results on disk and the table).
 """
 
@@ -65,7 +66,6 @@ from .cases import (
     CHARGER_KW, RESULT_COLUMNS, VEHICLE_FILE, RouteSpec, Task, base_vehicle, case_key, case_vehicle, day_files,
     expand_cases, file_value, load_day_of, load_sweep_file, parameter_keys, prepare, resolve_vehicle_file, route_spec, route_specs,
 )
-from .order import neighbour_order
 from .runner import run_task
 from .store import RESULTS_CSV, RESULTS_PARQUET, ResultStore, SweepTable, as_records, as_table, write_parquet
 
@@ -284,8 +284,7 @@ def sweep(params=None, routes=("braunschweig",), *, days=(), cost=None, min_char
         store = ResultStore(out, param_keys, settings, run=_run_record(specs, base, started_by))
     columns = store.columns if store else ["case_id", "route"] + param_keys + RESULT_COLUMNS
     done = {t.case_id: store.rows[t.case_id] for t in tasks if store and t.case_id in store.rows}
-    # run neighbour to neighbour (order.py): each case one step from the one before it
-    todo = [t for t in neighbour_order(tasks, params, len(cases)) if t.case_id not in done]
+    todo = [t for t in tasks if t.case_id not in done]  # the backends run them as order.Planner says
     rows: dict[str, dict] = dict(done)
     n_failed = sum(1 for r in done.values() if r.get("status") != "optimal")
     bar = _progress(len(tasks), len(done), progress)

@@ -1,21 +1,29 @@
 """Where the cases run: in this process, on a local process pool, or on a Dask cluster.
 
-Each backend takes the tasks, a ``record(row)`` callback (called in this process, once per
-task) and the ``runner`` (:func:`run_case`, or a stand-in in tests). A task that raises
-outside its case or whose worker dies is tried once more, then recorded as a
-:func:`failed_row`.
+Each backend takes the tasks (grid order), a ``record(row)`` callback (called in this
+process, once per task) and the ``runner`` (:func:`run_case`, or a stand-in in tests). The
+order they run in, and the finished optima each starts from, are the :class:`Planner`'s
+(``order.py``): a worker's row brings its optimum back (``OPTIMUM``, taken off before the row
+is recorded). A task that raises outside its case or whose worker dies is tried once more,
+then recorded as a :func:`failed_row`.
 """
 
 from __future__ import annotations
 
-from collections import deque
-
 from ..pool import DaskClient, cores, mp_context, process_pool, say_started, stop_pool
-from .cases import Task, failed_row
+from .cases import OPTIMUM, Task, failed_row
+from .order import Planner
+
+
+def _finished(planner: Planner, task: Task, row: dict, slot: int) -> dict:
+    """``row`` without its optimum, which the planner keeps for the cases near it."""
+    planner.done(task, row.pop(OPTIMUM, None), slot)
+    return row
 
 
 def run_inline(tasks: list[Task], record, runner) -> None:
-    for task in tasks:
+    planner = Planner(tasks)
+    while (task := planner.next()) is not None:
         first = None
         for _ in (1, 2):
             try:
@@ -25,7 +33,7 @@ def run_inline(tasks: list[Task], record, runner) -> None:
                 if first is not None:
                     row = failed_row(task, f"failed twice: {first}; retry: {type(exc).__name__}: {exc}")
                 first = f"{type(exc).__name__}: {exc}"
-        record(row)
+        record(_finished(planner, task, row, 0))
 
 
 def _pool_call(runner, task: Task):
@@ -33,30 +41,14 @@ def _pool_call(runner, task: Task):
     return runner(task)
 
 
-def _lanes(tasks: list[Task], n: int) -> list[deque]:
-    """``tasks`` (route-major, grid order) cut into ``n`` contiguous runs, one per worker."""
-    size = -(-len(tasks) // n)
-    return [deque(tasks[i:i + size]) for i in range(0, len(tasks), size)]
-
-
-def _next_task(lanes: list[deque], lane: int) -> Task | None:
-    """The next case of ``lane``; when it has none left, the last case of the lane with the
-    most left (a neighbour of the one before it, far from where that lane's worker is)."""
-    if lanes[lane]:
-        return lanes[lane].popleft()
-    other = max(lanes, key=len)
-    return other.pop() if other else None
-
-
 def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[list[Task], dict[str, str]]:
     """Run ``tasks`` on a fresh pool. Returns (tasks never started, {case_id: error}) of the
     tasks that did not finish: started ones (suspects) and those that raised.
 
-    Each worker walks its own contiguous run of the cases (a lane): one case per worker is
-    in flight, and a lane's next case is submitted when its last one returns, so that the
-    worker that just finished (the only one idle) takes it, and its warm starts come from
-    the neighbours it solved itself. A worker whose lane is done takes cases from the end
-    of the longest one."""
+    One case per worker is in flight (a slot each); a slot's next case is submitted when its
+    last one returns, so that the worker that just finished (the only one idle) takes it:
+    the pending case with the best start among every case finished so far (:class:`Planner`),
+    those optima sent with it."""
     from concurrent.futures import FIRST_COMPLETED, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -71,14 +63,14 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
             started.add(queue.get())
 
     n = max(1, min(workers, len(tasks)))
-    lanes = _lanes(tasks, n)
+    planner = Planner(tasks)
     executor = process_pool(n, queue)
     futures: dict = {}
     pending: set = set()
 
-    def submit(lane: int) -> None:
+    def submit(slot: int) -> None:
         nonlocal broken
-        task = None if broken is not None else _next_task(lanes, lane)
+        task = None if broken is not None else planner.next(slot)
         if task is None:
             return
         try:
@@ -86,28 +78,30 @@ def _pool_round(tasks: list[Task], record, runner, workers: int, ctx) -> tuple[l
         except BrokenProcessPool as exc:  # the task stays unstarted: the next round runs it
             broken = exc
             return
-        futures[f] = (task, lane)
+        futures[f] = (task, slot)
         pending.add(f)
 
     try:
-        for lane in range(len(lanes)):
-            submit(lane)
+        for slot in range(n):
+            submit(slot)
         while pending:
             done, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
             pending.difference_update(done)
             drain()
             for f in done:
-                task, lane = futures[f]
+                task, slot = futures[f]
                 try:
                     row = f.result()
                 except BrokenProcessPool as exc:
                     broken = exc
+                    planner.done(task, None, slot)
                 except Exception as exc:  # noqa: BLE001 - outside the case (e.g. the runner itself)
                     failed[task.case_id] = f"{type(exc).__name__}: {exc}"
+                    planner.done(task, None, slot)
                 else:
                     finished.add(task.case_id)
-                    record(row)
-                submit(lane)
+                    record(_finished(planner, task, row, slot))
+                submit(slot)
     except BaseException:
         stop_pool(executor)
         raise
@@ -152,7 +146,7 @@ def run_dask(tasks: list[Task], record, runner, scheduler, workers: int | None) 
         token = uuid.uuid4().hex[:8]  # keys unique to this sweep, even on a shared client
         meta = {}
         futures = []
-        for t in tasks:
+        for t in Planner(tasks).sequence():  # all at once: each worker keeps its own optima
             f = client.submit(runner, t, key=f"socp-case-{t.case_id}-{token}-1", pure=False)
             meta[f.key] = (t, 1)
             futures.append(f)
@@ -169,6 +163,7 @@ def run_dask(tasks: list[Task], record, runner, scheduler, workers: int | None) 
                 else:
                     record(failed_row(task, f"failed twice on the Dask cluster: {type(exc).__name__}: {exc}"))
             else:
+                row.pop(OPTIMUM, None)
                 record(row)
             f.release()
     finally:

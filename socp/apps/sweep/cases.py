@@ -61,6 +61,9 @@ class Task:
     reuse: bool
     prices: object = None  # sizing.costs.Prices: the energy cost of the row, if the sweep has a [cost]
     min_charger: bool = False  # a day's smallest common charger power too
+    # finished optima to start from, ((params, speed m/s per node), ...): the sweep's Planner
+    # (order.py) sends those of the best start there is, whichever worker found them
+    starts: tuple = ()
 
 
 def case_key(route_label: str, params: Mapping[str, float]) -> str:
@@ -71,6 +74,9 @@ def case_key(route_label: str, params: Mapping[str, float]) -> str:
 
 
 WORKER_FAILED = "worker failed"  # status of a case whose task failed twice outside the case itself
+# a solved case's optimum speed (m/s per node) in the row its worker returns: taken off by the
+# backend for the Planner (order.py), never a column
+OPTIMUM = "_optimum_speed_mps"
 
 
 def blank_row(task: Task) -> dict:
@@ -345,7 +351,7 @@ def load_sweep_file(path: str | Path) -> dict:
     return out
 
 
-__all__ = ["CASE_KEYS", "CHARGER_KW", "RESULT_COLUMNS", "SWEEP_FILE_KEYS", "VEHICLE_FILE", "WORKER_FAILED", "blank_row",
+__all__ = ["CASE_KEYS", "CHARGER_KW", "OPTIMUM", "RESULT_COLUMNS", "SWEEP_FILE_KEYS", "VEHICLE_FILE", "WORKER_FAILED", "blank_row",
            "distance", "failed_row", "relative", "resolve_vehicle_file", "RouteSpec", "Task", "base_vehicle", "case_key", "case_vehicle",
            "day_files", "day_spec", "days_vehicle", "expand_cases", "file_value", "load_day_of", "load_sweep_file", "parameter_keys", "prepare",
            "route_spec", "route_specs"]

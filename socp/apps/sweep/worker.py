@@ -11,15 +11,20 @@ bind leaves the optimum where it was, a generator power moves it). The first sol
 neighbour already uses the final interior-point tolerances, so a case whose optimum is its
 neighbour's meets eq. (25) after one solve. Where the worker has also finished a case on
 the same line through the parameters (all but the one that differs equal), the start is the
-optimum extrapolated linearly from the two: along a grid's snake (``order.py``) the optimum
-moves smoothly with a size, and the first solve lands several times closer (often a solve
-fewer). A profile the new vehicle cannot follow costs
+optimum extrapolated linearly from the two: the optimum moves smoothly with a size, and the
+first solve lands several times closer (often a solve fewer). Better still, where three
+finished cases make a parallelogram with the new one (one step along each of two parameters,
+and both), the start is ``a + b - c`` (exact where the two parameters' effects add; measured
+4x closer than the line, ``order.py``): eq. (25) then mostly holds after two solves. The
+optima a case starts from come with its task (``Task.starts``, chosen by the sweep's
+``Planner``, whichever worker found them) or from the worker's own finished cases. A profile the new vehicle cannot follow costs
 nothing: if the first convex problem is infeasible at that reference, the SCP restarts
 from the automatic one (:meth:`ScpSolver.run`). The optimum is the same to the SCP's
 tolerance, in fewer iterations."""
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 import time
@@ -36,7 +41,7 @@ from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, S
 from ...core.start import Start
 from ...errors import InfeasibleError, PatternError, SolverError
 from .cases import (
-    WORKER_FAILED, RouteSpec, Task, blank_row, case_vehicle, distance as _distance, failed_row, prepare,
+    OPTIMUM, WORKER_FAILED, RouteSpec, Task, blank_row, case_vehicle, distance as _distance, failed_row, prepare,
     relative as _relative,
 )
 
@@ -148,9 +153,47 @@ def _extrapolated(entry: _Entry, near: tuple[dict, np.ndarray], params: dict) ->
             continue
         t = (params[k] - p0[k]) / (p0[k] - p1[k])
         if abs(t) <= _EXTRAPOLATE_MAX:
-            grid = entry.grid
-            return np.clip(v0 + t * (v0 - v1), grid.v_min_mps, grid.v_max_mps)
+            return _clipped(entry, v0 + t * (v0 - v1))
     return None
+
+
+def _clipped(entry: _Entry, v: np.ndarray) -> np.ndarray:
+    return np.clip(v, entry.grid.v_min_mps, entry.grid.v_max_mps)
+
+
+def _parallelogram(entry: _Entry, params: dict) -> np.ndarray | None:
+    """``v(a) + v(b) - v(c)`` of three finished cases: ``a`` differs from ``params`` in one
+    numeric parameter, ``b`` in another, ``c`` in both (as ``a`` in the one and ``b`` in the
+    other); exact where the two parameters move the optimum independently. The nearest such
+    three (sum of the two relative differences); None where the worker has none. Clipped to
+    the grid's limits."""
+    by = {_frozen(p): v for p, v in entry.optima if p.keys() == params.keys()}
+    alone: dict[str, list[tuple[dict, np.ndarray]]] = {}  # finished cases that differ in that key alone
+    for p, v in entry.optima:
+        moved = [k for k in params if p.get(k) != params[k]] if p.keys() == params.keys() else []
+        if len(moved) == 1 and not isinstance(params[moved[0]], str):
+            alone.setdefault(moved[0], []).append((p, v))
+    best = None
+    for k, l in itertools.combinations(list(alone), 2):
+        for a, va in alone[k]:
+            for b, vb in alone[l]:
+                vc = by.get(_frozen({**params, k: a[k], l: b[l]}))
+                away = _relative(a[k], params[k]) + _relative(b[l], params[l])
+                if vc is not None and (best is None or away < best[0]):
+                    best = (away, va + vb - vc)
+    return None if best is None else _clipped(entry, best[1])
+
+
+def _frozen(params: dict) -> tuple:
+    return tuple(sorted(params.items()))
+
+
+def _take_starts(entry: _Entry, task: Task) -> None:
+    """The optima sent with ``task`` among the worker's own (a case it has is not added twice)."""
+    have = {_frozen(p) for p, _ in entry.optima}
+    for items, v in task.starts:
+        if _frozen(dict(items)) not in have:
+            entry.optima.append((dict(items), np.asarray(v, dtype=float)))
 
 
 def nearest_optimum(entry: _Entry, params: dict) -> np.ndarray | None:
@@ -232,8 +275,12 @@ def run_case(task: Task, warm: bool = True) -> dict:
 
             return _solved_row(row, solve_signal_case(entry, vehicle, task.ds, eps_mps=task.eps_mps,
                                                       max_iterations=task.max_iterations), cpu, vehicle, task.prices)
+        if warm:
+            _take_starts(entry, task)
         near = _nearest(entry, params) if warm else None
-        ahead = None if near is None else _extrapolated(entry, near, params)
+        ahead = None if near is None else _parallelogram(entry, params)
+        if near is not None and ahead is None:
+            ahead = _extrapolated(entry, near, params)
         v_start = None if near is None else near[1] if ahead is None else ahead
         solver, reused = _solver(entry, vehicle, task.reuse, v_start)
         row["reused"] = reused
@@ -247,6 +294,7 @@ def run_case(task: Task, warm: bool = True) -> dict:
                                 tight_start=v_start is not None)
         if result.ok:
             entry.optima.append((params, result.speed_mps.copy()))
+            row[OPTIMUM] = entry.optima[-1][1]  # for the sweep's Planner (order.py); taken off the row there
         if near is not None and ahead is None and result.history and RESTART_NOTE not in result.notes:
             entry.observe(near[0], params, result.history[0].delta_mps)
         return _solved_row(row, result, cpu, vehicle, task.prices)
