@@ -242,11 +242,15 @@ def processes(args) -> dict:
     med_roles = {side: {n: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for n, rs in by.items() if rs[0]}
                  for side, by in roles.items()}
     n_cases = len(expand_cases(LINE_GRID))
+    # SCP solves of each side's 20-case sweeps (results.csv): what a loaded machine does not change
+    solves = {side: [sum(int(r["iterations"]) for r in csv.DictReader(open(tmp / f"{side}-sweep20-{r}" / "results.csv")))
+                     for r in range(args.rounds)] for side in sides}
     # a case's CPU beside the sweep's fixed part (start-up, imports, pool, files), from the 20- and 2-case sweeps
     marginal = {side: (c["sweep20"] - c["sweep2"]) / (n_cases - 2) for side, c in med_cpu.items()}
     fixed = {side: med_cpu[side]["sweep2"] - 2 * marginal[side] for side in med_cpu}
     print(json.dumps({"median_s": med, "median_tree_cpu_s": med_cpu, "median_cpu_by_process_s": med_roles,
-                      "marginal_case_cpu_s": marginal, "fixed_cpu_s": fixed}, indent=1), flush=True)
+                      "marginal_case_cpu_s": marginal, "fixed_cpu_s": fixed, "sweep20_scp_solves": solves}, indent=1),
+          flush=True)
     if args.no_peer:
         return None
     peer_file = tmp / "peer.json"
@@ -277,7 +281,7 @@ def processes(args) -> dict:
            "cpu_ratio_peer_over_ours": peer_cpu_s / med_cpu["ours"]["sweep20"],
            "marginal_case_s": (med["ours"]["sweep20"] - med["ours"]["sweep2"]) / (len(cases) - 2),
            "in_process_sweep20_s": in_process_s, "max_fuel_rel_diff": fuel_diff,
-           "scp_solves": sum(int(r["iterations"]) for r in ours_rows.values())}
+           "scp_solves": sum(int(r["iterations"]) for r in ours_rows.values()), "sweep20_scp_solves": solves}
     if "base" in med:
         out["ratio_peer_over_base"] = peer_s / med["base"]["sweep20"]
         out["base_over_ours"] = {n: med["base"][n] / med["ours"][n] for n in commands}
