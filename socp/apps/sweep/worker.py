@@ -140,7 +140,7 @@ def _extrapolated(entry: _Entry, near: tuple[dict, np.ndarray], params: dict) ->
     """The optimum speed at ``params`` extrapolated (or interpolated) linearly from the nearest
     finished case and another on the same line through the parameters (they differ from it
     in the one parameter ``params`` differs in), at most ``_EXTRAPOLATE_MAX`` of their step
-    away; None when the worker has no such pair. Along a sweep's snake the optimum moves
+    away; None when the worker has no such pair. Along a grid line the optimum moves
     smoothly with a size: the first solve then lands several times closer than from the
     neighbour alone, and eq. (25) often holds a solve earlier. Clipped to the grid's limits."""
     p0, v0 = near
