@@ -4,7 +4,7 @@
 
 The same cases (EGU power x battery energy, all feasible) on the bundled Braunschweig cycle
 at ds = 10 m: by ``socp.sweep`` (2 worker processes, structure reused between the cases of
-a worker, warm starts from the worker's own finished cases) and by the peer
+a worker, warm starts from finished cases: apps/sweep/order.py) and by the peer
 (bench/peer_cvxpy.py: the same discrete problem in CVXPY, built anew per SCP iteration and
 case, the cycle's speed as first reference as socp filter uses it), each case of the peer
 driven exactly and verified, on a pool of the same 2 processes. Wall time from the first
@@ -33,7 +33,8 @@ other jobs the wall times swell with their load, the CPU times hardly; that CPU 
 split by process (the command's main process, its forkserver, its workers summed, the
 resource tracker), and a case's CPU (the 20- and 2-case sweeps' difference over 18 cases)
 is told from the sweep's fixed part (the 2-case sweep less two cases: start-up, imports,
-the pool, the files). In-process figure beside: ``socp.sweep`` of the same 20 cases called
+the pool, the files), and each side's SCP solves of its 20-case sweeps (which the load does
+not change). In-process figure beside: ``socp.sweep`` of the same 20 cases called
 in this process (its forkserver already started). ``--no-peer`` prints the rounds' figures
 only (no peer, nothing written): a quick look at ours beside the base.
 """
