@@ -15,6 +15,8 @@ import os
 import threading
 import time
 
+from ..errors import SocpError
+
 PRELOAD = __package__ + ".sweep._preload"  # what the forkserver imports before it forks
 
 _started_queue = None  # in a pool worker: where it says which task it starts
@@ -110,8 +112,6 @@ class DaskClient:
     started here with ``n_workers`` single-threaded processes); closes what it started."""
 
     def __init__(self, scheduler, n_workers: int):
-        from ..errors import SocpError  # here: importing this module starts no model (``socp sweep``'s first act)
-
         try:
             from dask.distributed import Client, LocalCluster
         except ImportError as exc:

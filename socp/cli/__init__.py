@@ -32,29 +32,25 @@ def _parser() -> argparse.ArgumentParser:
 
 def _run(argv: list[str] | None) -> int:
     args = _parser().parse_args(argv)  # --help, --version and argument errors end here, at once
+    from ..errors import SocpError  # imports the model (numpy): only for a command that runs
+
     args.argv = sys.argv[1:] if argv is None else list(argv)  # recorded in what the command writes
     args.own_process = argv is None  # the socp process itself, not a call from Python (main)
     try:
         code = args.func(args)
         sys.stdout.flush()  # a closed pipe shows here, not as a traceback at interpreter exit
         return code
-    except Exception as exc:
-        # the error root imports the model (numpy): only once something is raised, so that a
-        # command's first act (``socp sweep``: start its workers' forkserver) comes before it
-        from ..errors import SocpError
+    except SocpError as exc:  # InputError included
+        from .messages import name_flag
 
-        if isinstance(exc, SocpError):  # InputError included
-            from .messages import name_flag
-
-            print(f"socp: error: {name_flag(exc)}", file=sys.stderr)
-            return 1
-        if isinstance(exc, BrokenPipeError):
-            raise  # main's: the reader is gone, not an error of ours
-        if isinstance(exc, OSError):  # the system refused a file late (disk full, a mount gone): one line, no traceback
-            where = f"{exc.filename}: " if exc.filename else ""
-            print(f"socp: error: {where}{exc.strerror or exc}", file=sys.stderr)
-            return 1
-        raise
+        print(f"socp: error: {name_flag(exc)}", file=sys.stderr)
+        return 1
+    except BrokenPipeError:
+        raise  # main's: the reader is gone, not an error of ours
+    except OSError as exc:  # the system refused a file late (disk full, a mount gone): one line, no traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"socp: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
 
 
 def _guarded(argv: list[str] | None) -> int:

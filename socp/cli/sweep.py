@@ -49,45 +49,17 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt
 
 
-def _pool_likely(args) -> bool:
-    """Whether the sweep will run on the local pool, read from the options and the file's
-    own keys (a hint: :func:`apps.sweep.sweep` decides, and says nothing is wrong)."""
-    import math
-    import tomllib
-
-    if (args.workers is not None and args.workers <= 0) or args.scheduler is not None:
-        return False
-    try:
-        with open(args.file, "rb") as f:
-            data = tomllib.load(f)
-        if data.get("workers") == 0 or "scheduler" in data:
-            return False
-        grid, cases = data.get("grid"), data.get("cases")
-        n = len(cases) if isinstance(cases, list) else math.prod(
-            len(v) if isinstance(v, list) else 1 for v in grid.values()) if isinstance(grid, dict) else 1
-        routes = data.get("routes", [None])
-        n *= (len(routes) if isinstance(routes, list) else 1) + len(data.get("days", []) or [])
-        return n > 1  # one case runs in this process
-    except Exception:  # noqa: BLE001 - a bad file is reported where it is read
-        return False
-
-
 def run(args) -> int:
-    if _pool_likely(args):  # the workers' forkserver first: its preload (about 1 s) overlaps this
-        from ..apps.pool import start_forkserver  # process's own imports (numpy, the model: 0.3 s)
-
-        start_forkserver()
-    from .options import check_workers
-
-    check_workers(args.workers)
     from ..apps.sweep import (
         RESULTS_CSV, RESULTS_PARQUET, as_records, expand_cases, load_sweep_file, parameter_keys, sweep,
     )
     from ..io.out_dir import check_out_dir
     from ..io.provenance import file_record, produced_by
+    from .options import check_workers
     from ..io import preload
     from .progress import wanted
 
+    check_workers(args.workers)
     check_out_dir(args.out, writes="sweep")  # before the sweep file: as run and size do
 
     try:

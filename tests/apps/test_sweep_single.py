@@ -45,36 +45,3 @@ def test_two_cases_go_to_the_pool(monkeypatch):
     monkeypatch.setattr(sweep_module, "start_forkserver", lambda: None)
     rows = sweep({"egu_power_max_kw": [180.0, 170.0]}, [str(SHORT)], ds=20.0, workers=2, frame=False)
     assert seen == [(2, 2)] and len(rows) == 2
-
-
-@pytest.mark.parametrize("text, options, likely", [
-    ('routes = ["a.toml"]\n[grid]\nbattery_scale = [1.0, 1.5]\n', {}, True),
-    ('routes = ["a.toml", "b.toml"]\n[grid]\nbattery_scale = 1.0\n', {}, True),  # two routes
-    ('routes = ["a.toml"]\n[grid]\nbattery_scale = [1.0]\n', {}, False),  # one case: this process
-    ('routes = ["a.toml"]\n[[cases]]\nmass_kg = 14000\n[[cases]]\nmass_kg = 15000\n', {}, True),
-    ('routes = ["a.toml"]\n[grid]\nbattery_scale = [1.0, 1.5]\n', {"workers": 0}, False),
-    ('routes = ["a.toml"]\nworkers = 0\n[grid]\nbattery_scale = [1.0, 1.5]\n', {}, False),
-    ('routes = ["a.toml"]\n[grid]\nbattery_scale = [1.0, 1.5]\n', {"scheduler": "local-cluster"}, False),
-    ('routes = [\n', {}, False),  # not TOML: reported where the sweep reads it
-], ids=["grid", "routes", "one case", "cases", "--workers 0", "workers = 0", "dask", "bad file"])
-def test_socp_sweep_starts_the_forkserver_first_where_a_pool_will_run(tmp_path, text, options, likely):
-    """``socp sweep`` starts the workers' forkserver before it imports numpy and the model,
-    where the file and options say the local pool will run (a hint: the sweep decides)."""
-    from types import SimpleNamespace
-
-    from socp.cli.sweep import _pool_likely
-
-    path = tmp_path / "sweep.toml"
-    path.write_text(text)
-    args = SimpleNamespace(file=str(path), workers=options.get("workers"), scheduler=options.get("scheduler"))
-    assert _pool_likely(args) is likely
-
-
-def test_the_pool_module_imports_no_model():
-    """What ``socp sweep`` imports to start the forkserver loads neither numpy nor the model."""
-    import subprocess
-    import sys
-
-    code = "import sys, socp.apps.pool; print(sorted(m for m in ('numpy', 'socp.model') if m in sys.modules))"
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=DATA)
-    assert out.stdout.strip() == "[]"
