@@ -14,9 +14,12 @@ parameters) 0.0047. The SCP contracts by about 0.08 a solve, so from a parallelo
 all finished cases, whichever worker finished them (their optima go with the task):
 a parallelogram first, then a line, then a neighbour one step away, then the nearest
 finished case; ties go to the case nearest the worker's last one, then to grid order. A
-route's first case has none: the first worker takes the grid's first corner, the next the
-case farthest from every case in flight, so that the workers grow the solved region from
-opposite ends and meet. With one worker (``workers=0``, and Dask's all-at-once submission)
+route's first case has none: the first worker takes the grid's first corner; the next
+starts another route where one has no case in flight, else the far end of the longest grid
+line through a case in flight (the two then walk that line towards each other, and every
+case beside a finished line starts from a parallelogram; a cost model of 5 / 3.5 / 3 / 2
+solves for a cold / neighbour / line / parallelogram start gave it 56.5 solves on the 5 x 4
+grid against 57 for the opposite corner). With one worker (``workers=0``, and Dask's all-at-once submission)
 the same rule gives a fixed sequence (:meth:`Planner.sequence`). The table a sweep returns
 keeps grid order."""
 

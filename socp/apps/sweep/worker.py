@@ -17,10 +17,10 @@ finished cases make a parallelogram with the new one (one step along each of two
 and both), the start is ``a + b - c`` (exact where the two parameters' effects add; measured
 4x closer than the line, ``order.py``): eq. (25) then mostly holds after two solves. The
 optima a case starts from come with its task (``Task.starts``, chosen by the sweep's
-``Planner``, whichever worker found them) or from the worker's own finished cases. A profile the new vehicle cannot follow costs
-nothing: if the first convex problem is infeasible at that reference, the SCP restarts
-from the automatic one (:meth:`ScpSolver.run`). The optimum is the same to the SCP's
-tolerance, in fewer iterations."""
+``Planner``, whichever worker found them) or from the worker's own finished cases. A
+profile the new vehicle cannot follow costs nothing: if the first convex problem is
+infeasible at that reference, the SCP restarts from the automatic one
+(:meth:`ScpSolver.run`). The optimum is the same to the SCP's tolerance, in fewer iterations."""
 
 from __future__ import annotations
 
