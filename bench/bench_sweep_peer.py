@@ -4,7 +4,7 @@
 
 The same cases (EGU power x battery energy, all feasible) on the bundled Braunschweig cycle
 at ds = 10 m: by ``socp.sweep`` (2 worker processes, structure reused between the cases of
-a worker, warm starts from the worker's own finished cases) and by the peer
+a worker, warm starts from finished cases: apps/sweep/order.py) and by the peer
 (bench/peer_cvxpy.py: the same discrete problem in CVXPY, built anew per SCP iteration and
 case, the cycle's speed as first reference as socp filter uses it), each case of the peer
 driven exactly and verified, on a pool of the same 2 processes. Wall time from the first
@@ -33,7 +33,8 @@ other jobs the wall times swell with their load, the CPU times hardly; that CPU 
 split by process (the command's main process, its forkserver, its workers summed, the
 resource tracker), and a case's CPU (the 20- and 2-case sweeps' difference over 18 cases)
 is told from the sweep's fixed part (the 2-case sweep less two cases: start-up, imports,
-the pool, the files). In-process figure beside: ``socp.sweep`` of the same 20 cases called
+the pool, the files), and each side's SCP solves of its 20-case sweeps (which the load does
+not change). In-process figure beside: ``socp.sweep`` of the same 20 cases called
 in this process (its forkserver already started). ``--no-peer`` prints the rounds' figures
 only (no peer, nothing written): a quick look at ours beside the base.
 """
@@ -242,11 +243,15 @@ def processes(args) -> dict:
     med_roles = {side: {n: {k: statistics.median(r[k] for r in rs) for k in rs[0]} for n, rs in by.items() if rs[0]}
                  for side, by in roles.items()}
     n_cases = len(expand_cases(LINE_GRID))
+    # SCP solves of each side's 20-case sweeps (results.csv): what a loaded machine does not change
+    solves = {side: [sum(int(r["iterations"]) for r in csv.DictReader(open(tmp / f"{side}-sweep20-{r}" / "results.csv")))
+                     for r in range(args.rounds)] for side in sides}
     # a case's CPU beside the sweep's fixed part (start-up, imports, pool, files), from the 20- and 2-case sweeps
     marginal = {side: (c["sweep20"] - c["sweep2"]) / (n_cases - 2) for side, c in med_cpu.items()}
     fixed = {side: med_cpu[side]["sweep2"] - 2 * marginal[side] for side in med_cpu}
     print(json.dumps({"median_s": med, "median_tree_cpu_s": med_cpu, "median_cpu_by_process_s": med_roles,
-                      "marginal_case_cpu_s": marginal, "fixed_cpu_s": fixed}, indent=1), flush=True)
+                      "marginal_case_cpu_s": marginal, "fixed_cpu_s": fixed, "sweep20_scp_solves": solves}, indent=1),
+          flush=True)
     if args.no_peer:
         return None
     peer_file = tmp / "peer.json"
@@ -277,7 +282,7 @@ def processes(args) -> dict:
            "cpu_ratio_peer_over_ours": peer_cpu_s / med_cpu["ours"]["sweep20"],
            "marginal_case_s": (med["ours"]["sweep20"] - med["ours"]["sweep2"]) / (len(cases) - 2),
            "in_process_sweep20_s": in_process_s, "max_fuel_rel_diff": fuel_diff,
-           "scp_solves": sum(int(r["iterations"]) for r in ours_rows.values())}
+           "scp_solves": sum(int(r["iterations"]) for r in ours_rows.values()), "sweep20_scp_solves": solves}
     if "base" in med:
         out["ratio_peer_over_base"] = peer_s / med["base"]["sweep20"]
         out["base_over_ours"] = {n: med["base"][n] / med["ours"][n] for n in commands}
