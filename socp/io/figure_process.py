@@ -65,12 +65,13 @@ def _handed(data):
     return data
 
 
-def a_core_is_free(margin: float = 1.5) -> bool:
+def a_core_is_free(margin: float = 1.0) -> bool:
     """Whether this machine has a core beside this process's that nothing else uses: its
-    cores less the load average (the last minute's runnable processes) at least ``margin``.
-    Where none is, a figure process costs more than it hides (its own imports of the solver
-    and matplotlib, about 2 s of CPU for ``socp run``'s figure, against the 1-2 s of import and
-    drawing it takes off this process), so the figure is drawn here."""
+    cores less the load average (the last minute's runnable processes, a previous run of
+    socp's own included) at least ``margin``. Where none is, a figure process costs more than
+    it hides (its own imports of the solver and matplotlib, 0.7 s more CPU for ``socp run``'s
+    figure on the built-in line; under a load of 2.3-2.9 on 2 cores 1.9 s more wall), so the
+    figure is drawn here; at a load of 1.1 it saved 0.45 s of 3.6 (three runs each)."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:
