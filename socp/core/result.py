@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -12,6 +11,7 @@ from ..model.physics import segment_times_s
 from ..model.stops import stop_events
 from ..model.units import KWH_J
 
+from .ahead import ReferenceAhead
 from .evaluate import Evaluation, evaluate_profile, figures
 from .sensitivity import DualPoint, Sensitivities, sensitivities
 from .signal_report import SignalReport
@@ -62,7 +62,7 @@ class Result:
     # keys None: all of them)
     _ahead: tuple | None = field(default=None, repr=False, init=False)
     # the reference's exact drive on a thread beside the solve (``solve(..., summary_ahead=True)``)
-    _reference_ahead: object | None = field(default=None, repr=False, init=False)
+    _reference_ahead: ReferenceAhead | None = field(default=None, repr=False, init=False)
 
     @property
     def sensitivities(self) -> Sensitivities | None:
@@ -181,29 +181,15 @@ class Result:
         return out
 
     def _beside_reference(self, work):
-        """``work()`` while the reference is re-driven on a thread: that re-drive is one
-        Clarabel solve, which releases the GIL, and the sensitivities (the work here) are
-        re-assemblies and an adjoint, so on a free core the summary takes the longer of the
-        two instead of their sum (at 2 m on the built-in line about 1.3 s less)."""
-        if (self._reference is not None or self._reference_ahead is not None or self._sensitivities is not None
-                or not self.converged):
-            return work()
-        failed: list[BaseException] = []
-
-        def drive():
-            try:
-                self.reference  # noqa: B018 - computed and kept
-            except BaseException as exc:  # noqa: BLE001 - raised on the caller's thread below
-                failed.append(exc)
-
-        thread = threading.Thread(target=drive, daemon=True, name="socp-reference")
-        thread.start()
-        try:
-            return work()
-        finally:
-            thread.join()
-            if failed:
-                raise failed[0]
+        """``work()`` while the reference is re-driven on a thread (``ReferenceAhead``, read
+        back by ``reference``): that re-drive is one Clarabel solve, which releases the GIL,
+        and the sensitivities (the work here) are re-assemblies and an adjoint, so on a free
+        core the summary takes the longer of the two instead of their sum (at 2 m on the
+        built-in line about 1.3 s less)."""
+        if (self._reference is None and self._reference_ahead is None and self._sensitivities is None
+                and self.converged and self.evaluate_reference):
+            self._reference_ahead = ReferenceAhead(self.grid, self.vehicle, self.reference_v_mps)
+        return work()
 
     def _levels(self) -> list[dict]:
         """Coarser solves of the continuation, coarsest first (empty without one)."""
