@@ -311,16 +311,12 @@ class ScpSolver:
             if v_new is None and step == "accelerated":  # safeguard: the plain step instead
                 step, failed = "plain, extrapolation failed", sol
                 update_s += self.set_reference(acc.fall_back())
-                sol, v_new = self.solve_convex()
-                sol.ipm_iterations += failed.ipm_iterations
-                sol.solve_time_s += failed.solve_time_s
+                sol, v_new = self._solve_again(failed)
             if v_new is None and it == 1 and sol.infeasible and nearest is not None:
                 # an extrapolated start the new vehicle cannot follow: the nearest optimum
                 notes.append(EXTRAPOLATED_NOTE)
-                update_s, failed = self.set_reference(nearest), sol
-                sol, v_new = self.solve_convex(steers)
-                sol.ipm_iterations += failed.ipm_iterations  # the infeasible solve counted too
-                sol.solve_time_s += failed.solve_time_s
+                update_s = self.set_reference(nearest)
+                sol, v_new = self._solve_again(sol, steers)
             if v_new is None and it == 1 and self.user_reference and sol.infeasible:
                 # the paper's warning: a poor reference can make the first problem infeasible
                 # (tangents cut speeds above sqrt(3) v_r); restart from the derived reference
@@ -444,6 +440,15 @@ class ScpSolver:
         )
         result._ahead = ahead
         return result
+
+    def _solve_again(self, failed, steers=None):
+        """``solve_convex(steers)`` at a reference set anew after the solve ``failed`` (an
+        extrapolation's problem failed): that solve's interior-point iterations and time
+        counted in the new one's."""
+        sol, v_new = self.solve_convex(steers)
+        sol.ipm_iterations += failed.ipm_iterations
+        sol.solve_time_s += failed.solve_time_s
+        return sol, v_new
 
     def _tangent_waits(self, x: np.ndarray, v: np.ndarray) -> str:
         """Where a wait on dt columns has slack time cones in solution ``x`` (speeds ``v``),
