@@ -10,6 +10,7 @@ solving (:func:`socp.io.out_dir.check_out_dir`, whose table names each command's
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 from pathlib import Path
 
@@ -38,11 +39,14 @@ def write_outputs(result: Result, out_dir: Path, plot: bool = True, summary: dic
     kinds = {"profile.png": "result"} if plot else {}
     if plot and result.signal_report is not None:
         kinds["signals.png"] = "signals"
-    if figure_process is not None:
-        figures = {name: (lambda path, kind=kind: figure_process.draw(kind, result, path)) for name, kind in kinds.items()}
-    else:
-        draw = {"result": plot_result, "signals": plot_signals}
-        figures = {name: (lambda path, kind=kind: draw[kind](result, path)) for name, kind in kinds.items()}
+    here = {"result": plot_result, "signals": plot_signals}
+
+    def draw(kind, path):
+        if figure_process is not None:
+            figure_process.draw(kind, result, path)
+        else:
+            here[kind](result, path)
+    figures = {name: functools.partial(draw, kind) for name, kind in kinds.items()}
     return _write(result, Path(out_dir), summary, cycle, figures, removed, cycle_format, handed=figure_process)
 
 
