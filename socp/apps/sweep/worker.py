@@ -36,6 +36,7 @@ import numpy as np
 from ...model import InputError, Vehicle
 
 from ...core.conic import keeping_solvers
+from ...core.optima import EXTRAPOLATE_MAX  # a warm start extrapolates at most this many of its two cases' step
 from ...core.result import Result
 from ...core.scp import DEFAULT_EPS_MPS, DEFAULT_MAX_ITERATIONS, RESTART_NOTE, ScpSolver
 from ...core.start import Start
@@ -50,7 +51,6 @@ _OPTIMA_PER_ROUTE = 16  # warm starts a route keeps: enough for a neighbour, bou
 # the exact re-drive's Clarabel solver is kept between cases up to this many nodes (its set-up
 # is about a quarter of a re-drive; above, the memory of a second KKT system counts more)
 _KEEP_REDRIVE_MAX_NODES = 20_000
-_EXTRAPOLATE_MAX = 2.0  # a warm start extrapolates at most this many of its two cases' step
 
 
 class _Entry:
@@ -139,7 +139,7 @@ def _nearest(entry: _Entry, params: dict) -> tuple[dict, np.ndarray] | None:
 def _extrapolated(entry: _Entry, near: tuple[dict, np.ndarray], params: dict) -> np.ndarray | None:
     """The optimum speed at ``params`` extrapolated (or interpolated) linearly from the nearest
     finished case and another on the same line through the parameters (they differ from it
-    in the one parameter ``params`` differs in), at most ``_EXTRAPOLATE_MAX`` of their step
+    in the one parameter ``params`` differs in), at most ``EXTRAPOLATE_MAX`` of their step
     away; None when the worker has no such pair. Along a grid line the optimum moves
     smoothly with a size: the first solve then lands several times closer than from the
     neighbour alone, and eq. (25) often holds a solve earlier. Clipped to the grid's limits."""
@@ -152,7 +152,7 @@ def _extrapolated(entry: _Entry, near: tuple[dict, np.ndarray], params: dict) ->
         if p1.keys() != params.keys() or p1[k] == p0[k] or any(p1[j] != p0[j] for j in params if j != k):
             continue
         t = (params[k] - p0[k]) / (p0[k] - p1[k])
-        if abs(t) <= _EXTRAPOLATE_MAX:
+        if abs(t) <= EXTRAPOLATE_MAX:
             return _clipped(entry, v0 + t * (v0 - v1))
     return None
 
