@@ -6,7 +6,8 @@ Grids with more than ``CONTINUATION_MIN_NODES`` nodes first solve a grid
 segment forces, at which the fine grid's first solve is already screened. The fine grid
 then needs fewer SCP iterations; the stopping rule and the tight tolerance are met on it.
 The level handed to the fine grid keeps the fine grid's own nodes near every stop
-(``graded_coarse_grid``), where a uniformly coarse grid's optimum differs most.
+(``graded_coarse_grid``), where a uniformly coarse grid's optimum differs most; the levels
+below it, only its start, keep those nodes too and are sparser elsewhere (``lower_grids``).
 """
 
 from __future__ import annotations
@@ -53,6 +54,16 @@ NEAR_STOP_COARSE_SEGMENTS = 4.0
 # (a step every 25 m, 69 of them >= 1 m/s) 0.020 -> 0.0067 (+36 nodes; all 710 steps kept:
 # 0.0047, +574 nodes); the next fine delta 0.00067 -> 0.00029 on the built-in line
 LIMIT_STEP_MIN_MPS = 1.0
+# Below the level handed to the fine grid, levels CONTINUATION_FACTOR times sparser again away
+# from the stops, keeping the same fine nodes near them (the graded level's first solve from
+# a uniform level's optimum is as far off as from the automatic reference: deltas 0.31 and
+# 1.07 m/s, the near-stop driving dominating), while a level above has at least
+# LOWER_MIN_NODES nodes and the next has at most LOWER_SHARE_MAX of its nodes. Measured at 2 m
+# on the built-in line: 1 546 nodes below 3 445, three solves there (0.62 s) and one on the
+# graded level (delta 0.018 m/s) instead of three; the coarse levels 1.59 -> 1.13 s, the first
+# fine delta 0.0037 -> 0.0028 m/s; on five held-out lines (bench/lines_2m.py) 0.12-0.43 s less
+LOWER_MIN_NODES = 2000
+LOWER_SHARE_MAX = 0.6
 
 
 def wants_continuation(grid: Grid) -> bool:
@@ -105,40 +116,46 @@ def limit_step_nodes(fine: Grid) -> np.ndarray:
     return np.unique(np.concatenate([seg, seg + 1]))
 
 
-def graded_coarse_grid(fine: Grid, vehicle: Vehicle, factor: float = CONTINUATION_FACTOR) -> Grid:
-    """The coarse level handed to ``fine``: its nodes, ``factor`` times sparser away from
-    the stops, all of them within ``NEAR_STOP_COARSE_SEGMENTS`` coarse spacings of a stop;
-    budgets relaxed as on every coarse level."""
-    near = NEAR_STOP_COARSE_SEGMENTS * factor * float(np.mean(fine.ds_m))
+def graded_coarse_grid(fine: Grid, vehicle: Vehicle, factor: float = CONTINUATION_FACTOR,
+                       near_factor: float | None = None) -> Grid:
+    """A coarse level of ``fine``: its nodes, ``factor`` times sparser away from the stops,
+    all of them within ``NEAR_STOP_COARSE_SEGMENTS`` spacings of ``near_factor`` (default
+    ``factor``) times ``fine``'s of a stop; budgets relaxed as on every coarse level."""
+    near = NEAR_STOP_COARSE_SEGMENTS * (factor if near_factor is None else near_factor) * float(np.mean(fine.ds_m))
     return _relaxed(grid_on_nodes(fine.route, graded_nodes(fine, int(round(factor)), near)), vehicle)
+
+
+def lower_grids(fine: Grid, vehicle: Vehicle, handed: Grid) -> list[Grid]:
+    """The levels below ``handed`` (the level handed to ``fine``), coarsest first: each
+    ``CONTINUATION_FACTOR`` times sparser than the one above away from the stops, with the
+    same fine nodes near them, while the level above has ``LOWER_MIN_NODES`` nodes or more
+    and the new one at most ``LOWER_SHARE_MAX`` of its nodes."""
+    levels, factor = [handed], CONTINUATION_FACTOR
+    while levels[-1].n_nodes >= LOWER_MIN_NODES:
+        factor *= CONTINUATION_FACTOR
+        grid = graded_coarse_grid(fine, vehicle, factor, near_factor=CONTINUATION_FACTOR)
+        if grid.n_nodes > LOWER_SHARE_MAX * levels[-1].n_nodes:
+            break
+        levels.append(grid)
+    return levels[:0:-1]
 
 
 def coarse_start(route: Route, vehicle: Vehicle, fine: Grid, eps_mps: float, max_iterations: int,
                  clarabel_settings: dict, progress=None) -> Start:
     """Solve the coarser levels (SCP only, no exact evaluation) and hand ``fine`` its start;
     raises :class:`SocpError` if a coarse level fails. The level next to ``fine`` is graded
-    (``graded_coarse_grid``); the levels below it, only its start, are uniform."""
-    ds = CONTINUATION_FACTOR * float(np.mean(fine.ds_m))
+    (``graded_coarse_grid``), and so are the levels below it (``lower_grids``)."""
     grid = graded_coarse_grid(fine, vehicle)
-    start = None
-    if wants_continuation(make_grid(route, ds)):  # as many levels as uniform grids would have
-        start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
-                                 clarabel_settings, progress), grid)
+    level = None
     # screened from its first solution on, even from the automatic reference: rows screened
     # there that bind later (a deceleration row 4 m before a stop on the built-in line at
     # 2 m) are put back for the next solve, the solve that violates them kept (a coarse
     # level only shapes a start, ``_solve_level``): measured at 2 m, the second and third
     # solves of the graded level 0.36-0.41 s against 0.51-0.61 s, the same iterations
-    return _start_on(_solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress), fine)
-
-
-def _level(route, vehicle, ds, eps_mps, max_iterations, clarabel_settings, progress) -> Result:
-    grid = _coarse_grid(route, vehicle, ds)
-    start = None
-    if wants_continuation(grid):
-        start = _start_on(_level(route, vehicle, CONTINUATION_FACTOR * ds, eps_mps, max_iterations,
-                                 clarabel_settings, progress), grid)
-    return _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_settings, progress)
+    for coarse in lower_grids(fine, vehicle, grid) + [grid]:
+        level = _solve_level(coarse, vehicle, None if level is None else _start_on(level, coarse), eps_mps,
+                             max_iterations, clarabel_settings, progress)
+    return _start_on(level, fine)
 
 
 # The interior-point tolerances of every solve of a coarse level (the user's settings win):
@@ -155,8 +172,11 @@ def _solve_level(grid, vehicle, start, eps_mps, max_iterations, clarabel_setting
     # a solution that violates rows screening left out is kept (they are back for the next
     # solve), not solved again: on ftp75 at 2 m that repeat had been a third of the level
     solver.relaxed_steers = True
-    result = solver.run(
-        COARSE_EPS_FACTOR * eps_mps, max_iterations, evaluate=False, release=True, progress=progress)
+    # every solve of a coarse level has the same tolerances (COARSE_SETTINGS), so eq. (25) is
+    # judged on each, the first from a lower level's start too (tight_start): measured at 2 m,
+    # the graded level's one solve from the level below (delta 0.018 m/s) instead of two
+    result = solver.run(COARSE_EPS_FACTOR * eps_mps, max_iterations, evaluate=False, release=True,
+                        progress=progress, tight_start=True if start is not None else None)
     if start is not None:
         result.coarse = start.source
         result.solve_time_s += start.source.solve_time_s

@@ -82,3 +82,45 @@ def test_the_graded_level_lands_nearer_the_fine_optimum_and_the_optimum_is_the_s
     assert res.ok and direct.ok and res.coarse is not None and res.coarse.grid.n_nodes < fine.n_nodes / 2
     assert abs(res.history[0].delta_mps - graded) < 0.1 * graded  # the delta the fine grid sees first
     assert rel(res.summary()["fuel_mj"], direct.summary()["fuel_mj"]) < TOL["scp_from_another_start"]
+
+
+def test_the_levels_below_keep_the_near_stop_nodes_and_are_sparser_elsewhere(short_route, monkeypatch):
+    fine, vehicle = make_grid(short_route, 0.5), Vehicle()
+    handed = cont.graded_coarse_grid(fine, vehicle)
+    assert cont.lower_grids(fine, vehicle, handed) == [] or handed.n_nodes >= cont.LOWER_MIN_NODES
+    monkeypatch.setattr(cont, "LOWER_MIN_NODES", 300)
+    lower = cont.lower_grids(fine, vehicle, handed)
+    assert len(lower) >= 1
+    stops = fine.s_m[fine.stop_nodes]
+    near = cont.NEAR_STOP_COARSE_SEGMENTS * cont.CONTINUATION_FACTOR * 0.5
+    close = fine.s_m[np.min(np.abs(fine.s_m[:, None] - stops[None, :]), axis=1) <= near]
+    above = handed
+    for grid in reversed(lower):  # the level nearest the handed one first
+        assert above.n_nodes >= cont.LOWER_MIN_NODES and grid.n_nodes <= cont.LOWER_SHARE_MAX * above.n_nodes
+        assert np.all(np.isin(close, grid.s_m)) and np.all(np.isin(grid.s_m, above.s_m))
+        assert np.array_equal(grid.s_m[grid.stop_nodes], stops)
+        assert np.max(grid.ds_m) > np.max(above.ds_m) * 3.5  # CONTINUATION_FACTOR times sparser away from stops
+        above = grid
+    assert above.n_nodes < cont.LOWER_MIN_NODES or cont.graded_coarse_grid(
+        fine, vehicle, cont.CONTINUATION_FACTOR ** (len(lower) + 2), near_factor=cont.CONTINUATION_FACTOR
+    ).n_nodes > cont.LOWER_SHARE_MAX * above.n_nodes  # the loop stopped for one of its two reasons
+
+
+def test_a_level_below_the_graded_one_gives_the_same_optimum(short_route, monkeypatch):
+    """The fine grid from three levels (two below the graded one) reaches the direct solve's
+    optimum; a coarse level from a lower level's start may stop at its first solve."""
+    direct = socp.solve(short_route, ds=1.0, continuation=False)
+    monkeypatch.setattr(cont, "CONTINUATION_MIN_NODES", 200)
+    monkeypatch.setattr(cont, "LOWER_MIN_NODES", 200)
+    res = socp.solve(short_route, ds=1.0)
+    levels = []
+    r = res.coarse
+    while r is not None:
+        levels.append(r)
+        r = r.coarse
+    assert len(levels) >= 2 and all(a.grid.n_nodes > b.grid.n_nodes for a, b in zip(levels, levels[1:]))
+    # the graded level's first solve is judged by eq. (25) (every coarse solve has the same tolerances)
+    graded = levels[0]
+    assert graded.converged and (graded.history[0].delta_mps > cont.COARSE_EPS_FACTOR * 1e-3 or graded.iterations == 1)
+    assert res.ok and direct.ok
+    assert rel(res.summary()["fuel_mj"], direct.summary()["fuel_mj"]) < TOL["scp_from_another_start"]
