@@ -123,31 +123,54 @@ def column_scale(problem: ConicProblem) -> np.ndarray | None:
     return scale
 
 
+# The objective reaches Clarabel multiplied by this, and its duals come back divided by it
+# (x is the same). The interior point then takes fewer iterations: measured on the SCP's
+# solves, 10-29 % fewer at 2 m and 10 m (built-in line 29 -> 26 and 32 -> 29 at 2 m, 23 ->
+# 20 and 27 -> 23 at 10 m; held-out lines 30 -> 27, 33 -> 29, 31 -> 22, 34 -> 25), the
+# speeds within 1e-6 m/s (tight) and 5e-5 (loose) of the unscaled solve's, as solver noise;
+# 30 was as good on some and worse on others, 0.1 and 0.01 much worse (36 and 114)
+OBJECTIVE_SCALE = 10.0
+
+
 class _Scaled:
-    """A problem's data in the columns' units Clarabel sees (``column_scale``)."""
+    """A problem's data in the units Clarabel sees: the columns' (``column_scale``) and the
+    objective times ``OBJECTIVE_SCALE``."""
 
     def __init__(self, problem: ConicProblem):
         self.d = column_scale(problem)
-        if self.d is not None:
+        self.f = OBJECTIVE_SCALE
+        if self.d is None:
+            self.a = None
+            self.p = self.q = self.f
+        else:
             self.a = self.d[np.repeat(np.arange(problem.n), np.diff(problem.A.indptr))]  # per entry of A.data
             cols = np.repeat(np.arange(problem.n), np.diff(problem.P.indptr))
-            self.p = self.d[cols] * self.d[problem.P.indices]  # per entry of P.data
+            self.p = self.f * self.d[cols] * self.d[problem.P.indices]  # per entry of P.data
+            self.q = self.f * self.d
 
     def data(self, problem: ConicProblem) -> dict:
-        if self.d is None:
-            return {"P": problem.P.data, "q": problem.q, "A": problem.A.data, "b": problem.b}
-        return {"P": problem.P.data * self.p, "q": problem.q * self.d, "A": problem.A.data * self.a, "b": problem.b}
+        a = problem.A.data if self.a is None else problem.A.data * self.a
+        return {"P": problem.P.data * self.p, "q": problem.q * self.q, "A": a, "b": problem.b}
 
     def matrices(self, problem: ConicProblem):
-        if self.d is None:
-            return problem.P, problem.q, problem.A, problem.b
         data = self.data(problem)
         P, A = problem.P.copy(), problem.A.copy()
         P.data, A.data = data["P"], data["A"]
         return P, data["q"], A, problem.b
 
+    def values(self, p_entries: np.ndarray, p_values: np.ndarray, a_entries: np.ndarray, a_values: np.ndarray):
+        """Some entries of ``P.data`` and ``A.data`` in Clarabel's units."""
+        p = p_values * (self.p if np.isscalar(self.p) else self.p[p_entries])
+        return p, a_values if self.a is None else a_values * self.a[a_entries]
+
     def x(self, x: np.ndarray) -> np.ndarray:
         return x if self.d is None else x * self.d
+
+    def z(self, z: np.ndarray) -> np.ndarray:
+        return z / self.f
+
+    def objective(self, value: float) -> float:
+        return value / self.f
 
 
 def cones(problem: ConicProblem) -> list:
@@ -164,11 +187,11 @@ def cones(problem: ConicProblem) -> list:
 class ConicSolution:
     x: np.ndarray
     status: clarabel.SolverStatus
-    objective: float  # solver objective (scaled units) plus the problem's constant
+    objective: float  # the problem's objective (its units: kN, kJ) plus its constant
     ipm_iterations: int
     solve_time_s: float  # wall time of solve()
     setup_time_s: float = 0.0  # solve_once: Clarabel's set-up of the solver (outside solve())
-    gap: float = float("nan")  # |primal - dual objective| (scaled units)
+    gap: float = float("nan")  # |primal - dual objective| (the problem's units)
     z: np.ndarray | None = None  # dual of every row of the solver's problem (Clarabel's z)
 
     @property
@@ -241,9 +264,8 @@ class ConicSolver:
         partial update, about 4x cheaper than all of A."""
         a, b, q = self._changed if changed is None else changed
         p, s = self.problem, self._scaled
-        values = {"P": p.P.data[q], "A": p.A.data[a], "b": p.b[b]}
-        if s.d is not None:
-            values["P"], values["A"] = values["P"] * s.p[q], values["A"] * s.a[a]
+        values = {"b": p.b[b]}
+        values["P"], values["A"] = s.values(q, p.P.data[q], a, p.A.data[a])
         self._solver.update(P=(q, values["P"]), A=(a, values["A"]), b=(b, values["b"]))
         held = self._held
         if held is not None:
@@ -294,8 +316,10 @@ class ConicSolver:
             self._apply(current)
         wall = time.perf_counter() - start
         return ConicSolution(
-            x=self._scaled.x(np.asarray(sol.x)), z=np.asarray(sol.z), status=sol.status, objective=float(sol.obj_val) + self.problem.constant_kj,
-            ipm_iterations=int(sol.iterations), solve_time_s=wall, gap=abs(float(sol.obj_val) - float(sol.obj_val_dual)),
+            x=self._scaled.x(np.asarray(sol.x)), z=self._scaled.z(np.asarray(sol.z)), status=sol.status,
+            objective=self._scaled.objective(float(sol.obj_val)) + self.problem.constant_kj,
+            ipm_iterations=int(sol.iterations), solve_time_s=wall,
+            gap=self._scaled.objective(abs(float(sol.obj_val) - float(sol.obj_val_dual))),
         )
 
 

@@ -50,6 +50,7 @@ def test_kept_solver_gives_the_fresh_answer(short_grid):
 
 def test_replace_pushes_what_differs_and_solves_as_a_fresh_solver(short_grid):
     from socp.assemble import build_scp_problem
+    from socp.core import conic
     from socp.core.conic import ConicSolver
     from socp.core.reference import initial_reference
 
@@ -60,9 +61,10 @@ def test_replace_pushes_what_differs_and_solves_as_a_fresh_solver(short_grid):
     assert kept._held is None  # a solver never moved keeps no copies
     for p in problems:
         kept.replace(p)
-        for name in ("P", "A"):  # what Clarabel holds is the problem's values
-            assert np.array_equal(kept._held[name], getattr(p, name).data)
-        assert np.array_equal(kept._held["q"], p.q) and np.array_equal(kept._held["b"], p.b)
+        # what Clarabel holds is the problem's values, the objective's times OBJECTIVE_SCALE
+        f = conic.OBJECTIVE_SCALE
+        assert np.array_equal(kept._held["A"], p.A.data) and np.array_equal(kept._held["b"], p.b)
+        assert np.array_equal(kept._held["P"], p.P.data * f) and np.array_equal(kept._held["q"], p.q * f)
         a, b = kept.solve(), ConicSolver(p).solve()
         assert a.solved and rel(a.objective, b.objective) < TOL["kernel_twin"]
 
