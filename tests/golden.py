@@ -8,20 +8,17 @@ line 143.6917755 -> 143.6908419 MJ, DP line (SCP) 12.9085116 -> 12.9082767 MJ in
 iterations instead of 5, DP 12.9702368 -> 12.9698210 MJ; Braunschweig (flat) unchanged.
 Braking energy when the re-drive's slack battery-loss cones were tightened (core/tight_split.py:
 the phantom loss booked as friction, fuel and battery trajectory bit-identical): built-in line
-0.4730387 -> 0.5110478 kWh, Braunschweig 0.7022683 -> 0.7637495 kWh. Braking energy when the
-objective started to reach Clarabel times 10 (core/conic.py OBJECTIVE_SCALE: another path of
-the interior point, 15 % fewer iterations; fuel within 2.2e-9): built-in line 0.511047817 ->
-0.511047726 kWh (1.8e-7), Braunschweig 0.763749517 -> 0.763749392 kWh (1.6e-7).
+0.4730387 -> 0.5110478 kWh, Braunschweig 0.7022683 -> 0.7637495 kWh.
 """
 
 from conftest import TOL
 
 BUILTIN_LINE_10M = {  # socp run
-    "fuel_mj": 143.69084191513454, "iterations": 5, "braking_energy_kwh": 0.511047726010417,
+    "fuel_mj": 143.69084191513454, "iterations": 5, "braking_energy_kwh": 0.511047817201296,
     "max_speed_kmh": 56.55817427057875, "driving_time_s": 2295.8961067117098,
 }
 BRAUNSCHWEIG_10M = {  # socp filter braunschweig
-    "fuel_mj": 100.8861936068791, "iterations": 4, "braking_energy_kwh": 0.7637493921338709,
+    "fuel_mj": 100.8861936068791, "iterations": 4, "braking_energy_kwh": 0.7637495172472705,
     "max_speed_kmh": 54.8013545771574, "driving_time_s": 1322.6286763922421,
     "original_unfollowable_samples": 86, "filtered_unfollowable_samples": 0,
 }

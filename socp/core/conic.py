@@ -124,12 +124,15 @@ def column_scale(problem: ConicProblem) -> np.ndarray | None:
 
 
 # The objective reaches Clarabel multiplied by this, and its duals come back divided by it
-# (x is the same). The interior point then takes fewer iterations: measured on the SCP's
-# solves, 10-29 % fewer at 2 m and 10 m (built-in line 29 -> 26 and 32 -> 29 at 2 m, 23 ->
-# 20 and 27 -> 23 at 10 m; held-out lines 30 -> 27, 33 -> 29, 31 -> 22, 34 -> 25), the
-# speeds within 1e-6 m/s (tight) and 5e-5 (loose) of the unscaled solve's, as solver noise;
-# 30 was as good on some and worse on others, 0.1 and 0.01 much worse (36 and 114)
-OBJECTIVE_SCALE = 10.0
+# (x is the same). The interior point then takes fewer iterations: measured over the four
+# example powertrains at 10 m (built-in line, Braunschweig, a held-out line) 717 -> 661 in
+# all, every case fewer (72-118 against 80-122); at 2 m on the built-in line 156 -> 141
+# (fine solves 29 -> 27, 32 -> 31), a held-out line 161 -> 142, Braunschweig 103 -> 99. 10
+# took fewer on most (611 in all) but more on Braunschweig, whose tight budgets give the time
+# rows duals 5-8x larger (2 m: 120 against 103); 30 more again (130 at 10 m); below 1 many
+# more (0.1: 36 against 32 a solve, 0.01: 114). The speeds within 3e-6 m/s of the unscaled
+# solve's on tight solves (the solver's noise at 1e-8)
+OBJECTIVE_SCALE = 3.0
 
 
 class _Scaled:
