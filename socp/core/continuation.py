@@ -60,7 +60,7 @@ LIMIT_STEP_MIN_MPS = 1.0
 # 1.07 m/s, the near-stop driving dominating), while a level above has at least
 # LOWER_MIN_NODES nodes and the next has at most LOWER_SHARE_MAX of its nodes. Measured at 2 m
 # on the built-in line: 1 546 nodes below 3 445, three solves there (0.62 s) and one on the
-# graded level (delta 0.018 m/s) instead of three; the coarse levels 1.59 -> 1.13 s, the first
+# graded level (delta 0.018 m/s) instead of three; the coarse levels 1.57 -> 1.16 s, the first
 # fine delta 0.0037 -> 0.0028 m/s; on five held-out lines (bench/lines_2m.py) 0.12-0.43 s less
 LOWER_MIN_NODES = 2000
 LOWER_SHARE_MAX = 0.6
