@@ -13,6 +13,7 @@ import argparse
 import gc
 import os
 import sys
+import threading
 
 # BLAS on one thread, set before anything loads numpy (which reads it then), for this
 # process and the workers it starts: the solver's dense products are vector-sized, and
@@ -83,8 +84,29 @@ def _guarded(argv: list[str] | None) -> int:
         return 0  # as for every command: what was printed was all the reader asked for
 
 
+def _native_threads_alive() -> bool:
+    """Whether a thread of ours may be inside Clarabel's or qdldl's native code (``core/ahead.py``)."""
+    if "socp.core.ahead" not in sys.modules:
+        return False
+    prefix = sys.modules["socp.core.ahead"].NATIVE_THREAD_PREFIX
+    return any(t.is_alive() and t.name.startswith(prefix) for t in threading.enumerate())
+
+
 def main(argv: list[str] | None = None) -> int:
     code = _guarded(argv)
+    if argv is None and code == INTERRUPTED and _native_threads_alive():
+        # interrupted while a thread of ours solves beside the command (the summary's
+        # reference drive, the sensitivities): at the interpreter's shutdown Python ends such
+        # a daemon thread with pthread_exit when it next takes the GIL, and that unwinding
+        # through native frames aborts the process (exit -6 instead of 130, once in CI at 3 s
+        # into ``socp run --ds 2``). Its work is abandoned anyway, and every file and process
+        # of the command was closed on the way here: end without the shutdown
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
     if argv is None:  # the ``socp`` process itself, about to exit (not a call from Python, as the tests'):
         # what lives now lives to the end; frozen, the interpreter's shutdown collections
         # pass over it (0.2-0.3 s of CPU after a solve and a figure: numba's and matplotlib's

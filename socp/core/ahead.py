@@ -25,6 +25,11 @@ from .evaluate import Evaluation, evaluate_profile
 from .sensitivity import DualPoint, Sensitivities, sensitivities
 
 
+# The names of these threads start so: they run Clarabel's and qdldl's native code, which a
+# process must not finalise under them (``socp/cli/__init__.py``, ``main``)
+NATIVE_THREAD_PREFIX = "socp-native-"
+
+
 class SensitivitiesAhead:
     """``sensitivities(grid, vehicle, point, keys)`` on a thread of its own, started now
     (``keys`` True: all of them; ``self.keys`` None then)."""
@@ -33,7 +38,7 @@ class SensitivitiesAhead:
         self.keys = None if keys is True else frozenset(keys)
         self._out: Sensitivities | None = None
         self._thread = threading.Thread(target=self._run, args=(grid, vehicle, point), daemon=True,
-                                        name="socp-sensitivities")
+                                        name=NATIVE_THREAD_PREFIX + "sensitivities")
         self._thread.start()
 
     def _run(self, grid: Grid, vehicle: Vehicle, point: DualPoint) -> None:
@@ -56,7 +61,7 @@ class ReferenceAhead:
         self._out: Evaluation | None = None
         self._failed: BaseException | None = None
         self._thread = threading.Thread(target=self._run, args=(grid, vehicle, np.asarray(v, float)), daemon=True,
-                                        name="socp-reference")
+                                        name=NATIVE_THREAD_PREFIX + "reference")
         self._thread.start()
 
     def _run(self, grid: Grid, vehicle: Vehicle, v: np.ndarray) -> None:
@@ -73,4 +78,4 @@ class ReferenceAhead:
         return self._out
 
 
-__all__ = ["ReferenceAhead", "SensitivitiesAhead"]
+__all__ = ["NATIVE_THREAD_PREFIX", "ReferenceAhead", "SensitivitiesAhead"]

@@ -43,3 +43,30 @@ def test_output_into_a_reader_that_stops_early(tmp_path):
     assert header.startswith("name")
     assert err == ""
     assert proc.returncode == 0  # a line that met the closed pipe too (issue 21: one rule, quiet, 0)
+
+
+def test_ctrl_c_beside_a_native_thread_ends_without_the_shutdown(tmp_path):
+    """Interrupted while a thread of ours runs native code beside the command (the summary's
+    reference drive, the sensitivities: ``core/ahead.py``), the process ends with 130 at once,
+    without the interpreter's shutdown, which could end that thread inside Clarabel and abort
+    (exit -6); with no such thread it shuts down as usual."""
+    script = tmp_path / "interrupted.py"
+    script.write_text(
+        "import atexit, sys, threading, time\n"
+        "import socp.cli, socp.core.ahead as ahead\n"
+        "atexit.register(lambda: print('shut down', flush=True))\n"
+        "def command(argv):\n"
+        "    if sys.argv[1] == 'native':\n"
+        "        threading.Thread(target=time.sleep, args=(30,), daemon=True,\n"
+        "                         name=ahead.NATIVE_THREAD_PREFIX + 'test').start()\n"
+        "    print('working', flush=True)\n"
+        "    raise KeyboardInterrupt\n"
+        "socp.cli._run = command\n"
+        "sys.exit(socp.cli.main())\n")
+    import subprocess
+    import sys
+
+    for kind, shut_down in (("native", False), ("none", True)):
+        done = subprocess.run([sys.executable, str(script), kind], capture_output=True, text=True, timeout=60)
+        assert done.returncode == 130 and done.stderr == "socp: interrupted\n", (kind, done)
+        assert done.stdout.startswith("working\n") and ("shut down" in done.stdout) == shut_down, (kind, done.stdout)
