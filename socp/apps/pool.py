@@ -16,18 +16,11 @@ import threading
 import time
 
 from ..errors import SocpError
+from ..io.machine import cores  # noqa: F401 - the pools' count, imported from here by their users
 
 PRELOAD = __package__ + ".sweep._preload"  # what the forkserver imports before it forks
 
 _started_queue = None  # in a pool worker: where it says which task it starts
-
-
-def cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:
-        return os.cpu_count() or 1
 
 
 def _watch_parent(pid: int, interval_s: float = 1.0) -> None:

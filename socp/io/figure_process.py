@@ -26,6 +26,8 @@ import tempfile
 import threading
 from pathlib import Path
 
+from .machine import cores
+
 DONE = b"written\n"  # what the figure process answers once the PNG is on disk
 
 
@@ -73,14 +75,10 @@ def a_core_is_free(margin: float = 1.0) -> bool:
     figure on the built-in line; under a load of 2.3-2.9 on 2 cores 1.9 s more wall), so the
     figure is drawn here; at a load of 1.1 it saved 0.45 s of 3.6 (three runs each)."""
     try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:
-        cores = os.cpu_count() or 1
-    try:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):  # no load average here (Windows): the cores alone
         load = 0.0
-    return cores - load >= margin
+    return cores() - load >= margin
 
 
 class FigureProcess:
