@@ -50,7 +50,7 @@ def main(argv=None) -> int:
 
     route, vehicle = socp.builtin_route(), socp.Vehicle()
     fine = make_grid(route, args.ds)
-    start = coarse_start(route, vehicle, fine, 1e-3, 20, {})
+    start = coarse_start(vehicle, fine, 1e-3, 20, {})
     scp = ScpSolver(fine, vehicle, start=start)
     scp.solver.set_settings(LOOSE_SETTINGS)
     sol, v1 = scp.solve_convex()

@@ -134,7 +134,7 @@ def export_problems(route: Route, vehicle: Vehicle | None = None, ds: float = DE
     grid = make_grid(route, ds)
     start = None
     if wants_continuation(grid):
-        start = coarse_start(route, vehicle, grid, eps_mps, max_iterations, {}, progress)
+        start = coarse_start(vehicle, grid, eps_mps, max_iterations, {}, progress)
     scp = ScpSolver(grid, vehicle, start=start,
                     table_reference=initial_reference(grid, vehicle) if start is not None else None)
     captured: list[tuple[int, ConicProblem, float]] = []

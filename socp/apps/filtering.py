@@ -115,7 +115,7 @@ def filter_cycles(cycles: list[Cycle], vehicle: Vehicle | None = None, ds: float
         # from a coarser level's optimum on a fine grid (as socp.solve), else from the recording
         grid = make_grid(route, ds)
         recorded = cr.reference_on(grid)
-        return solve_grid(route, vehicle, grid, v_ref=v_ref, start_ref=recorded, table_reference=recorded,
+        return solve_grid(vehicle, grid, v_ref=v_ref, start_ref=recorded, table_reference=recorded,
                           eps_mps=eps_mps, max_iterations=max_iterations, progress=progress, summary_ahead=ahead)
 
     if cr.route.signals is not None:  # not ahead: the search solves many candidate plans

@@ -69,19 +69,13 @@ def _solve_route(route: Route, vehicle: Vehicle, ds: float, *, v_ref, eps_mps, m
                  progress, summary_ahead=False, **clarabel_settings) -> Result:
     # a given reference fixes the grid (one speed per node of make_grid(route, ds))
     grid, refined = (make_grid(route, ds), []) if v_ref is not None else grid_for_budgets(route, vehicle, ds)
-    result = _solve_grid(route, vehicle, grid, v_ref=v_ref, eps_mps=eps_mps, max_iterations=max_iterations,
-                         continuation=continuation, progress=progress, summary_ahead=summary_ahead, **clarabel_settings)
+    result = solve_grid(vehicle, grid, v_ref=v_ref, eps_mps=eps_mps, max_iterations=max_iterations,
+                        continuation=continuation, progress=progress, summary_ahead=summary_ahead, **clarabel_settings)
     result.notes[:0] = refined
     return result
 
 
-def _solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref, eps_mps, max_iterations, continuation,
-                progress, summary_ahead=False, **clarabel_settings) -> Result:
-    return solve_grid(route, vehicle, grid, v_ref=v_ref, eps_mps=eps_mps, max_iterations=max_iterations,
-                      continuation=continuation, progress=progress, summary_ahead=summary_ahead, **clarabel_settings)
-
-
-def solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref=None, start_ref=None, table_reference=None,
+def solve_grid(vehicle: Vehicle, grid, *, v_ref=None, start_ref=None, table_reference=None,
                eps_mps: float = DEFAULT_EPS_MPS, max_iterations: int = DEFAULT_MAX_ITERATIONS, continuation: bool = True,
                progress=None, summary_ahead: bool = False, **clarabel_settings) -> Result:
     """``grid`` solved, from a coarser level's optimum where it is fine enough
@@ -98,7 +92,7 @@ def solve_grid(route: Route, vehicle: Vehicle, grid, *, v_ref=None, start_ref=No
         reference = _reference_ahead(grid, vehicle, solver.v_table, summary_ahead)
         return _with_reference(solver.run(**run), reference)
     try:
-        start = coarse_start(route, vehicle, grid, eps_mps, max_iterations, clarabel_settings, progress)
+        start = coarse_start(vehicle, grid, eps_mps, max_iterations, clarabel_settings, progress)
     except InputError:
         raise
     except SocpError as exc:

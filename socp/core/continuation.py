@@ -140,7 +140,7 @@ def lower_grids(fine: Grid, vehicle: Vehicle, handed: Grid) -> list[Grid]:
     return levels[:0:-1]
 
 
-def coarse_start(route: Route, vehicle: Vehicle, fine: Grid, eps_mps: float, max_iterations: int,
+def coarse_start(vehicle: Vehicle, fine: Grid, eps_mps: float, max_iterations: int,
                  clarabel_settings: dict, progress=None) -> Start:
     """Solve the coarser levels (SCP only, no exact evaluation) and hand ``fine`` its start;
     raises :class:`SocpError` if a coarse level fails. The level next to ``fine`` is graded
